@@ -1,0 +1,602 @@
+//! The calibration engine: pure, synchronous numerics (no I/O, no async).
+//!
+//! `calibrate(recording, options)` runs the multi-position method of Tedaldi, Pretto and
+//! Menegatti with the imu_tk2 extensions:
+//!
+//! 1. find the initial still interval and its accelerometer variance (`detect`);
+//! 2. for every threshold multiplier 2..=10, detect static intervals and fit the accelerometer
+//!    (`acc`), keep the multiplier with the lowest cost per residual;
+//! 3. reduce each static interval to its still core with the gyroscope, fit the gyroscope bias
+//!    (and `G`) in closed form, then scale and misalignment from the rotations between poses
+//!    (`gyro`, `rotation`);
+//! 4. check coverage and plausibility (`quality`) and return the parameters with a [`Report`].
+//!
+//! A result is returned only when every check passed; otherwise a [`CalibError`] says what to
+//! change in the recording or the options.
+
+pub mod acc;
+pub mod detect;
+pub mod gyro;
+pub mod lm;
+pub mod model;
+pub mod options;
+pub mod quality;
+pub mod report;
+pub mod rotation;
+
+use nalgebra::Vector3;
+
+use crate::sample::Recording;
+use detect::{Interval, RunningStats};
+pub use model::{Calibration, TriadParams};
+pub use options::CalibOptions;
+pub use report::Report;
+
+/// Why a calibration could not be made. Every message says what to change.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibError {
+    #[error("invalid option: {0}")]
+    InvalidOptions(String),
+    #[error("the recording has {n} samples over {duration_s:.1} s: {hint}")]
+    TooShort {
+        n: usize,
+        duration_s: f64,
+        hint: String,
+    },
+    #[error("no still stretch of {need_s} s found (the longest still stretch is {longest_s:.1} s, at t = {at_s:.1} s): hold the IMU still for at least {need_s} s at the start, or lower --init_interval_duration")]
+    NoInitialInterval {
+        need_s: f64,
+        longest_s: f64,
+        at_s: f64,
+    },
+    #[error("found {found} static intervals of at least {min_s:.2} s ({min_samples} samples); need {need}: hold each pose still for at least {hint_s:.0} s and record more poses (the report's recommendation is more than 36)")]
+    TooFewIntervals {
+        found: usize,
+        min_s: f64,
+        min_samples: usize,
+        need: usize,
+        hint_s: f64,
+    },
+    #[error("the accelerometer fit failed at every threshold ({detail}){hint}")]
+    AccSolveFailed { detail: String, hint: String },
+    #[error("only {found} usable pose changes for the gyroscope (need {need}): {detail}")]
+    TooFewPosePairs {
+        found: usize,
+        need: usize,
+        detail: String,
+    },
+    #[error("the gyroscope fit failed ({detail}): set --init_gyr_scale to the datasheet value (rad/s per count)")]
+    GyroSolveFailed { detail: String },
+    #[error("the poses cover the sphere of gravity directions poorly (smallest eigenvalue of their scatter {got:.3}, need at least {need}; uniform cover: 0.333): turn the IMU so that every axis points up and down in some poses")]
+    PoorCoverage { got: f64, need: f64 },
+    #[error("implausible result: {0}")]
+    Implausible(String),
+    #[error("use_gyr_G: the poses do not determine G (acceleration scatter {got:.3} (m/s^2)^2): record poses with gravity along every axis")]
+    GUndetermined { got: f64 },
+    #[error("calibration cancelled")]
+    Cancelled,
+}
+
+/// A finished calibration.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub calibration: Calibration,
+    pub report: Report,
+    /// Static intervals (time spans from the first sample, s) found by the accelerometer
+    /// detector, for plots.
+    pub static_intervals_s: Vec<(f64, f64)>,
+    /// The still cores (time spans from the first sample, s) the final fits used.
+    pub still_cores_s: Vec<(f64, f64)>,
+}
+
+/// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
+/// so noise alone splits a 50 s core at 1 kHz less than once in ten recordings.
+const STILL_CHI2: f64 = 30.0;
+/// A step longer than this many median periods is a gap: never integrate across it.
+const GAP_FACTOR: f64 = 4.0;
+/// A pose change longer than this is not a hand rotation between poses.
+const MAX_SPAN_S: f64 = 20.0;
+
+fn cancelled(opts: &CalibOptions) -> bool {
+    opts.cancel
+        .as_ref()
+        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// Calibrate both triads from one recording.
+pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibError> {
+    opts.validate().map_err(CalibError::InvalidOptions)?;
+    let n = rec.len();
+    let period =
+        rec.median_period_s()
+            .filter(|p| *p > 0.0)
+            .ok_or_else(|| CalibError::TooShort {
+                n,
+                duration_s: rec.duration_s(),
+                hint: "record at least the initial still period and the poses".into(),
+            })?;
+    let derived = opts.derive(period);
+    let mut warnings: Vec<String> = Vec::new();
+    if rec.duration_s() < opts.init_interval_duration_s || n < 2 * derived.win_n_samples {
+        return Err(CalibError::TooShort {
+            n,
+            duration_s: rec.duration_s(),
+            hint: format!(
+                "need the initial still period ({} s) and at least {} poses",
+                opts.init_interval_duration_s, opts.min_num_intervals
+            ),
+        });
+    }
+
+    // Phase timings for `RUST_LOG=debug`; the engine reads no clock for anything else.
+    let clock = std::time::Instant::now();
+    let phase = |name: &str| {
+        tracing::debug!(
+            "calibrate: {name} done at {:.1} ms",
+            clock.elapsed().as_secs_f64() * 1e3
+        )
+    };
+    // 1. Initial interval.
+    let acc_stats = RunningStats::new(&rec.acc_raw);
+    let var_norms = detect::window_variance_norms(&acc_stats, n, derived.win_n_samples);
+    let init = detect::find_initial_interval(
+        &rec.t_s,
+        &acc_stats,
+        &var_norms,
+        opts.init_interval_duration_s,
+        10.0,
+    )
+    .ok_or_else(|| longest_still(rec, &var_norms, opts))?;
+    let init_mean = acc_stats.mean(init.interval);
+    phase("initial interval");
+    // Noise-free data has zero variance; a floor far below any real noise keeps thresholds > 0.
+    let base_threshold = init
+        .acc_variance_norm
+        .max((1e-9 * init_mean.norm()).powi(2))
+        .max(f64::MIN_POSITIVE);
+
+    // 2. Accelerometer.
+    let lm_opts = lm::Options {
+        max_iter: opts.max_iter,
+        cancel: opts.cancel.clone(),
+        ..Default::default()
+    };
+    let user_acc_start =
+        (opts.nominal_1g_norm.is_some() || opts.init_acc_bias.is_some()).then(|| {
+            let nominal = opts.nominal_1g_norm.unwrap_or(16384.0);
+            let b = opts.init_acc_bias.unwrap_or(1.0);
+            TriadParams::nominal(opts.g_mag / nominal, Vector3::new(b, b, b))
+        });
+    let bias_bound = opts.acc_bias_bound.then(|| {
+        let nominal = opts.nominal_1g_norm.unwrap_or(16384.0);
+        (2.0 * (init_mean.norm() - nominal).abs()).max(1.0)
+    });
+    let acc_inputs = acc::AccInputs {
+        acc: &rec.acc_raw,
+        stats: &acc_stats,
+        var_norms: &var_norms,
+        base_threshold,
+        interval_n_samples: derived.interval_n_samples,
+        use_whole_intervals: derived.use_whole_intervals,
+        block_n: derived.acc_block_n_samples,
+        use_means: opts.acc_use_means,
+        min_intervals: opts.min_num_intervals,
+        g_mag: opts.g_mag,
+        user_start: user_acc_start,
+        bias_bound,
+        lm: lm_opts.clone(),
+    };
+    let (trials, acc_stage) = acc::run(&acc_inputs);
+    if cancelled(opts) {
+        return Err(CalibError::Cancelled);
+    }
+    phase("accelerometer");
+    let mut acc_stage = match acc_stage {
+        Some(s) => s,
+        None => {
+            let found = trials.iter().map(|t| t.n_intervals).max().unwrap_or(0);
+            if found < opts.min_num_intervals {
+                return Err(CalibError::TooFewIntervals {
+                    found,
+                    min_s: derived.interval_n_samples as f64 * period,
+                    min_samples: derived.interval_n_samples,
+                    need: opts.min_num_intervals,
+                    hint_s: (derived.interval_n_samples as f64 * period
+                        + derived.win_n_samples as f64 * period)
+                        .max(3.0),
+                });
+            }
+            let detail = trials
+                .iter()
+                .map(|t| {
+                    format!(
+                        "k={}: {} intervals, {}",
+                        t.multiplier,
+                        t.n_intervals,
+                        t.termination.as_deref().unwrap_or("no solve")
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ");
+            let hint = if opts.nominal_1g_norm.is_none() && opts.init_acc_bias.is_none() {
+                ": the data-derived initial guess did not converge; set --nominal_1g_norm (raw reading of 1 g) and --init_acc_bias (raw reading of 0 g)".to_string()
+            } else {
+                ": check --nominal_1g_norm and --init_acc_bias (raw reading of 0 g, e.g. 32768 for unsigned counts)".to_string()
+            };
+            return Err(CalibError::AccSolveFailed { detail, hint });
+        }
+    };
+    // 3. Still cores: the part of each static interval in which the gyroscope is still. Each
+    // interval is first widened by half a detector window (the window trims that much off every
+    // hold), without reaching into its neighbours.
+    let gyr_stats = RunningStats::new(&rec.gyr_raw);
+    let sigma = gyr_stats.variance(init.interval).map(f64::sqrt);
+    let sigma = sigma.map(|s| s.max(1e-9));
+    let min_core = (derived.gyro_core_win_n_samples).max(derived.interval_n_samples / 4);
+    let half = derived.win_n_samples / 2;
+    let ivs = &acc_stage.intervals;
+    let cores: Vec<Option<Interval>> = if opts.legacy_spans {
+        ivs.iter().map(|iv| Some(*iv)).collect()
+    } else {
+        (0..ivs.len())
+            .map(|j| {
+                let iv = ivs[j];
+                let lo = match j {
+                    0 => iv.start.saturating_sub(half),
+                    _ => (ivs[j - 1].end + 1).max(iv.start.saturating_sub(half)),
+                };
+                let hi = match ivs.get(j + 1) {
+                    Some(next) => (next.start - 1).min(iv.end + half),
+                    None => (iv.end + half).min(n - 1),
+                };
+                detect::still_core(
+                    &gyr_stats,
+                    &rec.gyr_raw,
+                    Interval { start: lo, end: hi },
+                    &sigma,
+                    derived.gyro_core_win_n_samples,
+                    STILL_CHI2,
+                    min_core,
+                )
+            })
+            .collect()
+    };
+    // In the time-derived default mode the accelerometer is refitted on the still cores: whole
+    // holds, nothing of the slow start or end of a rotation.
+    if derived.use_whole_intervals && !opts.legacy_spans {
+        let core_list: Vec<Interval> = cores.iter().flatten().copied().collect();
+        if core_list.len() >= opts.min_num_intervals {
+            let samples = acc::residual_samples(&acc_inputs, &core_list);
+            let problem = acc::AccProblem {
+                samples: &samples,
+                g_mag: opts.g_mag,
+                bias_bound,
+            };
+            let rep = lm::solve(&problem, problem.vector(&acc_stage.params), &lm_opts);
+            if rep.is_usable() {
+                acc_stage.params = problem.params(&rep.x);
+                acc_stage.report = rep;
+                acc_stage.refined_on_cores = core_list.len();
+            }
+        }
+    }
+    let acc_params = acc_stage.params;
+    let acc_rms = rms(acc_stage.report.final_cost, acc_stage.report.n_residuals);
+    if let Some(why) = quality::implausibility(
+        "accelerometer",
+        &acc_params,
+        acc_rms,
+        quality::MAX_ACC_RMS_FRACTION_OF_G * opts.g_mag,
+    ) {
+        return Err(CalibError::Implausible(why));
+    }
+    if acc_stage.intervals.len() < options::RECOMMENDED_INTERVALS {
+        warnings.push(format!(
+            "{} static intervals: fewer than the recommended {}",
+            acc_stage.intervals.len(),
+            options::RECOMMENDED_INTERVALS
+        ));
+    }
+    let acc_cal = |i: usize| acc_params.apply(&rec.acc_raw[i]);
+
+    phase("still cores");
+    let n_no_core = cores.iter().filter(|c| c.is_none()).count();
+    if n_no_core > 0 {
+        warnings.push(format!(
+            "{n_no_core} static intervals had no gyroscope-still part of {} samples and were not used by the gyroscope stage",
+            min_core
+        ));
+    }
+    let valid_cores: Vec<Interval> = cores.iter().flatten().copied().collect();
+    let use_g = opts.use_gyr_g;
+    let (bias_fit, bias_source) = if opts.opt_gyr_b || use_g {
+        let f = gyro::fit_bias(&rec.gyr_raw, acc_cal, &valid_cores, use_g).ok_or_else(|| {
+            CalibError::TooFewPosePairs {
+                found: 0,
+                need: opts.min_num_intervals - 1,
+                detail: "no still samples for the gyroscope bias".into(),
+            }
+        })?;
+        let src = if use_g {
+            "all static intervals, with G (closed-form least squares)"
+        } else {
+            "all static intervals (mean, closed form)"
+        };
+        (f, src)
+    } else {
+        let f = gyro::fit_bias(&rec.gyr_raw, acc_cal, &[init.interval], false).ok_or(
+            CalibError::TooFewPosePairs {
+                found: 0,
+                need: opts.min_num_intervals - 1,
+                detail: "empty initial interval".into(),
+            },
+        )?;
+        (f, "initial still interval (mean)")
+    };
+    if let Some(ex) = bias_fit.g_excitation {
+        if ex < 1.0 {
+            return Err(CalibError::GUndetermined { got: ex });
+        }
+    }
+    let gyr_bias = bias_fit.bias;
+    let gyr_g = bias_fit.g;
+
+    // Pose pairs.
+    let mut pairs = Vec::new();
+    let mut pair_times = Vec::new();
+    let mut dropped = Vec::new();
+    let pose_dir = |iv: &Interval| -> Vector3<f64> {
+        let sel = if opts.legacy_spans && !derived.use_whole_intervals {
+            iv.first(derived.interval_n_samples)
+        } else {
+            *iv
+        };
+        let m = acc_params.tk() * (acc_stats.mean(sel) - acc_params.bias);
+        m.normalize()
+    };
+    let mut pose_dirs = Vec::new();
+    for w in cores.windows(2) {
+        let (Some(c0), Some(c1)) = (w[0], w[1]) else {
+            continue;
+        };
+        let (s, e) = (c0.end, c1.start);
+        let span_s = rec.t_s[e] - rec.t_s[s];
+        let max_step = rec.t_s[s..=e]
+            .windows(2)
+            .map(|p| p[1] - p[0])
+            .fold(0.0, f64::max);
+        if max_step > GAP_FACTOR * period {
+            dropped.push(format!(
+                "pose change at t = {:.2} s dropped: a gap of {:.1} ms in the data (never integrated across)",
+                rec.t_s[s] - rec.t_s[0],
+                max_step * 1e3
+            ));
+            continue;
+        }
+        if span_s > MAX_SPAN_S {
+            dropped.push(format!(
+                "pose change at t = {:.2} s dropped: it took {span_s:.1} s (keep rotations short)",
+                rec.t_s[s] - rec.t_s[0]
+            ));
+            continue;
+        }
+        let rates: Vec<Vector3<f64>> = (s..=e)
+            .map(|i| rec.gyr_raw[i] - gyr_bias - gyr_g * acc_cal(i))
+            .collect();
+        let dts: Vec<f64> = match opts.gyr_dt_s {
+            Some(dt) => vec![dt; e - s],
+            None => rec.t_s[s..=e].windows(2).map(|p| p[1] - p[0]).collect(),
+        };
+        let (u0, u1) = (pose_dir(&c0), pose_dir(&c1));
+        pose_dirs.push(u0);
+        pairs.push(gyro::PosePair {
+            u0,
+            u1,
+            start: s,
+            end: e,
+            rates,
+            dts,
+        });
+        pair_times.push((rec.t_s[s] - rec.t_s[0], rec.t_s[e] - rec.t_s[0]));
+    }
+    if let Some(last) = pairs.last() {
+        pose_dirs.push(last.u1);
+    }
+    warnings.extend(dropped.iter().cloned());
+    let need_pairs = opts.min_num_intervals - 1;
+    if pairs.len() < need_pairs {
+        return Err(CalibError::TooFewPosePairs {
+            found: pairs.len(),
+            need: need_pairs,
+            detail: if dropped.is_empty() {
+                format!(
+                    "{} of {} static intervals have a still part: hold each pose still",
+                    valid_cores.len(),
+                    acc_stage.intervals.len()
+                )
+            } else {
+                dropped.join("; ")
+            },
+        });
+    }
+
+    phase("pose pairs");
+    // Coverage.
+    let all_dirs: Vec<Vector3<f64>> = valid_cores.iter().map(pose_dir).collect();
+    let cov = quality::coverage_eigenvalues(&all_dirs);
+    if cov[0] < quality::MIN_COVERAGE_EIGENVALUE {
+        return Err(CalibError::PoorCoverage {
+            got: cov[0],
+            need: quality::MIN_COVERAGE_EIGENVALUE,
+        });
+    }
+    if cov[0] < quality::WARN_COVERAGE_EIGENVALUE {
+        warnings.push(format!(
+            "coverage of gravity directions is low (smallest eigenvalue {:.3}, uniform 0.333)",
+            cov[0]
+        ));
+    }
+
+    // Scale and misalignment.
+    let mut starts = Vec::new();
+    if let Some(s) = opts.init_gyr_scale {
+        starts.push(("user".to_string(), s));
+    }
+    if let Some(s) = gyro::data_scale_start(&pairs) {
+        starts.push(("data".to_string(), s));
+    }
+    if starts.is_empty() {
+        starts.push((
+            "imu_tk2 default".to_string(),
+            options::IMUTK2_INIT_GYR_SCALE,
+        ));
+    }
+    phase("gyroscope start");
+    let (fit, reports) = gyro::fit_scale(&pairs, &starts, &lm_opts);
+    phase("gyroscope solve");
+    if cancelled(opts) {
+        return Err(CalibError::Cancelled);
+    }
+    let fit = fit.ok_or_else(|| CalibError::GyroSolveFailed {
+        detail: reports
+            .iter()
+            .map(|r| r.termination.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })?;
+    let gyr_params =
+        TriadParams::from_tk(&fit.m, gyr_bias).ok_or_else(|| CalibError::GyroSolveFailed {
+            detail: "a diagonal entry of T K is zero".into(),
+        })?;
+    let gyr_rms = rms(fit.report.final_cost, fit.report.n_residuals);
+    if let Some(why) =
+        quality::implausibility("gyroscope", &gyr_params, gyr_rms, quality::MAX_GYR_RMS)
+    {
+        return Err(CalibError::Implausible(why));
+    }
+    let problem = gyro::GyroProblem { pairs: &pairs };
+    let residuals = problem.residuals(&fit.m);
+    let mut pair_reports = Vec::with_capacity(pairs.len());
+    for ((p, (t0, t1)), res) in pairs.iter().zip(&pair_times).zip(&residuals) {
+        let (q, _) = gyro::integrate_pair(&fit.m, p, false);
+        let angle_deg = rotation::angle(&q).to_degrees();
+        if angle_deg > quality::WARN_ROTATION_DEG {
+            warnings.push(format!(
+                "rotation of {angle_deg:.0} deg between poses at t = {t0:.1} s (keep rotations under {} deg)",
+                quality::WARN_ROTATION_DEG
+            ));
+        }
+        pair_reports.push(report::PairReport {
+            t_start_s: *t0,
+            t_end_s: *t1,
+            angle_deg,
+            residual: res.norm(),
+        });
+    }
+
+    let calibration = Calibration {
+        acc: acc_params,
+        gyr: gyr_params,
+        gyr_g,
+    };
+    let moving = {
+        let mut m = vec![true; n];
+        for iv in &acc_stage.intervals {
+            for v in m.iter_mut().take(iv.end + 1).skip(iv.start) {
+                *v = false;
+            }
+        }
+        m
+    };
+    let clipped_acc = quality::clipped_samples(&rec.acc_raw, |i| moving[i]);
+    let clipped_gyr = quality::clipped_samples(&rec.gyr_raw, |i| moving[i]);
+    if clipped_acc + clipped_gyr > 0 {
+        warnings.push(format!(
+            "{clipped_acc} accelerometer and {clipped_gyr} gyroscope samples look clipped (saturated): rotate more slowly or use a larger full-scale range"
+        ));
+    }
+    let t0 = rec.t_s[0];
+    let static_intervals_s: Vec<(f64, f64)> = acc_stage
+        .intervals
+        .iter()
+        .map(|iv| (rec.t_s[iv.start] - t0, rec.t_s[iv.end] - t0))
+        .collect();
+    phase("quality");
+    let report = report::build(report::Parts {
+        rec,
+        opts,
+        derived: &derived,
+        init: &init,
+        acc: &acc_stage,
+        acc_rms,
+        gyr: &fit,
+        gyr_params: &gyr_params,
+        gyr_g: &gyr_g,
+        gyr_rms,
+        bias_source,
+        bias_fit: &bias_fit,
+        pairs: pair_reports,
+        n_cores: valid_cores.len(),
+        coverage: cov,
+        clipped_acc,
+        clipped_gyr,
+        warnings,
+    });
+    let still_cores_s = valid_cores
+        .iter()
+        .map(|iv| (rec.t_s[iv.start] - t0, rec.t_s[iv.end] - t0))
+        .collect();
+    Ok(Outcome {
+        calibration,
+        report,
+        static_intervals_s,
+        still_cores_s,
+    })
+}
+
+fn rms(cost: f64, n: usize) -> f64 {
+    (2.0 * cost / n.max(1) as f64).sqrt()
+}
+
+/// The error for a missing initial interval, with the longest quiet stretch found.
+fn longest_still(rec: &Recording, var_norms: &[f64], opts: &CalibOptions) -> CalibError {
+    let mut finite: Vec<f64> = var_norms
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let (mut longest_s, mut at_s) = (0.0, 0.0);
+    if !finite.is_empty() {
+        let k = finite.len() / 10;
+        let (_, floor, _) = finite.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+        let floor = *floor;
+        for iv in detect::static_intervals(var_norms, 10.0 * floor) {
+            let d = rec.t_s[iv.end] - rec.t_s[iv.start];
+            if d > longest_s {
+                longest_s = d;
+                at_s = rec.t_s[iv.start] - rec.t_s[0];
+            }
+        }
+    }
+    CalibError::NoInitialInterval {
+        need_s: opts.init_interval_duration_s,
+        longest_s,
+        at_s,
+    }
+}
+
+/// Calibrated samples of a whole recording (m/s^2, rad/s), `G` applied with the calibrated
+/// acceleration of the same sample.
+pub fn apply_recording(
+    cal: &Calibration,
+    rec: &Recording,
+) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+    let acc: Vec<Vector3<f64>> = rec.acc_raw.iter().map(|a| cal.apply_acc(a)).collect();
+    let gyr = rec
+        .gyr_raw
+        .iter()
+        .zip(&acc)
+        .map(|(g, a)| cal.apply_gyr(g, a))
+        .collect();
+    (acc, gyr)
+}

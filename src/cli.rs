@@ -1,0 +1,239 @@
+//! Command-line definitions.
+//!
+//! Every option of imu_tk2's `test_imu_calib` is accepted both in this tool's spelling
+//! (`--acc-file PATH`) and in imu_tk2's own (`--acc_file=PATH`), so existing scripts run
+//! unchanged. Booleans take `--flag`, `--flag=true|false|1|0` or `--flag true`; numbers may be
+//! negative (`--gyr_dt=-1`, `--gyr_dt -1`).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use imu_dumper::calib::CalibOptions;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "imu-dumper",
+    version,
+    about = "Record a MEMS IMU and calibrate it without special equipment (IMU-TK / imu_tk2 multi-position method)",
+    long_about = None
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Calibrate accelerometer and gyroscope from IMUCalibDumper files (drop-in for imu_tk2's
+    /// test_imu_calib).
+    Calibrate(CalibrateArgs),
+    /// Apply a calibration to acc/gyr files, writing calibrated m/s^2 and rad/s.
+    Apply(ApplyArgs),
+    /// Write a simulated recording with known sensor errors (files; see --help).
+    Simulate(SimulateArgs),
+}
+
+/// Parse imu_tk2-style booleans.
+pub fn parse_bool(s: &str) -> Result<bool, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "true" | "1" | "yes" | "on" => Ok(true),
+        "false" | "0" | "no" | "off" => Ok(false),
+        _ => Err(format!("expected true, false, 1 or 0, found `{s}`")),
+    }
+}
+
+#[derive(Debug, Args, Clone)]
+pub struct CalibOptionArgs {
+    /// Local gravity magnitude [m/s^2].
+    #[arg(
+        long = "g-mag",
+        alias = "g_mag",
+        default_value_t = 9.805622,
+        allow_negative_numbers = true
+    )]
+    pub g_mag: f64,
+    /// Duration of the initial still interval t_init [s]. The calibrator uses the first still
+    /// stretch at least this long.
+    #[arg(
+        long = "init-interval-duration",
+        alias = "init_interval_duration",
+        default_value_t = 50.0,
+        allow_negative_numbers = true
+    )]
+    pub init_interval_duration: f64,
+    /// Fixed gyroscope sample period [s]; -1 (or any value <= 0): from the timestamps.
+    #[arg(long = "gyr-dt", alias = "gyr_dt", default_value_t = -1.0, allow_negative_numbers = true)]
+    pub gyr_dt: f64,
+    /// Raw accelerometer norm of 1 g [counts] (datasheet), used as an initial guess.
+    /// Default: derived from the data (ellipsoid fit of the poses); imu_tk2's default is 16384.
+    #[arg(
+        long = "nominal-1g-norm",
+        alias = "nominal_1g_norm",
+        allow_negative_numbers = true
+    )]
+    pub nominal_1g_norm: Option<f64>,
+    /// Unused (accepted for imu_tk2 compatibility).
+    #[arg(long, allow_negative_numbers = true, hide_short_help = true)]
+    pub alpha: Option<f64>,
+    /// Minimum number of usable static intervals (hard limit; below 36 the result carries a
+    /// warning).
+    #[arg(
+        long = "min-num-intervals",
+        alias = "min_num_intervals",
+        default_value_t = 9
+    )]
+    pub min_num_intervals: usize,
+    /// Minimum samples per static interval [samples]; when set, the first N samples of each
+    /// interval are used, as imu_tk2 does. Default: 1 s of samples at the measured rate, and all
+    /// samples of each interval used (as 0.1 s block means).
+    #[arg(long = "interval-n-samples", alias = "interval_n_samples")]
+    pub interval_n_samples: Option<usize>,
+    /// Static-detector window [samples, odd, >= 11]. Default: 1 s at the measured rate (101 at
+    /// 100 Hz, IMU-TK's fixed value).
+    #[arg(long = "win-n-samples", alias = "win_n_samples")]
+    pub win_n_samples: Option<usize>,
+    /// Solver iteration limit per solve.
+    #[arg(long = "max-iter", alias = "max_iter", default_value_t = 100)]
+    pub max_iter: usize,
+    /// Use one mean residual per static interval in the accelerometer stage [true|false].
+    #[arg(long = "acc-use-means", alias = "acc_use_means", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub acc_use_means: bool,
+    /// Estimate the gyroscope bias from all static intervals (closed form) instead of the initial
+    /// interval [true|false].
+    #[arg(long = "opt-gyr-b", alias = "opt_gyr_b", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub opt_gyr_b: bool,
+    /// Unused (accepted for imu_tk2 compatibility).
+    #[arg(long = "use-acc-G", alias = "use_acc_G", num_args = 0..=1, default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
+    pub use_acc_g: Option<bool>,
+    /// Estimate the acceleration-sensitive gyroscope bias G (implies opt_gyr_b): w = T K (r - b - G a),
+    /// a = calibrated accelerometer reading [m/s^2], G in raw gyro counts per m/s^2 [true|false].
+    #[arg(long = "use-gyr-G", alias = "use_gyr_G", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub use_gyr_g: bool,
+    /// Initial accelerometer bias, every axis [counts]. Default: derived from the data
+    /// (imu_tk2's default is 1).
+    #[arg(
+        long = "init-acc-bias",
+        alias = "init_acc_bias",
+        allow_negative_numbers = true
+    )]
+    pub init_acc_bias: Option<f64>,
+    /// Initial gyroscope scale [rad/s per count]. Default: derived from the data (imu_tk2's
+    /// default is 250*pi/(2*180*16384)).
+    #[arg(
+        long = "init-gyr-scale",
+        alias = "init_gyr_scale",
+        allow_negative_numbers = true
+    )]
+    pub init_gyr_scale: Option<f64>,
+    /// Bound each accelerometer bias to +-2*| ||mean(initial interval)|| - nominal_1g_norm | as
+    /// imu_tk2's C++ code does [true|false].
+    #[arg(long = "acc-bias-bound", alias = "acc_bias_bound", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub acc_bias_bound: bool,
+    /// IMU-TK's gyroscope integration spans (for comparison only: biased scale on hand-held data)
+    /// [true|false].
+    #[arg(long = "legacy-spans", alias = "legacy_spans", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
+    pub legacy_spans: bool,
+}
+
+impl CalibOptionArgs {
+    pub fn to_options(&self) -> CalibOptions {
+        CalibOptions {
+            g_mag: self.g_mag,
+            init_interval_duration_s: self.init_interval_duration,
+            gyr_dt_s: (self.gyr_dt > 0.0).then_some(self.gyr_dt),
+            nominal_1g_norm: self.nominal_1g_norm,
+            min_num_intervals: self.min_num_intervals,
+            interval_n_samples: self.interval_n_samples,
+            win_n_samples: self.win_n_samples,
+            max_iter: self.max_iter,
+            acc_use_means: self.acc_use_means,
+            opt_gyr_b: self.opt_gyr_b || self.use_gyr_g,
+            use_gyr_g: self.use_gyr_g,
+            init_acc_bias: self.init_acc_bias,
+            init_gyr_scale: self.init_gyr_scale,
+            acc_bias_bound: self.acc_bias_bound,
+            legacy_spans: self.legacy_spans,
+            cancel: None,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Accelerometer file (IMUCalibDumper format: `t x y z` per line).
+    #[arg(long = "acc-file", alias = "acc_file", default_value = "acc")]
+    pub acc_file: PathBuf,
+    /// Gyroscope file (same format and timestamps).
+    #[arg(long = "gyr-file", alias = "gyr_file", default_value = "gyr")]
+    pub gyr_file: PathBuf,
+    #[command(flatten)]
+    pub calib: CalibOptionArgs,
+    /// Suffix of the output files: <acc_file>.<suffix>, <gyr_file>.<suffix>, <acc_file>.<suffix>.json.
+    #[arg(long, default_value = "params")]
+    pub suffix: String,
+    /// Write the outputs into this folder instead of next to the input files (the file names stay
+    /// <acc file name>.<suffix> and so on).
+    #[arg(long = "out-dir")]
+    pub out_dir: Option<PathBuf>,
+    /// Also write the robotology event-driven ini (ACC_BIAS, ACC_GAIN, ...) to this path.
+    #[arg(long)]
+    pub ini: Option<PathBuf>,
+    /// With --ini and a non-zero G: add the extra line GYR_ACC_SENS (...) instead of failing.
+    #[arg(long = "ini-g-line", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub ini_g_line: bool,
+    /// Write an SVG plot of the calibrated accelerometer norm with the static intervals shaded.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print solver progress and stage details [true|false] (imu_tk2's default: true).
+    #[arg(long, num_args = 0..=1, default_value = "true", default_missing_value = "true", value_parser = parse_bool)]
+    pub verbose: bool,
+    /// Print the time spent in each phase to stderr.
+    #[arg(long)]
+    pub timing: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ApplyArgs {
+    /// The accelerometer and gyroscope parameter files (IMU-TK layout).
+    #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], required = true)]
+    pub params: Vec<PathBuf>,
+    #[arg(long = "acc-file", alias = "acc_file")]
+    pub acc_file: PathBuf,
+    #[arg(long = "gyr-file", alias = "gyr_file")]
+    pub gyr_file: PathBuf,
+    /// Output prefix: writes <PREFIX>acc and <PREFIX>gyr (a trailing `/` makes it a folder).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// What to record: a calibration session or a closed-loop test session.
+    #[arg(long, value_enum, default_value_t = SessionArg::Calibration)]
+    pub session: SessionArg,
+    /// Sample rate [Hz].
+    #[arg(long, default_value_t = 200.0)]
+    pub rate: f64,
+    /// Random seed (everything is reproducible from it).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of poses (calibration session).
+    #[arg(long, default_value_t = 40)]
+    pub poses: usize,
+    /// Output accelerometer file.
+    #[arg(long = "acc-file", alias = "acc_file")]
+    pub acc_file: PathBuf,
+    /// Output gyroscope file.
+    #[arg(long = "gyr-file", alias = "gyr_file")]
+    pub gyr_file: PathBuf,
+    /// Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout).
+    #[arg(long)]
+    pub truth: bool,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SessionArg {
+    Calibration,
+    Test,
+}

@@ -1,0 +1,272 @@
+//! The subcommands, with context on every error (anyhow at the edge of the program).
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+use imu_dumper::calib::{self, CalibError};
+use imu_dumper::io::{dumper, params, FormatError};
+use imu_dumper::plot;
+use imu_dumper::sim::{self, SensorSpec, SessionConfig, SessionKind};
+
+use crate::cli::{ApplyArgs, CalibrateArgs, Cli, Command, SessionArg, SimulateArgs};
+use crate::exit;
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Calibrate(a) => calibrate(&a),
+        Command::Apply(a) => apply(&a),
+        Command::Simulate(a) => simulate(&a),
+    }
+}
+
+/// Map an error chain to the documented exit codes.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if let Some(c) = cause.downcast_ref::<CalibError>() {
+            return match c {
+                CalibError::Cancelled => exit::CANCELLED,
+                CalibError::InvalidOptions(_) => exit::BAD_INPUT,
+                _ => exit::NOT_POSSIBLE,
+            };
+        }
+        if let Some(f) = cause.downcast_ref::<FormatError>() {
+            return match f {
+                FormatError::Io { .. } | FormatError::Write { .. } => exit::FAILURE,
+                _ => exit::BAD_INPUT,
+            };
+        }
+    }
+    exit::FAILURE
+}
+
+/// `<path>.<suffix>` (appending, as imu_tk2 does: `acc.mat` -> `acc.mat.params`).
+pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".");
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Write a file so that a reader never sees it half-written: temporary file, sync, rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file path", path.display()))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(".tmp");
+    let tmp = dir.join(tmp_name);
+    let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    f.write_all(bytes)
+        .and_then(|()| f.sync_all())
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+fn calibrate(a: &CalibrateArgs) -> Result<()> {
+    let t_start = Instant::now();
+    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    if !pairing.is_clean() {
+        tracing::warn!("{}", pairing_summary(&pairing));
+    }
+    let t_read = t_start.elapsed();
+    let opts = a.calib.to_options();
+    if a.calib.alpha.is_some() || a.calib.use_acc_g.is_some() {
+        tracing::info!("alpha and use_acc_G are accepted for imu_tk2 compatibility and unused");
+    }
+    let outcome = calib::calibrate(&rec, &opts).with_context(|| {
+        format!(
+            "calibrating {} and {}",
+            a.acc_file.display(),
+            a.gyr_file.display()
+        )
+    })?;
+    let t_calib = t_start.elapsed();
+    let cal = &outcome.calibration;
+    let r = &outcome.report;
+
+    let mut acc_txt = Vec::new();
+    params::write_imutk_acc(&mut acc_txt, &cal.acc)?;
+    let mut gyr_txt = Vec::new();
+    params::write_imutk_gyr(&mut gyr_txt, &cal.gyr, &cal.gyr_g)?;
+    let place = |p: &Path| match &a.out_dir {
+        Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
+        None => p.to_path_buf(),
+    };
+    if let Some(dir) = &a.out_dir {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let acc_out = with_suffix(&place(&a.acc_file), &a.suffix);
+    let gyr_out = with_suffix(&place(&a.gyr_file), &a.suffix);
+    let json_out = with_suffix(&acc_out, "json");
+    let json = serde_json::to_vec_pretty(r).context("serialising the report")?;
+    if let Some(ini) = &a.ini {
+        let mut txt = Vec::new();
+        params::write_ini(&mut txt, cal, a.ini_g_line).with_context(|| {
+            format!(
+                "{}: the event-driven ini has no place for G (use --ini-g-line)",
+                ini.display()
+            )
+        })?;
+        write_atomic(ini, &txt)?;
+    }
+    write_atomic(&acc_out, &acc_txt)?;
+    write_atomic(&gyr_out, &gyr_txt)?;
+    write_atomic(&json_out, &json)?;
+    if let Some(svg_path) = &a.plot {
+        let (acc_cal, _) = calib::apply_recording(cal, &rec);
+        let t0 = rec.t_s[0];
+        let t: Vec<f64> = rec.t_s.iter().map(|t| t - t0).collect();
+        let norm: Vec<f64> = acc_cal.iter().map(|v| v.norm()).collect();
+        let svg = plot::acc_norm_svg(
+            &t,
+            &norm,
+            &outcome.static_intervals_s,
+            opts.g_mag,
+            &format!("{}: calibrated accelerometer norm", a.acc_file.display()),
+        );
+        write_atomic(svg_path, svg.as_bytes())?;
+    }
+    let t_done = t_start.elapsed();
+
+    for w in &r.quality.warnings {
+        tracing::warn!("{w}");
+    }
+    if a.verbose {
+        print_summary(r);
+    }
+    println!("accelerometer parameters: {}", acc_out.display());
+    println!("gyroscope parameters:     {}", gyr_out.display());
+    println!("report:                   {}", json_out.display());
+    if a.timing {
+        eprintln!(
+            "timing: read and pair {:.1} ms, calibrate {:.1} ms, write {:.1} ms, total {:.1} ms",
+            ms(t_read),
+            ms(t_calib - t_read),
+            ms(t_done - t_calib),
+            ms(t_done)
+        );
+    }
+    Ok(())
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn print_summary(r: &calib::Report) {
+    let a = &r.accelerometer;
+    let g = &r.gyroscope;
+    println!(
+        "accelerometer: multiplier {}, {} static intervals, residual RMS {:.5} m/s^2, {} after {} iterations",
+        a.threshold_multiplier, a.n_intervals, a.residual_rms_mps2, a.solve.termination, a.solve.iterations
+    );
+    print_triad(&a.params);
+    println!(
+        "gyroscope: {} pose changes, residual RMS {:.5}, bias from {}, {} after {} iterations",
+        g.n_pose_pairs, g.residual_rms, g.bias_source, g.solve.termination, g.solve.iterations
+    );
+    print_triad(&g.params);
+    println!(
+        "coverage of gravity directions (eigenvalues, uniform 0.333): {:.3} {:.3} {:.3}",
+        r.quality.coverage_eigenvalues[0],
+        r.quality.coverage_eigenvalues[1],
+        r.quality.coverage_eigenvalues[2]
+    );
+}
+
+fn print_triad(p: &calib::model::TriadParamsJson) {
+    for row in &p.misalignment_rows {
+        println!("  T  {:>14.9} {:>14.9} {:>14.9}", row[0], row[1], row[2]);
+    }
+    println!(
+        "  K  {:>14.9e} {:>14.9e} {:>14.9e}",
+        p.scale[0], p.scale[1], p.scale[2]
+    );
+    println!(
+        "  b  {:>14.6} {:>14.6} {:>14.6}",
+        p.bias_counts[0], p.bias_counts[1], p.bias_counts[2]
+    );
+}
+
+fn apply(a: &ApplyArgs) -> Result<()> {
+    let [acc_p, gyr_p] = a.params.as_slice() else {
+        anyhow::bail!("--params takes two files: ACC_PARAMS GYR_PARAMS");
+    };
+    let cal = params::load_calibration(acc_p, gyr_p)?;
+    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    if !pairing.is_clean() {
+        tracing::warn!("{}", pairing_summary(&pairing));
+    }
+    let (acc_cal, gyr_cal) = calib::apply_recording(&cal, &rec);
+    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
+    let acc_out = PathBuf::from(format!("{prefix}acc"));
+    let gyr_out = PathBuf::from(format!("{prefix}gyr"));
+    if let Some(dir) = acc_out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut buf = Vec::new();
+    dumper::write_triad(&mut buf, &rec.t_s, &acc_cal).context("formatting")?;
+    write_atomic(&acc_out, &buf)?;
+    buf.clear();
+    dumper::write_triad(&mut buf, &rec.t_s, &gyr_cal).context("formatting")?;
+    write_atomic(&gyr_out, &buf)?;
+    println!("calibrated accelerometer [m/s^2]: {}", acc_out.display());
+    println!("calibrated gyroscope [rad/s]:     {}", gyr_out.display());
+    Ok(())
+}
+
+fn simulate(a: &SimulateArgs) -> Result<()> {
+    let spec = SensorSpec::mpu9250_like();
+    let (cfg, kind) = match a.session {
+        SessionArg::Calibration => {
+            let mut c = SessionConfig::calibration(a.rate, a.seed);
+            c.n_poses = a.poses;
+            (c, SessionKind::Calibration)
+        }
+        SessionArg::Test => (
+            SessionConfig::closed_loop_test(a.rate, a.seed),
+            SessionKind::ClosedLoopTest,
+        ),
+    };
+    let out = sim::simulate(&cfg, &spec, kind).context("setting up the simulation")?;
+    for p in [&a.acc_file, &a.gyr_file] {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
+    dumper::write_recording_files(&a.acc_file, &a.gyr_file, &out.recording)?;
+    if a.truth {
+        params::save_calibration(
+            &with_suffix(&a.acc_file, "truth"),
+            &with_suffix(&a.gyr_file, "truth"),
+            &out.truth,
+        )?;
+    }
+    println!(
+        "simulated {} samples ({:.1} s at {} Hz): {} and {}",
+        out.recording.len(),
+        out.recording.duration_s(),
+        a.rate,
+        a.acc_file.display(),
+        a.gyr_file.display()
+    );
+    Ok(())
+}
+
+fn pairing_summary(p: &dumper::PairReport) -> String {
+    format!(
+        "{} samples matched by timestamp; dropped {} accelerometer-only and {} gyroscope-only samples, {} and {} duplicate timestamps",
+        p.matched, p.acc_only, p.gyr_only, p.duplicates_acc, p.duplicates_gyr
+    )
+}

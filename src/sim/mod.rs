@@ -1,0 +1,98 @@
+//! A physically honest simulated IMU with known truth.
+//!
+//! It produces calibration sessions and closed-loop test recordings for the calibrator's
+//! accuracy tests, the demo and the benchmarks. It deliberately shares none of the calibrator's
+//! shortcuts: the motion is an analytic angular-velocity profile integrated finely (RK4 at 20
+//! steps per output sample by default), the sensor is a per-axis projection model (gain times
+//! sensitive axis, plus bias, drift, noise, rounding and clipping) rather than `T K (r - b)` run
+//! backwards, and the truth handed out is derived from that physics.
+//!
+//! # Layout
+//!
+//! - [`trajectory`]: pieces of still, hold and motion; analytic angular velocity, linear
+//!   acceleration and orientation; the integrated truth at the output instants
+//!   ([`Trajectory::sample_truth`]).
+//! - [`sensor`]: [`SensorSpec`] (error ranges, noise, range; presets
+//!   [`SensorSpec::mpu9250_like`] and [`SensorSpec::xsens_like`]), a drawn [`SensorUnit`] and its
+//!   exact [`Calibration`](crate::calib::model::Calibration), and the running [`Sensor`].
+//! - [`session`]: [`SessionConfig`], [`simulate`] and [`still_recording`]: sampling, jitter,
+//!   drops, and the [`SimOutput`] with the recording and its truth.
+//!
+//! # Use
+//!
+//! ```
+//! use imu_dumper::sim::{simulate, SensorSpec, SessionConfig, SessionKind};
+//! # fn main() -> Result<(), imu_dumper::sim::SimError> {
+//! let out = simulate(
+//!     &SessionConfig::calibration(200.0, 7),
+//!     &SensorSpec::mpu9250_like(),
+//!     SessionKind::Calibration,
+//! )?;
+//! // out.recording: raw counts; out.truth: the exact T, K, b, G of the simulated unit;
+//! // out.true_orientation, true_angular_velocity_rads, true_specific_force_mps2: per sample;
+//! // out.segments: still, hold and moving spans on the recording's clock.
+//! let rec = &out.recording;
+//! let a = out.truth.apply_acc(&rec.acc_raw[0]);
+//! let w = out.truth.apply_gyr(&rec.gyr_raw[0], &a);
+//! assert!((a.norm() - 9.805622).abs() < 0.1); // still and level at the start: noise only
+//! assert!(w.norm() < 0.02);
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! # Invariants
+//!
+//! - Conventions follow the method doc (sections 1 and 10): the body frame is the accelerometer's
+//!   (its true `T` is upper triangular), `x = T K (r - b)`, and `G` is in gyroscope counts per
+//!   m/s^2 of calibrated acceleration: `w = T K (r - b - G a_cal)`.
+//! - Orientations are body to world, world z up, `g_world = (0, 0, -g_mag)`: a still, level IMU
+//!   reads `+g_mag` on z.
+//! - Noise-free and unquantised, `truth.apply_acc(raw)` and `truth.apply_gyr(raw, a)` reproduce
+//!   the true specific force and angular rate to 1e-9 (tested).
+//! - Samples are taken at `k / rate_hz`; reported times carry the jitter, increase strictly and
+//!   start at 0 for the first written sample.
+//! - All randomness comes from `SessionConfig::seed` (ChaCha8, one stream per concern): the same
+//!   configuration gives bit-identical output.
+//! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
+//!   field. Nothing here panics on user input.
+
+pub mod sensor;
+pub mod session;
+pub mod trajectory;
+
+pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
+pub use session::{
+    simulate, simulate_with_unit, still_recording, SessionConfig, SessionKind, SimOutput, Turn,
+};
+pub use trajectory::{Segment, SegmentKind, Trajectory, TruthSample};
+
+/// Why a simulation could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A setting is out of its range or not finite.
+    #[error("invalid simulation setting `{name}` = {value}: expected {expected}")]
+    InvalidSetting {
+        name: String,
+        value: f64,
+        expected: &'static str,
+    },
+    /// The session would be too long to hold in memory.
+    #[error("the simulated session would have {samples:.0} samples; the limit is {limit}")]
+    TooManySamples { samples: f64, limit: usize },
+    /// A unit's response matrix cannot be inverted (only possible with a hand-made unit).
+    #[error("the simulated {triad}'s sensitive axes are degenerate: its response is singular")]
+    DegenerateSensor { triad: &'static str },
+}
+
+/// `Ok` when `ok` holds and `value` is finite, else an [`SimError::InvalidSetting`] for `name`.
+fn check(name: &str, value: f64, ok: bool, expected: &'static str) -> Result<(), SimError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::InvalidSetting {
+            name: name.to_string(),
+            value,
+            expected,
+        })
+    }
+}

@@ -1,0 +1,756 @@
+//! Sampling a trajectory through a sensor into a [`Recording`] with known truth.
+//!
+//! Samples are taken at the instants `k / rate_hz` of the trajectory clock (instantaneous
+//! sampling of the finely integrated truth, no anti-alias filter). Timestamp jitter is added to
+//! the *reported* times only; dropped samples are removed after the sensor has been read, so the
+//! sensor's noise and drift do not depend on which samples were lost. Reported times are shifted
+//! so that the first written sample is at exactly `t = 0` (method doc, section 10).
+//!
+//! Randomness: one `u64` seed; each concern draws from its own ChaCha8 stream of that seed
+//! (trajectory, unit errors, sensor noise, jitter, drops), so changing e.g. `drop_prob` leaves the
+//! trajectory, the unit and the noise realisation unchanged.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use super::sensor::{Sensor, SensorSpec, SensorUnit};
+use super::trajectory::{Segment, Trajectory};
+use super::{check, SimError};
+use crate::calib::model::Calibration;
+use crate::sample::{Recording, Sample};
+
+/// Largest number of samples one session may produce (about 5.5 hours at 1 kHz; roughly
+/// 150 bytes per sample of output with the truth vectors).
+pub const MAX_SAMPLES: usize = 20_000_000;
+
+/// Reported timestamps are the true instants plus jitter truncated to this many sample periods,
+/// so consecutive reported times stay at least 0.1 period apart (strictly increasing).
+const JITTER_CLAMP_PERIODS: f64 = 0.45;
+
+/// The largest accepted `jitter_s`, in sample periods: the truncation above is then beyond
+/// three standard deviations and barely changes the distribution.
+const MAX_JITTER_PERIODS: f64 = 0.15;
+
+/// One full turn of the closed-loop test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Turn {
+    /// Rotation axis, body frame (normalised internally; must be non-zero).
+    pub axis: Vector3<f64>,
+    /// Signed number of revolutions; whole numbers return to the start orientation.
+    pub revolutions: f64,
+    /// Duration including both rate ramps, seconds (at least `2 * turn_ramp_s`).
+    pub duration_s: f64,
+}
+
+/// Which motion to simulate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SessionKind {
+    /// Multi-position calibration session (method doc, section 2).
+    Calibration,
+    /// Closed-loop test: still, full turns about several axes, still, back at the start.
+    ClosedLoopTest,
+    /// A level IMU lying still for `t_init_s` (noise and drift analysis).
+    Still,
+}
+
+/// Everything about a simulated session except the sensor. Build it with
+/// [`SessionConfig::calibration`] or [`SessionConfig::closed_loop_test`] and adjust fields.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Output sample rate, Hz, in [50, 5000] (100..2000 is the tested range).
+    pub rate_hz: f64,
+    /// RK4 steps per output period for the orientation, in [10, 1000].
+    pub substeps: usize,
+    /// Initial still, seconds (the calibrator's `t_init`).
+    pub t_init_s: f64,
+    /// Number of calibration poses.
+    pub n_poses: usize,
+    /// Hold at each pose, seconds.
+    pub t_hold_s: f64,
+    /// Smallest pose rotation angle, degrees, `0 < min_angle_deg <= max_angle_deg`.
+    pub min_angle_deg: f64,
+    /// Largest pose rotation angle, degrees, at most 180 (the method wants under about 90).
+    pub max_angle_deg: f64,
+    /// Duration of a move by `min_angle_deg`, seconds (durations are linear in the angle).
+    pub min_move_s: f64,
+    /// Duration of a move by `max_angle_deg`, seconds.
+    pub max_move_s: f64,
+    /// Peak wobble about an axis perpendicular to each pose rotation, degrees (drawn in
+    /// [0.5, 1] times this, random sign).
+    pub wobble_deg: f64,
+    /// Hand translation per move, metres (drawn in [0.5, 1] times this, random direction).
+    pub translation_m: f64,
+    /// Tremor amplitude per body axis during pose holds, degrees (0: none).
+    pub tremor_deg: f64,
+    /// Closed-loop turns, in order.
+    pub turns: Vec<Turn>,
+    /// Rate ramp at each end of a turn, seconds (> 0).
+    pub turn_ramp_s: f64,
+    /// Still pause between turns, seconds.
+    pub turn_pause_s: f64,
+    /// Final still after the last motion, seconds.
+    pub t_end_s: f64,
+    /// Standard deviation of the Gaussian timestamp jitter, seconds, at most 0.15 periods.
+    pub jitter_s: f64,
+    /// Probability that any one sample is dropped, in [0, 1).
+    pub drop_prob: f64,
+    /// Number of bursts of consecutive dropped samples.
+    pub drop_bursts: usize,
+    /// Longest burst, samples (each burst's length is uniform in 1..=this).
+    pub drop_burst_max_samples: usize,
+    /// Local gravity, m/s^2 (default imu_tk2's `g_mag`).
+    pub g_mag: f64,
+    /// The one seed of all randomness.
+    pub seed: u64,
+}
+
+impl SessionConfig {
+    /// The calibration session of the method doc: 50 s still, 40 poses of 60..85 degrees,
+    /// 1-2 s moves with 3 degrees of wobble and 3 cm of translation, 3 s holds, no tremor,
+    /// no jitter, no drops.
+    pub fn calibration(rate_hz: f64, seed: u64) -> Self {
+        Self {
+            rate_hz,
+            substeps: 20,
+            t_init_s: 50.0,
+            n_poses: 40,
+            t_hold_s: 3.0,
+            min_angle_deg: 60.0,
+            max_angle_deg: 85.0,
+            min_move_s: 1.0,
+            max_move_s: 2.0,
+            wobble_deg: 3.0,
+            translation_m: 0.03,
+            tremor_deg: 0.0,
+            turns: default_turns(),
+            turn_ramp_s: 2.0,
+            turn_pause_s: 2.0,
+            t_end_s: 0.0,
+            jitter_s: 0.0,
+            drop_prob: 0.0,
+            drop_bursts: 0,
+            drop_burst_max_samples: 1,
+            g_mag: 9.805622,
+            seed,
+        }
+    }
+
+    /// The closed-loop test recording: 20 s still, then 2 turns about x, -1 about y, 2 about z
+    /// and 1 about the (1, 1, 1) diagonal (6 revolutions in 60 s of turning, 2 s ramps, 2 s
+    /// pauses), then 10 s still.
+    pub fn closed_loop_test(rate_hz: f64, seed: u64) -> Self {
+        Self {
+            t_init_s: 20.0,
+            t_end_s: 10.0,
+            ..Self::calibration(rate_hz, seed)
+        }
+    }
+
+    /// Check every field for the given kind; errors name the field.
+    pub fn validate(&self, kind: SessionKind) -> Result<(), SimError> {
+        let c = check;
+        c(
+            "rate_hz",
+            self.rate_hz,
+            (50.0..=5000.0).contains(&self.rate_hz),
+            "a rate in [50, 5000] Hz",
+        )?;
+        c(
+            "substeps",
+            self.substeps as f64,
+            (10..=1000).contains(&self.substeps),
+            "10 to 1000 steps per sample",
+        )?;
+        for (name, v) in [
+            ("t_init_s", self.t_init_s),
+            ("t_hold_s", self.t_hold_s),
+            ("t_end_s", self.t_end_s),
+            ("turn_pause_s", self.turn_pause_s),
+        ] {
+            c(name, v, (0.0..=1e6).contains(&v), "0 to 1e6 seconds")?;
+        }
+        c(
+            "g_mag",
+            self.g_mag,
+            self.g_mag > 0.0 && self.g_mag <= 100.0,
+            "a gravity in (0, 100] m/s^2",
+        )?;
+        let period = 1.0 / self.rate_hz;
+        c(
+            "jitter_s",
+            self.jitter_s,
+            self.jitter_s >= 0.0 && self.jitter_s <= MAX_JITTER_PERIODS * period,
+            "0 to 0.15 sample periods",
+        )?;
+        c(
+            "drop_prob",
+            self.drop_prob,
+            (0.0..1.0).contains(&self.drop_prob),
+            "a probability in [0, 1)",
+        )?;
+        c(
+            "drop_bursts",
+            self.drop_bursts as f64,
+            self.drop_bursts <= 100_000,
+            "at most 100000 bursts",
+        )?;
+        c(
+            "drop_burst_max_samples",
+            self.drop_burst_max_samples as f64,
+            self.drop_bursts == 0 || self.drop_burst_max_samples >= 1,
+            "at least 1 sample when bursts are requested",
+        )?;
+        match kind {
+            SessionKind::Calibration => self.validate_calibration()?,
+            SessionKind::ClosedLoopTest => self.validate_turns()?,
+            SessionKind::Still => {}
+        }
+        Ok(())
+    }
+
+    fn validate_calibration(&self) -> Result<(), SimError> {
+        let c = check;
+        c(
+            "n_poses",
+            self.n_poses as f64,
+            self.n_poses <= 100_000,
+            "at most 100000 poses",
+        )?;
+        c(
+            "min_angle_deg",
+            self.min_angle_deg,
+            self.min_angle_deg > 0.0 && self.min_angle_deg <= self.max_angle_deg,
+            "an angle in (0, max_angle_deg]",
+        )?;
+        c(
+            "max_angle_deg",
+            self.max_angle_deg,
+            self.max_angle_deg <= 180.0,
+            "an angle of at most 180 degrees",
+        )?;
+        c(
+            "min_move_s",
+            self.min_move_s,
+            self.min_move_s > 0.0 && self.min_move_s <= self.max_move_s,
+            "a duration in (0, max_move_s]",
+        )?;
+        c(
+            "max_move_s",
+            self.max_move_s,
+            self.max_move_s <= 600.0,
+            "at most 600 s",
+        )?;
+        c(
+            "wobble_deg",
+            self.wobble_deg,
+            (0.0..=30.0).contains(&self.wobble_deg),
+            "0 to 30 degrees",
+        )?;
+        c(
+            "translation_m",
+            self.translation_m,
+            (0.0..=2.0).contains(&self.translation_m),
+            "0 to 2 m",
+        )?;
+        c(
+            "tremor_deg",
+            self.tremor_deg,
+            (0.0..=5.0).contains(&self.tremor_deg),
+            "0 to 5 degrees",
+        )
+    }
+
+    fn validate_turns(&self) -> Result<(), SimError> {
+        check(
+            "turn_ramp_s",
+            self.turn_ramp_s,
+            self.turn_ramp_s > 0.0 && self.turn_ramp_s <= 1e4,
+            "a ramp in (0, 1e4] s",
+        )?;
+        for (i, t) in self.turns.iter().enumerate() {
+            let n = |f: &str| format!("turns[{i}].{f}");
+            let norm = t.axis.norm();
+            check(&n("axis"), norm, norm > 1e-9, "a non-zero finite axis")?;
+            check(
+                &n("revolutions"),
+                t.revolutions,
+                t.revolutions.abs() <= 1000.0,
+                "at most 1000 revolutions",
+            )?;
+            check(
+                &n("duration_s"),
+                t.duration_s,
+                t.duration_s >= 2.0 * self.turn_ramp_s && t.duration_s <= 1e6,
+                "at least 2 * turn_ramp_s seconds",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn default_turns() -> Vec<Turn> {
+    let turn = |axis: Vector3<f64>, revolutions: f64, duration_s: f64| Turn {
+        axis,
+        revolutions,
+        duration_s,
+    };
+    vec![
+        turn(Vector3::x(), 2.0, 18.0),
+        turn(Vector3::y(), -1.0, 12.0),
+        turn(Vector3::z(), 2.0, 18.0),
+        turn(Vector3::new(1.0, 1.0, 1.0), 1.0, 12.0),
+    ]
+}
+
+/// A simulated session and its truth. All per-sample vectors have `recording.len()` entries and
+/// describe the written samples only.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOutput {
+    /// Raw counts, reported (jittered) times from 0.
+    pub recording: Recording,
+    /// The exact calibration of the simulated unit (turn-on biases).
+    pub truth: Calibration,
+    /// The unit's physical parameters (sensitive axes, gains, biases).
+    pub unit: SensorUnit,
+    /// The motion, on the trajectory clock (recording time + `time_offset_s`).
+    pub trajectory: Trajectory,
+    /// Jitter-free sample instants, on the recording's time origin.
+    pub true_t_s: Vec<f64>,
+    /// Integrated orientation at each sample, body to world.
+    pub true_orientation: Vec<UnitQuaternion<f64>>,
+    /// True body angular velocity at each sample, rad/s.
+    pub true_angular_velocity_rads: Vec<Vector3<f64>>,
+    /// True body specific force at each sample, m/s^2.
+    pub true_specific_force_mps2: Vec<Vector3<f64>>,
+    /// Still / hold / moving spans on the recording's time origin.
+    pub segments: Vec<Segment>,
+    /// Trajectory time of the first written sample (non-zero only when it was dropped).
+    pub time_offset_s: f64,
+    /// Written samples in which some axis hit the full-scale range.
+    pub clipped_samples: usize,
+    /// Samples lost to `drop_prob` and the bursts.
+    pub dropped_samples: usize,
+    /// Accelerometer bias drift at the end of the session, counts (the truth holds the
+    /// turn-on bias; this is how far the random walk took it).
+    pub final_acc_drift_counts: Vector3<f64>,
+    /// Gyroscope bias drift at the end of the session, counts.
+    pub final_gyr_drift_counts: Vector3<f64>,
+}
+
+// Stream numbers of the one seed; fixed forever so that outputs stay reproducible.
+const STREAM_TRAJECTORY: u64 = 1;
+const STREAM_UNIT: u64 = 2;
+const STREAM_NOISE: u64 = 3;
+const STREAM_JITTER: u64 = 4;
+const STREAM_DROPS: u64 = 5;
+
+fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
+/// Simulate a session: draw the unit from `spec` and the seed, then
+/// [`simulate_with_unit`].
+pub fn simulate(
+    cfg: &SessionConfig,
+    spec: &SensorSpec,
+    kind: SessionKind,
+) -> Result<SimOutput, SimError> {
+    spec.validate()?;
+    let unit = spec.draw_unit(&mut stream(cfg.seed, STREAM_UNIT));
+    simulate_with_unit(cfg, spec, &unit, kind)
+}
+
+/// Simulate a session with a given unit; `spec` supplies noise, drift, quantisation and range.
+pub fn simulate_with_unit(
+    cfg: &SessionConfig,
+    spec: &SensorSpec,
+    unit: &SensorUnit,
+    kind: SessionKind,
+) -> Result<SimOutput, SimError> {
+    cfg.validate(kind)?;
+    spec.validate()?;
+    let truth = unit.truth()?;
+
+    let trajectory = match kind {
+        SessionKind::Calibration => {
+            Trajectory::calibration(cfg, &mut stream(cfg.seed, STREAM_TRAJECTORY))
+        }
+        SessionKind::ClosedLoopTest => Trajectory::closed_loop(cfg),
+        SessionKind::Still => Trajectory::still(cfg.t_init_s, cfg.g_mag),
+    };
+    let samples = trajectory.duration_s() * cfg.rate_hz;
+    if samples >= MAX_SAMPLES as f64 {
+        return Err(SimError::TooManySamples {
+            samples,
+            limit: MAX_SAMPLES,
+        });
+    }
+    let n = trajectory.sample_count(cfg.rate_hz);
+    let dropped = drop_mask(cfg, n);
+    let dropped_samples = dropped.iter().filter(|d| **d).count();
+    let kept = n - dropped_samples;
+
+    let mut sensor = Sensor::new(spec, unit, cfg.rate_hz);
+    let mut noise_rng = stream(cfg.seed, STREAM_NOISE);
+    let mut jitter_rng = stream(cfg.seed, STREAM_JITTER);
+    let period = 1.0 / cfg.rate_hz;
+    let clamp = JITTER_CLAMP_PERIODS * period;
+
+    let mut out = Recording::with_capacity(kept);
+    let mut true_t_s = Vec::with_capacity(kept);
+    let mut true_orientation = Vec::with_capacity(kept);
+    let mut true_w = Vec::with_capacity(kept);
+    let mut true_f = Vec::with_capacity(kept);
+    let mut clipped_samples = 0;
+    // (trajectory time, reported time) of the first written sample.
+    let mut origin: Option<(f64, f64)> = None;
+
+    for (s, is_dropped) in trajectory
+        .sample_truth(cfg.rate_hz, cfg.substeps)
+        .zip(&dropped)
+    {
+        // Every instant is read and jittered, written or not, so that the random streams stay
+        // aligned with the instants.
+        let reading = sensor.read(
+            &s.specific_force_mps2,
+            &s.angular_velocity_rads,
+            &mut noise_rng,
+        );
+        let jitter =
+            (cfg.jitter_s * jitter_rng.sample::<f64, _>(StandardNormal)).clamp(-clamp, clamp);
+        if *is_dropped {
+            continue;
+        }
+        let reported = s.t_s + jitter;
+        let (t0_true, t0_reported) = *origin.get_or_insert((s.t_s, reported));
+        out.push(Sample {
+            t_s: reported - t0_reported,
+            acc_raw: reading.acc_raw,
+            gyr_raw: reading.gyr_raw,
+        });
+        true_t_s.push(s.t_s - t0_true);
+        true_orientation.push(s.orientation);
+        true_w.push(s.angular_velocity_rads);
+        true_f.push(s.specific_force_mps2);
+        clipped_samples += usize::from(reading.clipped);
+    }
+
+    let time_offset_s = origin.map_or(0.0, |(t, _)| t);
+    let segments = trajectory
+        .segments()
+        .into_iter()
+        .map(|seg| Segment {
+            start_s: seg.start_s - time_offset_s,
+            end_s: seg.end_s - time_offset_s,
+            ..seg
+        })
+        .collect();
+    let (final_acc_drift_counts, final_gyr_drift_counts) = sensor.drift_counts();
+    Ok(SimOutput {
+        recording: out,
+        truth,
+        unit: *unit,
+        trajectory,
+        true_t_s,
+        true_orientation,
+        true_angular_velocity_rads: true_w,
+        true_specific_force_mps2: true_f,
+        segments,
+        time_offset_s,
+        clipped_samples,
+        dropped_samples,
+        final_acc_drift_counts,
+        final_gyr_drift_counts,
+    })
+}
+
+/// Which of the `n` instants are lost: independent drops plus bursts at uniform positions.
+fn drop_mask(cfg: &SessionConfig, n: usize) -> Vec<bool> {
+    let mut rng = stream(cfg.seed, STREAM_DROPS);
+    let mut mask: Vec<bool> = (0..n).map(|_| rng.random_bool(cfg.drop_prob)).collect();
+    if n > 0 && cfg.drop_bursts > 0 {
+        let max_len = cfg.drop_burst_max_samples.max(1);
+        for _ in 0..cfg.drop_bursts {
+            let start = rng.random_range(0..n);
+            let len = rng.random_range(1..=max_len);
+            let end = start.saturating_add(len).min(n);
+            mask[start..end].iter_mut().for_each(|d| *d = true);
+        }
+    }
+    mask
+}
+
+/// A level IMU lying still for `duration_s` at `rate_hz`: for noise and drift analysis.
+pub fn still_recording(
+    duration_s: f64,
+    rate_hz: f64,
+    spec: &SensorSpec,
+    seed: u64,
+) -> Result<SimOutput, SimError> {
+    let cfg = SessionConfig {
+        t_init_s: duration_s,
+        ..SessionConfig::calibration(rate_hz, seed)
+    };
+    simulate(&cfg, spec, SessionKind::Still)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::trajectory::SegmentKind;
+    use nalgebra::Matrix3;
+
+    fn assert_calibrated_truth_matches(out: &SimOutput) {
+        let mut worst_f: f64 = 0.0;
+        let mut worst_w: f64 = 0.0;
+        for i in 0..out.recording.len() {
+            let s = out.recording.get(i);
+            let a = out.truth.apply_acc(&s.acc_raw);
+            let w = out.truth.apply_gyr(&s.gyr_raw, &a);
+            worst_f = worst_f.max((a - out.true_specific_force_mps2[i]).norm());
+            worst_w = worst_w.max((w - out.true_angular_velocity_rads[i]).norm());
+        }
+        assert!(worst_f < 1e-9, "specific force off by {worst_f:e} m/s^2");
+        assert!(worst_w < 1e-9, "angular rate off by {worst_w:e} rad/s");
+    }
+
+    #[test]
+    fn noise_free_session_calibrated_with_the_truth_reproduces_the_motion() {
+        let spec = SensorSpec::mpu9250_like().noise_free();
+        let out = simulate(
+            &SessionConfig::calibration(200.0, 11),
+            &spec,
+            SessionKind::Calibration,
+        )
+        .expect("valid");
+        assert_eq!(out.clipped_samples, 0);
+        assert_calibrated_truth_matches(&out);
+        // The motion is real: rates and linear accelerations well away from zero occur.
+        let max_w = out
+            .true_angular_velocity_rads
+            .iter()
+            .map(|w| w.norm())
+            .fold(0.0, f64::max);
+        assert!(max_w > 0.5, "peak rate {max_w} rad/s");
+    }
+
+    #[test]
+    fn noise_free_session_with_g_sensitivity_is_inverted_by_the_truth() {
+        let mut spec = SensorSpec::xsens_like().noise_free();
+        spec.gyr_g_counts_per_mps2 = Matrix3::new(0.5, -0.2, 0.3, 0.1, -0.4, 0.25, -0.3, 0.15, 0.6);
+        let out = simulate(
+            &SessionConfig::closed_loop_test(1000.0, 5),
+            &spec,
+            SessionKind::ClosedLoopTest,
+        )
+        .expect("valid");
+        assert_eq!(out.truth.gyr_g, spec.gyr_g_counts_per_mps2);
+        assert_calibrated_truth_matches(&out);
+        // G really enters: ignoring it leaves an error of G f in counts, scaled by T K.
+        let s = out.recording.get(0);
+        let a = out.truth.apply_acc(&s.acc_raw);
+        let mut no_g = out.truth;
+        no_g.gyr_g = Matrix3::zeros();
+        assert!(no_g.apply_gyr(&s.gyr_raw, &a).norm() > 1e-4);
+    }
+
+    #[test]
+    fn still_noise_matches_the_density() {
+        // Per-axis noise std in counts is gain * density * sqrt(rate / 2), plus the 1/12 count^2 of
+        // rounding. The estimate uses first differences (var(d) = 2 sigma^2), which removes the
+        // bias and, to first order, its drift. For N differences of white noise the estimate's
+        // relative standard error is about 0.87 / sqrt(N) (0.43 % for N = 40000 and 0.61 % for
+        // N = 20000); the tolerance of 3 % is about 5 standard errors for the 1000 Hz case.
+        for (rate, dur, seed) in [(200.0, 200.0, 1), (1000.0, 20.0, 2)] {
+            for spec in [SensorSpec::mpu9250_like(), SensorSpec::xsens_like()] {
+                let out = still_recording(dur, rate, &spec, seed).expect("valid");
+                let rec = &out.recording;
+                for (triad, data, tspec, gains) in [
+                    ("acc", &rec.acc_raw, &spec.acc, out.unit.acc.gains),
+                    ("gyr", &rec.gyr_raw, &spec.gyr, out.unit.gyr.gains),
+                ] {
+                    for axis in 0..3 {
+                        let sigma = gains[axis] * tspec.noise_density * (0.5 * rate).sqrt();
+                        let expect = (sigma * sigma + 1.0 / 12.0).sqrt();
+                        let d: Vec<f64> =
+                            data.windows(2).map(|w| w[1][axis] - w[0][axis]).collect();
+                        let var = d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64 / 2.0;
+                        let got = var.sqrt();
+                        let rel = (got / expect - 1.0).abs();
+                        assert!(
+                            rel < 0.03,
+                            "{triad}[{axis}] at {rate} Hz: std {got} vs {expect} counts"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn timestamps_increase_strictly_with_jitter_and_drops() {
+        for rate in [200.0, 1000.0] {
+            let mut cfg = SessionConfig::calibration(rate, 3);
+            cfg.n_poses = 10;
+            cfg.jitter_s = 0.15 / rate;
+            cfg.drop_prob = 0.02;
+            cfg.drop_bursts = 5;
+            cfg.drop_burst_max_samples = 50;
+            let out = simulate(&cfg, &SensorSpec::mpu9250_like(), SessionKind::Calibration)
+                .expect("valid");
+            let t = &out.recording.t_s;
+            assert_eq!(t[0], 0.0);
+            assert!(t.windows(2).all(|w| w[1] > w[0]), "not strictly increasing");
+            let n = out.trajectory.sample_count(rate);
+            assert_eq!(out.recording.len() + out.dropped_samples, n);
+            assert!(out.dropped_samples as f64 > 0.015 * n as f64);
+            // The jitter is really there, and bounded.
+            let dev: Vec<f64> = t.iter().zip(&out.true_t_s).map(|(a, b)| a - b).collect();
+            let spread = dev.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            assert!(
+                spread > 0.05 / rate && spread < 1.0 / rate,
+                "jitter spread {spread}"
+            );
+            let period = out.recording.median_period_s().expect("samples");
+            assert!((period - 1.0 / rate).abs() < 0.2 / rate);
+        }
+    }
+
+    #[test]
+    fn a_dropped_first_sample_moves_the_time_origin() {
+        let mut cfg = SessionConfig::calibration(200.0, 0);
+        cfg.n_poses = 2;
+        cfg.drop_prob = 0.5;
+        // Find a seed whose first sample is dropped, then check the origin follows it.
+        let out = (0..64)
+            .map(|seed| {
+                cfg.seed = seed;
+                simulate(&cfg, &SensorSpec::mpu9250_like(), SessionKind::Calibration)
+                    .expect("valid")
+            })
+            .find(|o| o.time_offset_s > 0.0)
+            .expect("some seed drops the first sample");
+        assert_eq!(out.recording.t_s[0], 0.0);
+        assert_eq!(out.true_t_s[0], 0.0);
+        assert!((out.segments[0].start_s + out.time_offset_s).abs() < 1e-12);
+    }
+
+    #[test]
+    fn same_seed_same_output_other_seed_different() {
+        let spec = SensorSpec::mpu9250_like();
+        let mut cfg = SessionConfig::calibration(200.0, 42);
+        cfg.n_poses = 8;
+        cfg.jitter_s = 1e-4;
+        cfg.drop_prob = 0.01;
+        cfg.tremor_deg = 0.05;
+        let a = simulate(&cfg, &spec, SessionKind::Calibration).expect("valid");
+        let b = simulate(&cfg, &spec, SessionKind::Calibration).expect("valid");
+        assert_eq!(a, b);
+        cfg.seed = 43;
+        let c = simulate(&cfg, &spec, SessionKind::Calibration).expect("valid");
+        assert_ne!(a.truth, c.truth);
+        assert_ne!(a.trajectory, c.trajectory);
+        let n = a.recording.len().min(c.recording.len());
+        assert_ne!(a.recording.acc_raw[..n], c.recording.acc_raw[..n]);
+    }
+
+    #[test]
+    fn drops_do_not_change_the_noise_of_the_kept_samples() {
+        let spec = SensorSpec::mpu9250_like();
+        let mut cfg = SessionConfig::calibration(200.0, 8);
+        cfg.n_poses = 3;
+        let full = simulate(&cfg, &spec, SessionKind::Calibration).expect("valid");
+        cfg.drop_bursts = 3;
+        cfg.drop_burst_max_samples = 20;
+        let lossy = simulate(&cfg, &spec, SessionKind::Calibration).expect("valid");
+        assert!(lossy.dropped_samples > 0);
+        // Every kept sample equals the full session's sample at the same instant.
+        let mut j = 0;
+        for (i, t) in lossy.true_t_s.iter().enumerate() {
+            let t_abs = t + lossy.time_offset_s;
+            while full.true_t_s[j] < t_abs - 1e-9 {
+                j += 1;
+            }
+            assert_eq!(full.recording.acc_raw[j], lossy.recording.acc_raw[i]);
+            assert_eq!(full.recording.gyr_raw[j], lossy.recording.gyr_raw[i]);
+        }
+    }
+
+    #[test]
+    fn default_sessions_have_the_documented_shape() {
+        let spec = SensorSpec::mpu9250_like();
+        let out = simulate(
+            &SessionConfig::calibration(1000.0, 1),
+            &spec,
+            SessionKind::Calibration,
+        )
+        .expect("valid");
+        assert_eq!(out.clipped_samples, 0);
+        let holds = out
+            .segments
+            .iter()
+            .filter(|s| s.kind == SegmentKind::Hold)
+            .count();
+        assert_eq!(holds, 40);
+        let d = out.recording.duration_s();
+        // 50 s + 40 * (1..2 s move + 3 s hold).
+        assert!(
+            (50.0 + 40.0 * 4.0..=50.0 + 40.0 * 5.0).contains(&d),
+            "{d} s"
+        );
+        assert_eq!(out.recording.len(), out.trajectory.sample_count(1000.0));
+        assert!(out.segments.windows(2).all(|w| w[0].end_s == w[1].start_s));
+
+        let out = simulate(
+            &SessionConfig::closed_loop_test(200.0, 1),
+            &spec,
+            SessionKind::ClosedLoopTest,
+        )
+        .expect("valid");
+        let first = out.true_orientation[0];
+        let last = out.true_orientation[out.true_orientation.len() - 1];
+        assert!(first.angle_to(&last) < 1e-9);
+        assert!((out.recording.duration_s() - (20.0 + 60.0 + 3.0 * 2.0 + 10.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn invalid_settings_are_rejected_with_their_name() {
+        let spec = SensorSpec::mpu9250_like();
+        let bad = |f: &dyn Fn(&mut SessionConfig), kind| {
+            let mut cfg = SessionConfig::calibration(200.0, 0);
+            f(&mut cfg);
+            match simulate(&cfg, &spec, kind) {
+                Err(SimError::InvalidSetting { name, .. }) => name,
+                other => panic!("accepted: {other:?}"),
+            }
+        };
+        use SessionKind::*;
+        assert_eq!(bad(&|c| c.rate_hz = 0.0, Calibration), "rate_hz");
+        assert_eq!(bad(&|c| c.rate_hz = f64::NAN, Still), "rate_hz");
+        assert_eq!(bad(&|c| c.substeps = 5, Calibration), "substeps");
+        assert_eq!(bad(&|c| c.jitter_s = 0.01, Calibration), "jitter_s");
+        assert_eq!(bad(&|c| c.drop_prob = 1.0, Calibration), "drop_prob");
+        assert_eq!(
+            bad(&|c| c.min_angle_deg = 90.0, Calibration),
+            "min_angle_deg"
+        );
+        assert_eq!(
+            bad(&|c| c.turns[1].axis = Vector3::zeros(), ClosedLoopTest),
+            "turns[1].axis"
+        );
+        assert_eq!(
+            bad(&|c| c.turns[0].duration_s = 3.0, ClosedLoopTest),
+            "turns[0].duration_s"
+        );
+        let mut cfg = SessionConfig::calibration(5000.0, 0);
+        cfg.t_init_s = 1e5;
+        assert!(matches!(
+            simulate(&cfg, &spec, Still),
+            Err(SimError::TooManySamples { .. })
+        ));
+    }
+}
