@@ -3,6 +3,8 @@
 //!
 //! Pure and synchronous, like the calibration engine it judges.
 
+pub mod accuracy;
+
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 

@@ -1,0 +1,112 @@
+//! The accuracy targets, on simulated sessions with known truth (5 seeds per configuration):
+//! accelerometer scale <= 170 ppm and misalignment <= 0.02 deg, gyroscope scale <= 500 ppm and
+//! misalignment <= 0.05 deg, and a closed-loop orientation error within 2.5x of what the true
+//! parameters give. The simulated noise is MPU-9250-like (300 ug/sqrt(Hz), 0.01 deg/s/sqrt(Hz));
+//! these bounds are the targets themselves, about 1.5 to 3 times the errors that noise alone
+//! gives on these sessions (see `cargo bench --bench accuracy`).
+
+use imu_dumper::calib::CalibOptions;
+use imu_dumper::eval::accuracy::{imu_tk2_like, run_case, standard_cases, CaseResult};
+use rayon::prelude::*;
+
+const SEEDS: u64 = 5;
+
+fn run_all(opts: &CalibOptions) -> Vec<CaseResult> {
+    let cases = standard_cases();
+    let jobs: Vec<_> = cases
+        .iter()
+        .flat_map(|c| (1..=SEEDS).map(move |s| (c, s)))
+        .collect();
+    jobs.par_iter()
+        .map(|(c, s)| run_case(c, *s, opts))
+        .collect()
+}
+
+#[test]
+fn calibration_meets_the_accuracy_targets_on_every_case_and_seed() {
+    let results = run_all(&CalibOptions::default());
+    assert_eq!(results.len(), standard_cases().len() * SEEDS as usize);
+    let mut failures = Vec::new();
+    for r in &results {
+        let id = format!("{} seed {}", r.case, r.seed);
+        if let Some(e) = &r.error {
+            failures.push(format!("{id}: calibration failed: {e}"));
+            continue;
+        }
+        let checks = [
+            ("accelerometer scale ppm", r.acc.max_scale_ppm(), 170.0),
+            (
+                "accelerometer misalignment deg",
+                r.acc.max_misalignment_deg,
+                0.02,
+            ),
+            ("gyroscope scale ppm", r.gyr.max_scale_ppm(), 500.0),
+            (
+                "gyroscope misalignment deg",
+                r.gyr.max_misalignment_deg,
+                0.05,
+            ),
+            (
+                "orientation error / true-parameter error",
+                r.orientation_deg / r.orientation_truth_deg,
+                2.5,
+            ),
+        ];
+        for (what, got, limit) in checks {
+            if !(got <= limit) {
+                failures.push(format!("{id}: {what} {got:.4} > {limit}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The reason for the refined gyroscope spans: with imu_tk2's spans and sample counts the same
+/// sessions miss the gyroscope target at 200 Hz and give nonsense at 1 kHz. If this ever stops failing the old way, the simulator no longer exercises the problem
+/// and the test above proves less.
+#[test]
+fn imu_tk2_spans_are_clearly_worse_on_the_same_sessions() {
+    let cases = standard_cases();
+    let mut worst_200 = 0.0f64;
+    let mut worst_1k = 0.0f64;
+    for case in cases.iter().take(2) {
+        let rs: Vec<CaseResult> = (1..=3u64)
+            .into_par_iter()
+            .map(|s| run_case(case, s, &imu_tk2_like()))
+            .collect();
+        for r in rs.iter().filter(|r| r.error.is_none()) {
+            if case.rate_hz < 500.0 {
+                worst_200 = worst_200.max(r.gyr.max_scale_ppm());
+            } else {
+                worst_1k = worst_1k.max(r.gyr.max_scale_ppm());
+            }
+        }
+    }
+    assert!(
+        worst_200 > 500.0,
+        "imu_tk2-like 200 Hz gyro scale error {worst_200:.0} ppm"
+    );
+    assert!(
+        worst_1k > 10_000.0,
+        "imu_tk2-like 1 kHz gyro scale error {worst_1k:.0} ppm"
+    );
+}
+
+#[test]
+fn g_is_recovered_with_the_model_sign() {
+    let case = standard_cases()
+        .into_iter()
+        .find(|c| c.gyr_g.abs().max() > 0.0)
+        .expect("a G case");
+    let r = run_case(&case, 1, &CalibOptions::default());
+    assert!(r.error.is_none(), "{:?}", r.error);
+    // G entries are 0.05..0.35 counts per m/s^2. The error floor is the gyroscope bias drift
+    // over the session (about 0.5 counts in 4 minutes) spread over the poses: about 0.03. A
+    // flipped sign would be off by up to 0.7.
+    let largest = case.gyr_g.abs().max();
+    assert!(
+        r.gyr_g_error < 0.25 * largest,
+        "G error {} (largest entry {largest})",
+        r.gyr_g_error
+    );
+}

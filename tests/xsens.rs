@@ -1,0 +1,190 @@
+//! The real Xsens recording shipped with IMU-TK, calibrated through the command line with the
+//! options of IMU-TK's own example, against what imu_tk2's C++ `test_imu_calib` gives on it
+//! (`../shared/data/xsens/README.md`).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use imu_dumper::io::params::load_calibration;
+
+fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/xsens")
+}
+
+const ARGS: [&str; 8] = [
+    "--g_mag=9.81744",
+    "--init_interval_duration=50",
+    "--gyr_dt=-1",
+    "--nominal_1g_norm=4062",
+    "--min_num_intervals=12",
+    "--interval_n_samples=100",
+    "--max_iter=500",
+    "--init_acc_bias=32768",
+];
+
+#[test]
+fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
+        .arg("calibrate")
+        .arg(format!(
+            "--acc_file={}",
+            data_dir().join("xsens_acc.mat").display()
+        ))
+        .arg(format!(
+            "--gyr_file={}",
+            data_dir().join("xsens_gyro.mat").display()
+        ))
+        .args(ARGS)
+        .arg("--init_gyr_scale=0.00015979546180888463")
+        .arg("--out-dir")
+        .arg(dir.path())
+        .arg("--verbose=false")
+        .output()
+        .expect("run imu-dumper");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cal = load_calibration(
+        &dir.path().join("xsens_acc.mat.params"),
+        &dir.path().join("xsens_gyro.mat.params"),
+    )
+    .expect("parameter files");
+
+    // imu_tk2 (Ceres 2.1): threshold multiplier 6, 38 intervals.
+    let t_ref = [
+        [1.0, -0.003359299033, -0.008906394743],
+        [0.0, 1.0, -0.02133411939],
+        [0.0, 0.0, 1.0],
+    ];
+    let k_ref = [0.002412784628, 0.002427122796, 0.002411680276];
+    let b_ref = [33124.18256, 33275.17943, 32364.41565];
+    for r in 0..3 {
+        for c in 0..3 {
+            let d = (cal.acc.t[(r, c)] - t_ref[r][c]).abs();
+            assert!(
+                d <= 0.001,
+                "acc T[{r}][{c}] {} vs {}",
+                cal.acc.t[(r, c)],
+                t_ref[r][c]
+            );
+        }
+        let rel = (cal.acc.scale[r] / k_ref[r] - 1.0).abs();
+        assert!(
+            rel <= 5e-4,
+            "acc scale {r}: {} vs {} ({rel:e})",
+            cal.acc.scale[r],
+            k_ref[r]
+        );
+        let db = (cal.acc.bias[r] - b_ref[r]).abs();
+        assert!(
+            db <= 2.0,
+            "acc bias {r}: {} vs {}",
+            cal.acc.bias[r],
+            b_ref[r]
+        );
+    }
+
+    // The gyroscope bias is the mean of the same initial interval: equal to every printed digit.
+    let bg_ref = [32777.13994, 32459.80288, 32511.84746];
+    let kg_ref = [0.0002092945259, 0.0002098985397, 0.0002094829842];
+    for a in 0..3 {
+        assert!((cal.gyr.bias[a] - bg_ref[a]).abs() < 1e-4, "gyr bias {a}");
+        // Scale and misalignment come from the refined spans (whole rotations integrated, gravity
+        // from the whole still part of each pose): within 0.05 % of imu_tk2 on this recording.
+        let rel = (cal.gyr.scale[a] / kg_ref[a] - 1.0).abs();
+        assert!(
+            rel <= 5e-4,
+            "gyr scale {a}: {} vs {} ({rel:e})",
+            cal.gyr.scale[a],
+            kg_ref[a]
+        );
+    }
+}
+
+fn gyro_residual_rms(extra: &[&str]) -> f64 {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
+        .arg("calibrate")
+        .arg(format!(
+            "--acc_file={}",
+            data_dir().join("xsens_acc.mat").display()
+        ))
+        .arg(format!(
+            "--gyr_file={}",
+            data_dir().join("xsens_gyro.mat").display()
+        ))
+        .args(ARGS)
+        .args(extra)
+        .arg("--out-dir")
+        .arg(dir.path())
+        .arg("--verbose=false")
+        .output()
+        .expect("run imu-dumper");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text =
+        std::fs::read_to_string(dir.path().join("xsens_acc.mat.params.json")).expect("report");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    v["gyroscope"]["residual_rms"]
+        .as_f64()
+        .expect("residual_rms")
+}
+
+#[test]
+fn refined_spans_fit_the_real_rotations_better_than_imu_tk2_spans() {
+    // Same 37 pose changes: the gravity directions from the still cores and the whole rotations
+    // integrated agree with each other better than imu_tk2's (measured: 0.0044 vs 0.0053).
+    let refined = gyro_residual_rms(&[]);
+    let legacy = gyro_residual_rms(&["--legacy-spans=true"]);
+    assert!(
+        refined < 0.9 * legacy,
+        "refined {refined} vs imu_tk2 spans {legacy}"
+    );
+}
+
+#[test]
+fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
+    // imu_tk2 with its defaults (16384 counts per g, bias 1) fails on this data; here the initial
+    // guesses come from the data.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
+        .arg("calibrate")
+        .arg("--acc-file")
+        .arg(data_dir().join("xsens_acc.mat"))
+        .arg("--gyr-file")
+        .arg(data_dir().join("xsens_gyro.mat"))
+        .arg("--g_mag=9.81744")
+        .arg("--out-dir")
+        .arg(dir.path())
+        .arg("--verbose=false")
+        .output()
+        .expect("run imu-dumper");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cal = load_calibration(
+        &dir.path().join("xsens_acc.mat.params"),
+        &dir.path().join("xsens_gyro.mat.params"),
+    )
+    .expect("parameter files");
+    // Close to the reference with acc_use_means (same physics, all samples of each pose).
+    let k_ref = [2.41302e-3, 2.42700e-3, 2.41184e-3];
+    for a in 0..3 {
+        assert!(
+            (cal.acc.scale[a] / k_ref[a] - 1.0).abs() < 2e-4,
+            "acc scale {a}"
+        );
+        assert!(
+            (cal.gyr.scale[a] / 2.0955e-4 - 1.0).abs() < 2e-3,
+            "gyr scale {a}"
+        );
+    }
+}
