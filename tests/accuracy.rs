@@ -53,7 +53,7 @@ fn calibration_meets_the_accuracy_targets_on_every_case_and_seed() {
             ),
         ];
         for (what, got, limit) in checks {
-            if !(got <= limit) {
+            if got.is_nan() || got > limit {
                 failures.push(format!("{id}: {what} {got:.4} > {limit}"));
             }
         }
