@@ -2,6 +2,9 @@
 //! options of IMU-TK's own example, against what imu_tk2's C++ `test_imu_calib` gives on it
 //! (`../shared/data/xsens/README.md`).
 
+// Matrix entries are compared by (row, column): index loops say that most plainly.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::PathBuf;
 use std::process::Command;
 
