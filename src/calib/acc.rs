@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use super::detect::{self, Interval, RunningStats};
 use super::lm::{self, NormalEquations, Problem, SolveReport};
 use super::model::TriadParams;
+use super::quality;
 
 /// Residual sets above this size are accumulated in parallel chunks.
 const PARALLEL_MIN: usize = 20_000;
@@ -311,6 +312,8 @@ fn trial(inp: &AccInputs<'_>, k: u32) -> (MultiplierTrial, Option<Winner>) {
     }
     let mut best: Option<(TriadParams, SolveReport, String)> = None;
     let mut last: Option<SolveReport> = None;
+    // Starts in order of preference; a later one runs only when the earlier ones gave nothing
+    // plausible (each solve costs as much as the whole detection).
     for (name, s) in starts {
         let rep = lm::solve(&problem, problem.vector(&s), &inp.lm);
         if rep.is_usable()
@@ -318,7 +321,19 @@ fn trial(inp: &AccInputs<'_>, k: u32) -> (MultiplierTrial, Option<Winner>) {
                 .as_ref()
                 .is_none_or(|(_, b, _)| rep.final_cost < b.final_cost)
         {
-            best = Some((problem.params(&rep.x), rep, name));
+            let p = problem.params(&rep.x);
+            let rms = (2.0 * rep.final_cost / rep.n_residuals.max(1) as f64).sqrt();
+            let plausible = quality::implausibility(
+                "accelerometer",
+                &p,
+                rms,
+                quality::MAX_ACC_RMS_FRACTION_OF_G * inp.g_mag,
+            )
+            .is_none();
+            best = Some((p, rep, name));
+            if plausible {
+                break;
+            }
         } else {
             last = Some(rep);
         }

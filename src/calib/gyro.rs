@@ -142,7 +142,7 @@ impl GyroProblem<'_> {
     /// Residual vector (3 per pair), for tests and reports.
     pub fn residuals(&self, m: &Matrix3<f64>) -> Vec<Vector3<f64>> {
         self.pairs
-            .iter()
+            .par_iter()
             .map(|p| {
                 let (q, _) = integrate_pair(m, p, false);
                 rotation::to_matrix(&q).transpose() * p.u0 - p.u1
@@ -298,7 +298,8 @@ pub struct ScaleFit {
     pub start: String,
 }
 
-/// Solve from every start; the lowest usable cost wins.
+/// Solve from the starts in order; the next start runs only when the earlier ones gave nothing
+/// plausible, and the lowest usable cost wins.
 pub fn fit_scale(
     pairs: &[PosePair],
     starts: &[(String, f64)],
@@ -317,11 +318,21 @@ pub fn fit_scale(
                 .as_ref()
                 .is_none_or(|b| rep.final_cost < b.report.final_cost)
         {
+            let rms = (2.0 * rep.final_cost / rep.n_residuals.max(1) as f64).sqrt();
+            let plausible = TriadParams::from_tk(&m, Vector3::zeros()).is_some_and(|p| {
+                super::quality::implausibility("gyroscope", &p, rms, super::quality::MAX_GYR_RMS)
+                    .is_none()
+            });
             best = Some(ScaleFit {
                 m,
                 report: rep.clone(),
                 start: name.clone(),
             });
+            all.push(rep);
+            if plausible {
+                break;
+            }
+            continue;
         }
         all.push(rep);
     }

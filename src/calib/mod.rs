@@ -25,6 +25,7 @@ pub mod report;
 pub mod rotation;
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::sample::Recording;
 use detect::{Interval, RunningStats};
@@ -137,8 +138,14 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         )
     };
     // 1. Initial interval.
-    let acc_stats = RunningStats::new(&rec.acc_raw);
-    let var_norms = detect::window_variance_norms(&acc_stats, n, derived.win_n_samples);
+    let ((acc_stats, var_norms), gyr_stats) = rayon::join(
+        || {
+            let s = RunningStats::new(&rec.acc_raw);
+            let v = detect::window_variance_norms(&s, n, derived.win_n_samples);
+            (s, v)
+        },
+        || RunningStats::new(&rec.gyr_raw),
+    );
     let init = detect::find_initial_interval(
         &rec.t_s,
         &acc_stats,
@@ -229,7 +236,6 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     // 3. Still cores: the part of each static interval in which the gyroscope is still. Each
     // interval is first widened by half a detector window (the window trims that much off every
     // hold), without reaching into its neighbours.
-    let gyr_stats = RunningStats::new(&rec.gyr_raw);
     let sigma = gyr_stats.variance(init.interval).map(f64::sqrt);
     let sigma = sigma.map(|s| s.max(1e-9));
     let min_core = (derived.gyro_core_win_n_samples).max(derived.interval_n_samples / 4);
@@ -239,6 +245,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         ivs.iter().map(|iv| Some(*iv)).collect()
     } else {
         (0..ivs.len())
+            .into_par_iter()
             .map(|j| {
                 let iv = ivs[j];
                 let lo = match j {
@@ -474,12 +481,14 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     {
         return Err(CalibError::Implausible(why));
     }
-    let problem = gyro::GyroProblem { pairs: &pairs };
-    let residuals = problem.residuals(&fit.m);
+    let integrated: Vec<rotation::Quat> = pairs
+        .par_iter()
+        .map(|p| gyro::integrate_pair(&fit.m, p, false).0)
+        .collect();
     let mut pair_reports = Vec::with_capacity(pairs.len());
-    for ((p, (t0, t1)), res) in pairs.iter().zip(&pair_times).zip(&residuals) {
-        let (q, _) = gyro::integrate_pair(&fit.m, p, false);
-        let angle_deg = rotation::angle(&q).to_degrees();
+    for ((p, (t0, t1)), q) in pairs.iter().zip(&pair_times).zip(&integrated) {
+        let res = rotation::to_matrix(q).transpose() * p.u0 - p.u1;
+        let angle_deg = rotation::angle(q).to_degrees();
         if angle_deg > quality::WARN_ROTATION_DEG {
             warnings.push(format!(
                 "rotation of {angle_deg:.0} deg between poses at t = {t0:.1} s (keep rotations under {} deg)",
