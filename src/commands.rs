@@ -51,8 +51,47 @@ pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Write a file so that a reader never sees it half-written: temporary file, sync, rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+/// Write files so that a reader never sees one half-written and a failure leaves none of them:
+/// every file goes to a temporary beside it and is synced, and only when all are written are
+/// they renamed into place. Two outputs with the same path are refused before anything is
+/// written.
+pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    for (i, (p, _)) in files.iter().enumerate() {
+        if files[..i].iter().any(|(q, _)| q == p) {
+            anyhow::bail!(
+                "two outputs would be written to {}: give the accelerometer and gyroscope files different names",
+                p.display()
+            );
+        }
+    }
+    let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
+    let result = (|| -> Result<()> {
+        for (path, bytes) in files {
+            let tmp = temp_path(path)?;
+            temps.push(tmp.clone());
+            let mut f =
+                fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+            f.write_all(bytes)
+                .and_then(|()| f.sync_all())
+                .with_context(|| format!("writing {}", tmp.display()))?;
+        }
+        for ((path, _), tmp) in files.iter().zip(&temps) {
+            fs::rename(tmp, path)
+                .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        for t in &temps {
+            // Best effort: a temporary that was never created is not an error here.
+            let _ = fs::remove_file(t);
+        }
+    }
+    result
+}
+
+/// `.<name>.tmp` beside `path`.
+fn temp_path(path: &Path) -> Result<PathBuf> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -63,14 +102,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(".tmp");
-    let tmp = dir.join(tmp_name);
-    let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    f.write_all(bytes)
-        .and_then(|()| f.sync_all())
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    Ok(dir.join(tmp_name))
 }
 
 fn calibrate(a: &CalibrateArgs) -> Result<()> {
@@ -95,21 +127,27 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let cal = &outcome.calibration;
     let r = &outcome.report;
 
-    let mut acc_txt = Vec::new();
-    params::write_imutk_acc(&mut acc_txt, &cal.acc)?;
-    let mut gyr_txt = Vec::new();
-    params::write_imutk_gyr(&mut gyr_txt, &cal.gyr, &cal.gyr_g)?;
     let place = |p: &Path| match &a.out_dir {
         Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
         None => p.to_path_buf(),
     };
-    if let Some(dir) = &a.out_dir {
-        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let acc_out = with_suffix(&place(&a.acc_file), &a.suffix);
     let gyr_out = with_suffix(&place(&a.gyr_file), &a.suffix);
     let json_out = with_suffix(&acc_out, "json");
-    let json = serde_json::to_vec_pretty(r).context("serialising the report")?;
+
+    // Every output is formatted first and written all together, so a failure in any of them
+    // leaves no result behind.
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    let mut acc_txt = Vec::new();
+    params::write_imutk_acc(&mut acc_txt, &cal.acc)?;
+    outputs.push((acc_out.clone(), acc_txt));
+    let mut gyr_txt = Vec::new();
+    params::write_imutk_gyr(&mut gyr_txt, &cal.gyr, &cal.gyr_g)?;
+    outputs.push((gyr_out.clone(), gyr_txt));
+    outputs.push((
+        json_out.clone(),
+        serde_json::to_vec_pretty(r).context("serialising the report")?,
+    ));
     if let Some(ini) = &a.ini {
         let mut txt = Vec::new();
         params::write_ini(&mut txt, cal, a.ini_g_line).with_context(|| {
@@ -118,11 +156,8 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
                 ini.display()
             )
         })?;
-        write_atomic(ini, &txt)?;
+        outputs.push((ini.clone(), txt));
     }
-    write_atomic(&acc_out, &acc_txt)?;
-    write_atomic(&gyr_out, &gyr_txt)?;
-    write_atomic(&json_out, &json)?;
     if let Some(svg_path) = &a.plot {
         let (acc_cal, _) = calib::apply_recording(cal, &rec);
         let t0 = rec.t_s[0];
@@ -135,8 +170,12 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
             opts.g_mag,
             &format!("{}: calibrated accelerometer norm", a.acc_file.display()),
         );
-        write_atomic(svg_path, svg.as_bytes())?;
+        outputs.push((svg_path.clone(), svg.into_bytes()));
     }
+    if let Some(dir) = &a.out_dir {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    write_all_atomic(&outputs)?;
     let t_done = t_start.elapsed();
 
     for w in &r.quality.warnings {
@@ -150,14 +189,22 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
     println!("report:                   {}", json_out.display());
     if a.timing {
         eprintln!(
-            "timing: read and pair {:.1} ms, calibrate {:.1} ms, write {:.1} ms, total {:.1} ms",
+            "timing: read and pair {:.1} ms, calibrate {:.1} ms, write {:.1} ms, total {:.1} ms, peak RSS {}",
             ms(t_read),
             ms(t_calib - t_read),
             ms(t_done - t_calib),
-            ms(t_done)
+            ms(t_done),
+            peak_rss_kb().map_or("unknown".to_string(), |kb| format!("{kb} kB"))
         );
     }
     Ok(())
+}
+
+/// This process's peak resident set (`VmHWM`), from procfs on Linux.
+fn peak_rss_kb() -> Option<u64> {
+    let status = fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 fn ms(d: std::time::Duration) -> f64 {
@@ -215,12 +262,11 @@ fn apply(a: &ApplyArgs) -> Result<()> {
     if let Some(dir) = acc_out.parent().filter(|p| !p.as_os_str().is_empty()) {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let mut buf = Vec::new();
-    dumper::write_triad(&mut buf, &rec.t_s, &acc_cal).context("formatting")?;
-    write_atomic(&acc_out, &buf)?;
-    buf.clear();
-    dumper::write_triad(&mut buf, &rec.t_s, &gyr_cal).context("formatting")?;
-    write_atomic(&gyr_out, &buf)?;
+    let mut acc_buf = Vec::new();
+    dumper::write_triad(&mut acc_buf, &rec.t_s, &acc_cal).context("formatting")?;
+    let mut gyr_buf = Vec::new();
+    dumper::write_triad(&mut gyr_buf, &rec.t_s, &gyr_cal).context("formatting")?;
+    write_all_atomic(&[(acc_out.clone(), acc_buf), (gyr_out.clone(), gyr_buf)])?;
     println!("calibrated accelerometer [m/s^2]: {}", acc_out.display());
     println!("calibrated gyroscope [rad/s]:     {}", gyr_out.display());
     Ok(())

@@ -123,7 +123,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             n,
             duration_s: rec.duration_s(),
             hint: format!(
-                "need the initial still period ({} s) and at least {} poses",
+                "hold the IMU still for at least {} s at the start (or lower --init_interval_duration), then record at least {} poses held still for 3 s each",
                 opts.init_interval_duration_s, opts.min_num_intervals
             ),
         });
@@ -248,12 +248,20 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             .into_par_iter()
             .map(|j| {
                 let iv = ivs[j];
+                // Widened ranges stop at the middle of the gap to a neighbour, so cores never
+                // overlap and pose changes always run forward in time.
                 let lo = match j {
                     0 => iv.start.saturating_sub(half),
-                    _ => (ivs[j - 1].end + 1).max(iv.start.saturating_sub(half)),
+                    _ => {
+                        let mid = ivs[j - 1].end + (iv.start - ivs[j - 1].end) / 2;
+                        (mid + 1).max(iv.start.saturating_sub(half)).min(iv.start)
+                    }
                 };
                 let hi = match ivs.get(j + 1) {
-                    Some(next) => (next.start - 1).min(iv.end + half),
+                    Some(next) => {
+                        let mid = iv.end + (next.start - iv.end) / 2;
+                        mid.min(iv.end + half).max(iv.end)
+                    }
                     None => (iv.end + half).min(n - 1),
                 };
                 detect::still_core(
@@ -367,6 +375,9 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             continue;
         };
         let (s, e) = (c0.end, c1.start);
+        if e <= s {
+            continue;
+        }
         let span_s = rec.t_s[e] - rec.t_s[s];
         let max_step = rec.t_s[s..=e]
             .windows(2)

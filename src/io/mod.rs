@@ -57,8 +57,9 @@ impl fmt::Display for Field {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum FormatError {
-    /// The operating system refused to read or write the file.
-    #[error("{}: {source}", path.display())]
+    /// The operating system refused to read or write the file. The reason is the `source`, so
+    /// an error chain printed with `{:#}` names it once.
+    #[error("{}", path.display())]
     Io {
         path: PathBuf,
         #[source]
@@ -66,7 +67,7 @@ pub enum FormatError {
     },
 
     /// Writing to a caller-supplied writer failed (the path is the caller's to know).
-    #[error("writing {what} failed: {source}")]
+    #[error("writing {what} failed")]
     Write {
         what: &'static str,
         #[source]
