@@ -48,7 +48,7 @@ pub struct CalibOptionArgs {
     /// Local gravity magnitude [m/s^2].
     #[arg(
         long = "g-mag",
-        alias = "g_mag",
+        visible_alias = "g_mag",
         default_value_t = 9.805622,
         allow_negative_numbers = true
     )]
@@ -57,19 +57,19 @@ pub struct CalibOptionArgs {
     /// stretch at least this long.
     #[arg(
         long = "init-interval-duration",
-        alias = "init_interval_duration",
+        visible_alias = "init_interval_duration",
         default_value_t = 50.0,
         allow_negative_numbers = true
     )]
     pub init_interval_duration: f64,
     /// Fixed gyroscope sample period [s]; -1 (or any value <= 0): from the timestamps.
-    #[arg(long = "gyr-dt", alias = "gyr_dt", default_value_t = -1.0, allow_negative_numbers = true)]
+    #[arg(long = "gyr-dt", visible_alias = "gyr_dt", default_value_t = -1.0, allow_negative_numbers = true)]
     pub gyr_dt: f64,
     /// Raw accelerometer norm of 1 g [counts] (datasheet), used as an initial guess.
     /// Default: derived from the data (ellipsoid fit of the poses); imu_tk2's default is 16384.
     #[arg(
         long = "nominal-1g-norm",
-        alias = "nominal_1g_norm",
+        visible_alias = "nominal_1g_norm",
         allow_negative_numbers = true
     )]
     pub nominal_1g_norm: Option<f64>,
@@ -80,41 +80,41 @@ pub struct CalibOptionArgs {
     /// warning).
     #[arg(
         long = "min-num-intervals",
-        alias = "min_num_intervals",
+        visible_alias = "min_num_intervals",
         default_value_t = 9
     )]
     pub min_num_intervals: usize,
     /// Minimum samples per static interval [samples]; when set, the first N samples of each
     /// interval are used, as imu_tk2 does. Default: 1 s of samples at the measured rate, and all
     /// samples of each interval used (as 0.1 s block means).
-    #[arg(long = "interval-n-samples", alias = "interval_n_samples")]
+    #[arg(long = "interval-n-samples", visible_alias = "interval_n_samples")]
     pub interval_n_samples: Option<usize>,
     /// Static-detector window [samples, odd, >= 11]. Default: 1 s at the measured rate (101 at
     /// 100 Hz, IMU-TK's fixed value).
-    #[arg(long = "win-n-samples", alias = "win_n_samples")]
+    #[arg(long = "win-n-samples", visible_alias = "win_n_samples")]
     pub win_n_samples: Option<usize>,
     /// Solver iteration limit per solve.
-    #[arg(long = "max-iter", alias = "max_iter", default_value_t = 100)]
+    #[arg(long = "max-iter", visible_alias = "max_iter", default_value_t = 100)]
     pub max_iter: usize,
     /// Use one mean residual per static interval in the accelerometer stage [true|false].
-    #[arg(long = "acc-use-means", alias = "acc_use_means", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    #[arg(long = "acc-use-means", visible_alias = "acc_use_means", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub acc_use_means: bool,
     /// Estimate the gyroscope bias from all static intervals (closed form) instead of the initial
     /// interval [true|false].
-    #[arg(long = "opt-gyr-b", alias = "opt_gyr_b", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    #[arg(long = "opt-gyr-b", visible_alias = "opt_gyr_b", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub opt_gyr_b: bool,
     /// Unused (accepted for imu_tk2 compatibility).
-    #[arg(long = "use-acc-G", alias = "use_acc_G", num_args = 0..=1, default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
+    #[arg(long = "use-acc-G", visible_alias = "use_acc_G", num_args = 0..=1, default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
     pub use_acc_g: Option<bool>,
     /// Estimate the acceleration-sensitive gyroscope bias G (implies opt_gyr_b): w = T K (r - b - G a),
     /// a = calibrated accelerometer reading [m/s^2], G in raw gyro counts per m/s^2 [true|false].
-    #[arg(long = "use-gyr-G", alias = "use_gyr_G", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    #[arg(long = "use-gyr-G", visible_alias = "use_gyr_G", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub use_gyr_g: bool,
     /// Initial accelerometer bias, every axis [counts]. Default: derived from the data
     /// (imu_tk2's default is 1).
     #[arg(
         long = "init-acc-bias",
-        alias = "init_acc_bias",
+        visible_alias = "init_acc_bias",
         allow_negative_numbers = true
     )]
     pub init_acc_bias: Option<f64>,
@@ -122,17 +122,17 @@ pub struct CalibOptionArgs {
     /// default is 250*pi/(2*180*16384)).
     #[arg(
         long = "init-gyr-scale",
-        alias = "init_gyr_scale",
+        visible_alias = "init_gyr_scale",
         allow_negative_numbers = true
     )]
     pub init_gyr_scale: Option<f64>,
     /// Bound each accelerometer bias to +-2*| ||mean(initial interval)|| - nominal_1g_norm | as
     /// imu_tk2's C++ code does [true|false].
-    #[arg(long = "acc-bias-bound", alias = "acc_bias_bound", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    #[arg(long = "acc-bias-bound", visible_alias = "acc_bias_bound", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub acc_bias_bound: bool,
     /// IMU-TK's gyroscope integration spans (for comparison only: biased scale on hand-held data)
     /// [true|false].
-    #[arg(long = "legacy-spans", alias = "legacy_spans", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
+    #[arg(long = "legacy-spans", visible_alias = "legacy_spans", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
     pub legacy_spans: bool,
 }
 
@@ -162,10 +162,10 @@ impl CalibOptionArgs {
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Accelerometer file (IMUCalibDumper format: `t x y z` per line).
-    #[arg(long = "acc-file", alias = "acc_file", default_value = "acc")]
+    #[arg(long = "acc-file", visible_alias = "acc_file", default_value = "acc")]
     pub acc_file: PathBuf,
     /// Gyroscope file (same format and timestamps).
-    #[arg(long = "gyr-file", alias = "gyr_file", default_value = "gyr")]
+    #[arg(long = "gyr-file", visible_alias = "gyr_file", default_value = "gyr")]
     pub gyr_file: PathBuf,
     #[command(flatten)]
     pub calib: CalibOptionArgs,
@@ -198,9 +198,9 @@ pub struct ApplyArgs {
     /// The accelerometer and gyroscope parameter files (IMU-TK layout).
     #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], required = true)]
     pub params: Vec<PathBuf>,
-    #[arg(long = "acc-file", alias = "acc_file")]
+    #[arg(long = "acc-file", visible_alias = "acc_file")]
     pub acc_file: PathBuf,
-    #[arg(long = "gyr-file", alias = "gyr_file")]
+    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
     pub gyr_file: PathBuf,
     /// Output prefix: writes <PREFIX>acc and <PREFIX>gyr (a trailing `/` makes it a folder).
     #[arg(long)]
@@ -222,10 +222,10 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 40)]
     pub poses: usize,
     /// Output accelerometer file.
-    #[arg(long = "acc-file", alias = "acc_file")]
+    #[arg(long = "acc-file", visible_alias = "acc_file")]
     pub acc_file: PathBuf,
     /// Output gyroscope file.
-    #[arg(long = "gyr-file", alias = "gyr_file")]
+    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
     pub gyr_file: PathBuf,
     /// Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout).
     #[arg(long)]
