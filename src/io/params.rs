@@ -420,6 +420,26 @@ fn eight_decimals(v: f64) -> String {
     }
 }
 
+impl Calibration {
+    /// Load a calibration from the two IMU-TK parameter files (`<acc_file>.params`,
+    /// `<gyr_file>.params`) that `imu-dumper calibrate` and imu_tk2 write.
+    ///
+    /// ```no_run
+    /// use imu_dumper::calib::Calibration;
+    /// use nalgebra::Vector3;
+    /// # fn main() -> Result<(), imu_dumper::io::FormatError> {
+    /// let cal = Calibration::load("acc.params".as_ref(), "gyr.params".as_ref())?;
+    /// let a = cal.apply_acc(&Vector3::new(33108.0, 33329.0, 36429.0)); // m/s^2
+    /// let w = cal.apply_gyr(&Vector3::new(32786.0, 32429.0, 32499.0), &a); // rad/s
+    /// # let _ = w;
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn load(acc_params: &Path, gyr_params: &Path) -> Result<Self, FormatError> {
+        load_calibration(acc_params, gyr_params)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -604,25 +624,5 @@ mod tests {
             params_path(Path::new("/d/xsens_acc.mat"), "calib.txt"),
             PathBuf::from("/d/xsens_acc.mat.calib.txt")
         );
-    }
-}
-
-impl Calibration {
-    /// Load a calibration from the two IMU-TK parameter files (`<acc_file>.params`,
-    /// `<gyr_file>.params`) that `imu-dumper calibrate` and imu_tk2 write.
-    ///
-    /// ```no_run
-    /// use imu_dumper::calib::Calibration;
-    /// use nalgebra::Vector3;
-    /// # fn main() -> Result<(), imu_dumper::io::FormatError> {
-    /// let cal = Calibration::load("acc.params".as_ref(), "gyr.params".as_ref())?;
-    /// let a = cal.apply_acc(&Vector3::new(33108.0, 33329.0, 36429.0)); // m/s^2
-    /// let w = cal.apply_gyr(&Vector3::new(32786.0, 32429.0, 32499.0), &a); // rad/s
-    /// # let _ = w;
-    /// # Ok(())
-    /// # }
-    /// ```
-    pub fn load(acc_params: &Path, gyr_params: &Path) -> Result<Self, FormatError> {
-        load_calibration(acc_params, gyr_params)
     }
 }
