@@ -8,6 +8,7 @@
 //! - [`io`]: file formats: the IMUCalibDumper acc/gyr files, IMU-TK parameter files, the
 //!   event-driven ini.
 //! - [`plot`]: SVG output.
+//! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
 //! - [`sim`]: a physically modelled simulated IMU with known truth, for tests, the demo and the
 //!   benchmarks.
 //!
@@ -20,3 +21,4 @@ pub mod io;
 pub mod plot;
 pub mod sample;
 pub mod sim;
+pub mod wire;

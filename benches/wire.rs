@@ -1,0 +1,224 @@
+//! Decoder throughput for each wire format, against the serial line rate.
+//!
+//! Run with `cargo bench --bench wire`. Each case decodes a few MB of realistic input (integer
+//! count lines as sketches print them, float lines with a timestamp, WitMotion pairs alone and
+//! with the angle and magnetometer frames a default device also sends), fed in chunks the size
+//! of a serial read and of a file read. The best of several runs is printed, in MB/s and
+//! samples/s, and as a multiple of a 921,600-baud link (92,160 bytes/s with 8N1 framing), which
+//! is the margin the recorder thread has.
+
+use std::hint::black_box;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use imu_dumper::wire::{
+    decoder, encode_witmotion_frame, encode_witmotion_pair, Decoder, TextConfig, TimeUnit,
+    WireConfigError, WireFormat, WireSample, WitmotionConfig,
+};
+
+/// Bytes per second of a 921,600-baud link: 10 bits per byte with start and stop bits.
+const LINE_RATE_BYTES_PER_S: f64 = 92_160.0;
+/// Input size per case.
+const TARGET_BYTES: usize = 8 << 20;
+/// Runs per case; the best is reported, as the least disturbed by the rest of the machine.
+const RUNS: usize = 7;
+/// Chunk sizes fed per `feed` call: a small serial read and a large file read.
+const CHUNKS: [usize; 2] = [256, 64 * 1024];
+
+/// A small seeded generator, so every run decodes the same bytes.
+struct XorShift(u64);
+
+impl XorShift {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// Roughly uniform in `-spread..=spread` around `center`, clamped to i16.
+    fn around(&mut self, center: i32, spread: i32) -> i16 {
+        let span = (2 * spread + 1) as u64;
+        let v = center + (self.next() % span) as i32 - spread;
+        v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
+    }
+}
+
+/// A still-ish MPU-style reading in counts: gravity mostly on z, small rates.
+fn counts(rng: &mut XorShift) -> ([i16; 3], [i16; 3]) {
+    (
+        [
+            rng.around(-1234, 300),
+            rng.around(120, 300),
+            rng.around(16384, 300),
+        ],
+        [rng.around(12, 40), rng.around(-5, 40), rng.around(3, 40)],
+    )
+}
+
+/// Lines like `12345,-1234,16384,12,-5,3`.
+fn text_counts(rng: &mut XorShift) -> Vec<u8> {
+    let mut s = Vec::with_capacity(TARGET_BYTES + 64);
+    while s.len() < TARGET_BYTES {
+        let (acc, gyr) = counts(rng);
+        let line = format!(
+            "{},{},{},{},{},{}\r\n",
+            acc[0], acc[1], acc[2], gyr[0], gyr[1], gyr[2]
+        );
+        s.extend_from_slice(line.as_bytes());
+    }
+    s
+}
+
+/// Lines like `123456,0.0123,-0.9981,9.8012,0.0012,-0.0034,0.0101,36.52` (ms, SI, degC).
+fn text_floats(rng: &mut XorShift) -> Vec<u8> {
+    let mut s = Vec::with_capacity(TARGET_BYTES + 128);
+    let mut t_ms = 100_000u64;
+    while s.len() < TARGET_BYTES {
+        let (acc, gyr) = counts(rng);
+        let scale = 9.80665 / 2048.0;
+        let line = format!(
+            "{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2}\n",
+            t_ms,
+            f64::from(acc[0]) * scale,
+            f64::from(acc[1]) * scale,
+            f64::from(acc[2]) * scale,
+            f64::from(gyr[0]) * 1e-3,
+            f64::from(gyr[1]) * 1e-3,
+            f64::from(gyr[2]) * 1e-3,
+            36.0 + f64::from(rng.around(0, 100)) / 100.0,
+        );
+        s.extend_from_slice(line.as_bytes());
+        t_ms += 5;
+    }
+    s
+}
+
+/// WitMotion 0x51/0x52 pairs only.
+fn witmotion_pairs(rng: &mut XorShift) -> Vec<u8> {
+    let mut s = Vec::with_capacity(TARGET_BYTES + 64);
+    while s.len() < TARGET_BYTES {
+        let (acc, gyr) = counts(rng);
+        s.extend_from_slice(&encode_witmotion_pair(acc, gyr, rng.around(2500, 50)));
+    }
+    s
+}
+
+/// A default WitMotion stream: 0x51, 0x52, 0x53 angle, 0x54 magnetometer per sample.
+fn witmotion_full(rng: &mut XorShift) -> Vec<u8> {
+    let mut s = Vec::with_capacity(TARGET_BYTES + 64);
+    while s.len() < TARGET_BYTES {
+        let (acc, gyr) = counts(rng);
+        s.extend_from_slice(&encode_witmotion_pair(acc, gyr, rng.around(2500, 50)));
+        let angle = [
+            rng.around(0, 500),
+            rng.around(0, 500),
+            rng.around(9000, 500),
+            0,
+        ];
+        s.extend_from_slice(&encode_witmotion_frame(0x53, angle));
+        let mag = [
+            rng.around(300, 50),
+            rng.around(-200, 50),
+            rng.around(900, 50),
+            0,
+        ];
+        s.extend_from_slice(&encode_witmotion_frame(0x54, mag));
+    }
+    s
+}
+
+/// Decode `input` in `chunk`-byte feeds `RUNS` times; (best time, samples decoded).
+fn measure(format: &WireFormat, input: &[u8], chunk: usize) -> (Duration, u64) {
+    let mut best = Duration::MAX;
+    let mut samples = 0;
+    let mut out: Vec<WireSample> = Vec::with_capacity(chunk);
+    for _ in 0..RUNS {
+        let mut d: Box<dyn Decoder> = decoder(format);
+        let start = Instant::now();
+        for piece in input.chunks(chunk) {
+            d.feed(black_box(piece), &mut out);
+            // The recorder drains the samples after every read; so does the bench.
+            black_box(&out);
+            out.clear();
+        }
+        best = best.min(start.elapsed());
+        samples = d.stats().samples;
+    }
+    (best, samples)
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::FAILURE,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Print the table; `Ok(false)` if a case decoded fewer samples than it holds.
+fn run() -> Result<bool, WireConfigError> {
+    let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);
+    let ints = TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?;
+    let floats = TextConfig::parse("t,ax,ay,az,gx,gy,gz,temp", TimeUnit::Ms)?;
+    let cases: Vec<(&str, WireFormat, Vec<u8>)> = vec![
+        ("text counts", WireFormat::Text(ints), text_counts(&mut rng)),
+        (
+            "text t+floats",
+            WireFormat::Text(floats),
+            text_floats(&mut rng),
+        ),
+        (
+            "witmotion pairs",
+            WireFormat::Witmotion(WitmotionConfig::default()),
+            witmotion_pairs(&mut rng),
+        ),
+        (
+            "witmotion 51-54",
+            WireFormat::Witmotion(WitmotionConfig::default()),
+            witmotion_full(&mut rng),
+        ),
+    ];
+    println!(
+        "{:<16} {:>7} {:>9} {:>10} {:>14} {:>11}",
+        "format", "chunk", "MB", "MB/s", "samples/s", "x 921600bd"
+    );
+    let mut complete = true;
+    for (label, format, input) in &cases {
+        // Every case ends on a complete sample, so each line or pair must come out.
+        let expected = expected_samples(format, input);
+        for chunk in CHUNKS {
+            let (best, samples) = measure(format, input, chunk);
+            let secs = best.as_secs_f64().max(1e-9);
+            let bytes_per_s = input.len() as f64 / secs;
+            println!(
+                "{:<16} {:>7} {:>9.1} {:>10.0} {:>14.0} {:>11.0}",
+                label,
+                chunk,
+                input.len() as f64 / 1e6,
+                bytes_per_s / 1e6,
+                samples as f64 / secs,
+                bytes_per_s / LINE_RATE_BYTES_PER_S,
+            );
+            if samples != expected {
+                eprintln!("{label}: decoded {samples} samples, input holds {expected}");
+                complete = false;
+            }
+        }
+    }
+    Ok(complete)
+}
+
+/// Samples the generated input holds: one per line, or one per 0x52 frame.
+fn expected_samples(format: &WireFormat, input: &[u8]) -> u64 {
+    match format {
+        WireFormat::Text(_) => input.iter().filter(|&&b| b == b'\n').count() as u64,
+        WireFormat::Witmotion(_) => input
+            .chunks_exact(11)
+            .filter(|f| f.get(1) == Some(&0x52))
+            .count() as u64,
+    }
+}
