@@ -1112,7 +1112,8 @@ fn json_report_carries_parameters_options_solver_reports_and_quality() {
             .map(|n| n as usize)
     );
 
-    // Quality figures: eigenvalues of the scatter of unit vectors, ascending, sum 1.
+    // Quality figures: eigenvalues of the covariance of unit vectors, ascending; they sum to
+    // 1 - |mean|^2, close to 1 for poses spread over the sphere.
     let q = &rep["quality"];
     let ev = vec3(&q["coverage_eigenvalues"], "coverage_eigenvalues");
     assert!(ev[0] <= ev[1] && ev[1] <= ev[2], "{ev:?}");
@@ -1120,7 +1121,8 @@ fn json_report_carries_parameters_options_solver_reports_and_quality() {
         ev[0] > 0.15,
         "a 40-pose simulated session covers the sphere: {ev:?}"
     );
-    assert!((ev.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{ev:?}");
+    let sum = ev.iter().sum::<f64>();
+    assert!(sum <= 1.0 + 1e-9 && sum > 0.8, "{ev:?}");
     let warnings = q["warnings"]
         .as_array()
         .expect("quality.warnings is a list");

@@ -68,7 +68,7 @@ pub enum CalibError {
     },
     #[error("the gyroscope fit failed ({detail}): set --init_gyr_scale to the datasheet value (rad/s per count)")]
     GyroSolveFailed { detail: String },
-    #[error("the poses cover the sphere of gravity directions poorly (smallest eigenvalue of their scatter {got:.3}, need at least {need}; uniform cover: 0.333): turn the IMU so that every axis points up and down in some poses")]
+    #[error("the poses cover the sphere of gravity directions poorly (smallest eigenvalue of their covariance {got:.3}, need at least {need}; uniform cover: 0.333): turn the IMU so that every axis points up and down in some poses")]
     PoorCoverage { got: f64, need: f64 },
     #[error("implausible result: {0}")]
     Implausible(String),
@@ -276,12 +276,12 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             })
             .collect()
     };
+    let valid_cores: Vec<Interval> = cores.iter().flatten().copied().collect();
     // In the time-derived default mode the accelerometer is refitted on the still cores: whole
     // holds, nothing of the slow start or end of a rotation.
     if derived.use_whole_intervals && !opts.legacy_spans {
-        let core_list: Vec<Interval> = cores.iter().flatten().copied().collect();
-        if core_list.len() >= opts.min_num_intervals {
-            let samples = acc::residual_samples(&acc_inputs, &core_list);
+        if valid_cores.len() >= opts.min_num_intervals {
+            let samples = acc::residual_samples(&acc_inputs, &valid_cores);
             let problem = acc::AccProblem {
                 samples: &samples,
                 g_mag: opts.g_mag,
@@ -291,9 +291,28 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             if rep.is_usable() {
                 acc_stage.params = problem.params(&rep.x);
                 acc_stage.report = rep;
-                acc_stage.refined_on_cores = core_list.len();
+                acc_stage.refined_on_cores = valid_cores.len();
             }
         }
+    }
+    // Coverage, before any plausibility check: an axis that the poses never excite leaves its
+    // scale and bias undetermined, and the message should say so rather than "implausible".
+    let dirs_for_coverage: Vec<Vector3<f64>> = valid_cores
+        .iter()
+        .map(|iv| acc_stage.params.tk() * (acc_stats.mean(*iv) - acc_stage.params.bias))
+        .collect();
+    let cov = quality::coverage_eigenvalues(&dirs_for_coverage);
+    if cov[0] < quality::MIN_COVERAGE_EIGENVALUE {
+        return Err(CalibError::PoorCoverage {
+            got: cov[0],
+            need: quality::MIN_COVERAGE_EIGENVALUE,
+        });
+    }
+    if cov[0] < quality::WARN_COVERAGE_EIGENVALUE {
+        warnings.push(format!(
+            "coverage of gravity directions is low (smallest eigenvalue {:.3}, uniform 0.333)",
+            cov[0]
+        ));
     }
     let acc_params = acc_stage.params;
     let acc_rms = rms(acc_stage.report.final_cost, acc_stage.report.n_residuals);
@@ -322,7 +341,6 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             min_core
         ));
     }
-    let valid_cores: Vec<Interval> = cores.iter().flatten().copied().collect();
     let use_g = opts.use_gyr_g;
     let (bias_fit, bias_source) = if opts.opt_gyr_b || use_g {
         let f = gyro::fit_bias(&rec.gyr_raw, acc_cal, &valid_cores, use_g).ok_or_else(|| {
@@ -439,22 +457,6 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     }
 
     phase("pose pairs");
-    // Coverage.
-    let all_dirs: Vec<Vector3<f64>> = valid_cores.iter().map(pose_dir).collect();
-    let cov = quality::coverage_eigenvalues(&all_dirs);
-    if cov[0] < quality::MIN_COVERAGE_EIGENVALUE {
-        return Err(CalibError::PoorCoverage {
-            got: cov[0],
-            need: quality::MIN_COVERAGE_EIGENVALUE,
-        });
-    }
-    if cov[0] < quality::WARN_COVERAGE_EIGENVALUE {
-        warnings.push(format!(
-            "coverage of gravity directions is low (smallest eigenvalue {:.3}, uniform 0.333)",
-            cov[0]
-        ));
-    }
-
     // Scale and misalignment.
     let mut starts = Vec::new();
     if let Some(s) = opts.init_gyr_scale {
@@ -619,4 +621,90 @@ pub fn apply_recording(
         .map(|(g, a)| cal.apply_gyr(g, a))
         .collect();
     (acc, gyr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sample::Sample;
+
+    /// Deterministic standard normal numbers (SplitMix64 + Box-Muller): no test depends on a
+    /// random crate's stream.
+    struct Noise(u64);
+    impl Noise {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn normal(&mut self) -> f64 {
+            let u = self.uniform().max(1e-300);
+            let v = self.uniform();
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        }
+    }
+
+    /// A session whose rotations are all about the body x axis: gravity stays in the y-z
+    /// plane, so the x axis of the accelerometer is never excited.
+    fn planar_session() -> Recording {
+        let rate = 100.0;
+        let dt = 1.0 / rate;
+        let g = 9.805622;
+        let mut rec = Recording::default();
+        let mut noise = Noise(7);
+        let mut angle = 0.0f64;
+        let mut t = 0.0;
+        let mut push = |t: f64, angle: f64, rate_x: f64, noise: &mut Noise| {
+            // Gravity in the body frame after rotating by `angle` about x (z up at the start).
+            let f = Vector3::new(0.0, g * angle.sin(), g * angle.cos());
+            let acc = f * 1000.0
+                + Vector3::new(50.0, -20.0, 10.0)
+                + Vector3::new(noise.normal(), noise.normal(), noise.normal()) * 3.0;
+            let gyr = Vector3::new(rate_x, 0.0, 0.0) * 5000.0
+                + Vector3::new(3.0, -4.0, 5.0)
+                + Vector3::new(noise.normal(), noise.normal(), noise.normal()) * 2.0;
+            rec.push(Sample {
+                t_s: t,
+                acc_raw: acc,
+                gyr_raw: gyr,
+            });
+        };
+        while t < 60.0 {
+            push(t, angle, 0.0, &mut noise);
+            t += dt;
+        }
+        for pose in 0..24 {
+            let step = if pose % 3 == 2 { -0.9 } else { 0.9 };
+            let start = angle;
+            let dur = 1.2;
+            let t0 = t;
+            while t < t0 + dur {
+                let s = (t - t0) / dur;
+                let prof = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+                let dprof = (30.0 * s * s - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / dur;
+                push(t, start + step * prof, step * dprof, &mut noise);
+                t += dt;
+            }
+            angle = start + step;
+            let t1 = t;
+            while t < t1 + 3.0 {
+                push(t, angle, 0.0, &mut noise);
+                t += dt;
+            }
+        }
+        rec
+    }
+
+    #[test]
+    fn poses_in_one_plane_are_refused_as_poor_coverage() {
+        let err = calibrate(&planar_session(), &CalibOptions::default())
+            .expect_err("a planar session must not calibrate");
+        assert!(
+            matches!(err, CalibError::PoorCoverage { .. }),
+            "expected poor coverage, got: {err}"
+        );
+        assert!(err.to_string().contains("every axis points up and down"));
+    }
 }

@@ -6,8 +6,10 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::model::TriadParams;
 
-/// Below this smallest eigenvalue of the scatter of pose gravity directions the calibration is
-/// refused (a uniform cover of the sphere gives 1/3; poses in one plane give 0).
+/// Below this smallest eigenvalue of the covariance of pose gravity directions the calibration is
+/// refused (a uniform cover of the sphere gives 1/3; poses in one plane give 0). The covariance
+/// is centred, so an axis that is never excited shows as zero even when a poorly determined
+/// bias gives it a constant offset.
 pub const MIN_COVERAGE_EIGENVALUE: f64 = 0.03;
 /// Below this the result carries a warning.
 pub const WARN_COVERAGE_EIGENVALUE: f64 = 0.1;
@@ -22,17 +24,20 @@ pub const MAX_GYR_RMS: f64 = 0.05;
 /// Rotations between poses above this angle get a warning (integration error grows with it).
 pub const WARN_ROTATION_DEG: f64 = 90.0;
 
-/// Eigenvalues (ascending) of `1/n sum u u^T` over unit gravity directions.
+/// Eigenvalues (ascending) of the covariance `1/n sum (u - m)(u - m)^T` of unit gravity
+/// directions `u` with mean `m`.
 pub fn coverage_eigenvalues(dirs: &[Vector3<f64>]) -> [f64; 3] {
     if dirs.is_empty() {
         return [0.0; 3];
     }
+    let units: Vec<Vector3<f64>> = dirs.iter().map(|u| u.normalize()).collect();
+    let m = units.iter().sum::<Vector3<f64>>() / units.len() as f64;
     let mut s = Matrix3::zeros();
-    for u in dirs {
-        let u = u.normalize();
-        s += u * u.transpose();
+    for u in &units {
+        let d = u - m;
+        s += d * d.transpose();
     }
-    s /= dirs.len() as f64;
+    s /= units.len() as f64;
     let mut e: Vec<f64> = s.symmetric_eigenvalues().iter().copied().collect();
     e.sort_by(|a, b| a.total_cmp(b));
     [e[0], e[1], e[2]]
