@@ -279,20 +279,21 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     let valid_cores: Vec<Interval> = cores.iter().flatten().copied().collect();
     // In the time-derived default mode the accelerometer is refitted on the still cores: whole
     // holds, nothing of the slow start or end of a rotation.
-    if derived.use_whole_intervals && !opts.legacy_spans {
-        if valid_cores.len() >= opts.min_num_intervals {
-            let samples = acc::residual_samples(&acc_inputs, &valid_cores);
-            let problem = acc::AccProblem {
-                samples: &samples,
-                g_mag: opts.g_mag,
-                bias_bound,
-            };
-            let rep = lm::solve(&problem, problem.vector(&acc_stage.params), &lm_opts);
-            if rep.is_usable() {
-                acc_stage.params = problem.params(&rep.x);
-                acc_stage.report = rep;
-                acc_stage.refined_on_cores = valid_cores.len();
-            }
+    if derived.use_whole_intervals
+        && !opts.legacy_spans
+        && valid_cores.len() >= opts.min_num_intervals
+    {
+        let samples = acc::residual_samples(&acc_inputs, &valid_cores);
+        let problem = acc::AccProblem {
+            samples: &samples,
+            g_mag: opts.g_mag,
+            bias_bound,
+        };
+        let rep = lm::solve(&problem, problem.vector(&acc_stage.params), &lm_opts);
+        if rep.is_usable() {
+            acc_stage.params = problem.params(&rep.x);
+            acc_stage.report = rep;
+            acc_stage.refined_on_cores = valid_cores.len();
         }
     }
     // Coverage, before any plausibility check: an axis that the poses never excite leaves its
