@@ -87,9 +87,15 @@ fn errors_name_the_real_path() {
             bad.display()
         )
     );
+    // The OS reason is the error's source: the message names the path, the chain adds why.
     let missing = dir.path().join("missing.txt");
-    let e = read_triad_file(&missing).unwrap_err().to_string();
-    assert!(e.starts_with(&format!("{}: ", missing.display())), "{e}");
+    let err = read_triad_file(&missing).unwrap_err();
+    assert_eq!(err.to_string(), missing.display().to_string());
+    let source = std::error::Error::source(&err).map(|s| s.to_string());
+    assert!(
+        source.as_deref().is_some_and(|s| s.contains("No such file")),
+        "{source:?}"
+    );
 }
 
 /// 1 kHz for 10 minutes, float values (not integers), as a simulator would give.
