@@ -93,7 +93,9 @@ fn errors_name_the_real_path() {
     assert_eq!(err.to_string(), missing.display().to_string());
     let source = std::error::Error::source(&err).map(|s| s.to_string());
     assert!(
-        source.as_deref().is_some_and(|s| s.contains("No such file")),
+        source
+            .as_deref()
+            .is_some_and(|s| s.contains("No such file")),
         "{source:?}"
     );
 }
