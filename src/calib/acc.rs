@@ -310,10 +310,16 @@ fn trial(inp: &AccInputs<'_>, k: u32) -> (MultiplierTrial, Option<Winner>) {
     if let Some(e) = ellipsoid_start(&means, inp.g_mag) {
         starts.push(("ellipsoid".into(), e));
     }
+    // The start with the lower initial cost goes first (fewer iterations); a later one runs only
+    // when the earlier ones gave nothing plausible (each solve costs as much as the detection).
+    let start_cost = |p: &TriadParams| {
+        problem
+            .evaluate(&problem.vector(p), false)
+            .map_or(f64::INFINITY, |ne| ne.cost)
+    };
+    starts.sort_by(|a, b| start_cost(&a.1).total_cmp(&start_cost(&b.1)));
     let mut best: Option<(TriadParams, SolveReport, String)> = None;
     let mut last: Option<SolveReport> = None;
-    // Starts in order of preference; a later one runs only when the earlier ones gave nothing
-    // plausible (each solve costs as much as the whole detection).
     for (name, s) in starts {
         let rep = lm::solve(&problem, problem.vector(&s), &inp.lm);
         if rep.is_usable()

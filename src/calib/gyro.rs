@@ -248,9 +248,8 @@ pub fn fit_bias(
 
 /// Isotropic scale from the data. The angle between two gravity directions bounds the rotation
 /// between them from below, and equals it when the rotation axis is horizontal; so a high quantile
-/// of the ratio (observed angle / integrated raw angle) is within about a percent of the scale. A
-/// parabola through the full residual at three scales around it refines it (three integration
-/// passes, whatever the recording's length).
+/// of the ratio (observed angle / integrated raw angle) is within a few percent of the scale:
+/// close enough for the solver, and it costs no integration pass.
 pub fn data_scale_start(pairs: &[PosePair]) -> Option<f64> {
     let mut ratios: Vec<f64> = pairs
         .iter()
@@ -269,25 +268,7 @@ pub fn data_scale_start(pairs: &[PosePair]) -> Option<f64> {
     }
     ratios.sort_by(|a, b| a.total_cmp(b));
     let s0 = ratios[(ratios.len() * 9).div_ceil(10) - 1];
-    let cost = |s: f64| {
-        let prob = GyroProblem { pairs };
-        prob.residuals(&(Matrix3::identity() * s))
-            .iter()
-            .map(|e| e.norm_squared())
-            .sum::<f64>()
-    };
-    let h = 0.05 * s0;
-    let (fm, f0, fp) = (cost(s0 - h), cost(s0), cost(s0 + h));
-    let curv = fp - 2.0 * f0 + fm;
-    let s = if curv > 0.0 {
-        // Vertex of the parabola, kept within the bracket.
-        s0 - h * (0.5 * (fp - fm) / curv).clamp(-1.0, 1.0)
-    } else if fp < fm {
-        s0 + h
-    } else {
-        s0 - h
-    };
-    (s.is_finite() && s > 0.0).then_some(s)
+    (s0.is_finite() && s0 > 0.0).then_some(s0)
 }
 
 /// Result of the scale/misalignment solve.
@@ -306,9 +287,21 @@ pub fn fit_scale(
     opts: &lm::Options,
 ) -> (Option<ScaleFit>, Vec<SolveReport>) {
     let problem = GyroProblem { pairs };
+    // Lowest initial cost first: fewer iterations, and usually the only solve needed.
+    let mut ordered: Vec<(f64, &(String, f64))> = starts
+        .iter()
+        .map(|st| {
+            let x0 = vec_from(&(Matrix3::identity() * st.1));
+            let c = problem
+                .evaluate(&x0, false)
+                .map_or(f64::INFINITY, |ne| ne.cost);
+            (c, st)
+        })
+        .collect();
+    ordered.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best: Option<ScaleFit> = None;
     let mut all = Vec::new();
-    for (name, s) in starts {
+    for (_, (name, s)) in ordered {
         let x0 = vec_from(&(Matrix3::identity() * *s));
         let rep = lm::solve(&problem, x0, opts);
         let m = m_from(&rep.x);
