@@ -4,7 +4,9 @@
 //! `cargo bench --bench accuracy` (optionally `-- SEEDS`, default 5).
 
 use imu_dumper::calib::CalibOptions;
-use imu_dumper::eval::accuracy::{imu_tk2_like, run_case, standard_cases, CaseResult};
+use imu_dumper::eval::accuracy::{
+    imu_tk2_like, rate_range_cases, run_case, standard_cases, CaseResult,
+};
 use rayon::prelude::*;
 
 fn main() {
@@ -17,7 +19,7 @@ fn main() {
         "{:<26} {:<10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
         "case", "method", "acc ppm", "acc deg", "gyr ppm", "gyr deg", "G err", "orient x", "failed"
     );
-    for case in standard_cases() {
+    for case in standard_cases().into_iter().chain(rate_range_cases()) {
         for (method, opts) in [
             ("ours", CalibOptions::default()),
             ("imu_tk2", imu_tk2_like()),

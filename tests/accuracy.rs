@@ -1,4 +1,5 @@
-//! The accuracy targets, on simulated sessions with known truth (5 seeds per configuration):
+//! The accuracy targets, on simulated sessions with known truth (5 seeds per configuration, at
+//! 100 Hz, 200 Hz, 1 kHz and 2 kHz with the same default options):
 //! accelerometer scale <= 170 ppm and misalignment <= 0.02 deg, gyroscope scale <= 500 ppm and
 //! misalignment <= 0.05 deg, and a closed-loop orientation error within 2.5x of what the true
 //! parameters give. The simulated noise is MPU-9250-like (300 ug/sqrt(Hz), 0.01 deg/s/sqrt(Hz));
@@ -6,13 +7,18 @@
 //! gives on these sessions (see `cargo bench --bench accuracy`).
 
 use imu_dumper::calib::CalibOptions;
-use imu_dumper::eval::accuracy::{imu_tk2_like, run_case, standard_cases, CaseResult};
+use imu_dumper::eval::accuracy::{
+    imu_tk2_like, rate_range_cases, run_case, standard_cases, CaseResult,
+};
 use rayon::prelude::*;
 
 const SEEDS: u64 = 5;
 
 fn run_all(opts: &CalibOptions) -> Vec<CaseResult> {
-    let cases = standard_cases();
+    let cases: Vec<_> = standard_cases()
+        .into_iter()
+        .chain(rate_range_cases())
+        .collect();
     let jobs: Vec<_> = cases
         .iter()
         .flat_map(|c| (1..=SEEDS).map(move |s| (c, s)))
@@ -25,7 +31,10 @@ fn run_all(opts: &CalibOptions) -> Vec<CaseResult> {
 #[test]
 fn calibration_meets_the_accuracy_targets_on_every_case_and_seed() {
     let results = run_all(&CalibOptions::default());
-    assert_eq!(results.len(), standard_cases().len() * SEEDS as usize);
+    assert_eq!(
+        results.len(),
+        (standard_cases().len() + rate_range_cases().len()) * SEEDS as usize
+    );
     let mut failures = Vec::new();
     for r in &results {
         let id = format!("{} seed {}", r.case, r.seed);

@@ -222,9 +222,9 @@ fn noise_floor(var_norms: &[f64]) -> Option<f64> {
 /// around it, is consistent with zero rotation: the chi-square statistic of the window mean against
 /// the local still level, with per-axis noise `sigma` (raw counts, from the initial interval), is
 /// below `chi2_limit`. The local level (so slow bias drift does not matter) starts as the median
-/// of `iv` and is then re-estimated as the mean of the core found with it: the median of a range
-/// that still contains some motion is pulled towards it by a fraction of the per-sample noise,
-/// which is many times the noise of a window mean. The core is the longest run of still
+/// of the window means over `iv` and is then re-estimated as the mean of the core found with it
+/// (the plain median of a range that still contains some motion is pulled towards it by a
+/// fraction of the per-sample noise, which is many times the noise of a window mean). The core is the longest run of still
 /// samples; `None` when it is shorter than `min_len`.
 pub fn still_core(
     gyr_stats: &RunningStats,
@@ -238,7 +238,11 @@ pub fn still_core(
     if iv.len() < win.max(min_len) {
         return None;
     }
-    let mut level = median_vec(&gyr[iv.start..=iv.end]);
+    // The level starts as the median of window means: over the still part they cluster within
+    // the noise of a window mean, so the motion in the range moves the median by a fraction of
+    // that, not of the per-sample noise.
+    let mut level = median_of_window_means(gyr_stats, iv, win)
+        .unwrap_or_else(|| median_vec(&gyr[iv.start..=iv.end]));
     let mut core = None;
     for _ in 0..2 {
         core = longest_still_run(gyr_stats, iv, &level, sigma, win, chi2_limit);
@@ -248,6 +252,22 @@ pub fn still_core(
         }
     }
     core.filter(|c| c.len() >= min_len)
+}
+
+/// Per-axis median of the means of consecutive windows of `win` samples in `iv`.
+fn median_of_window_means(stats: &RunningStats, iv: Interval, win: usize) -> Option<Vector3<f64>> {
+    let win = win.max(1);
+    let means: Vec<Vector3<f64>> = (iv.start..=iv.end)
+        .step_by(win)
+        .filter(|s| s + win - 1 <= iv.end)
+        .map(|s| {
+            stats.mean(Interval {
+                start: s,
+                end: s + win - 1,
+            })
+        })
+        .collect();
+    (means.len() >= 3).then(|| median_vec(&means))
 }
 
 fn longest_still_run(

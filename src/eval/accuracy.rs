@@ -23,6 +23,24 @@ pub struct Case {
     pub gyr_g: Matrix3<f64>,
 }
 
+/// The ends of the supported rate range (100 Hz and 2 kHz), with the same defaults: no option
+/// depends on the rate.
+pub fn rate_range_cases() -> Vec<Case> {
+    let base = &standard_cases()[0];
+    vec![
+        Case {
+            name: "100 Hz",
+            rate_hz: 100.0,
+            ..base.clone()
+        },
+        Case {
+            name: "2 kHz",
+            rate_hz: 2000.0,
+            ..base.clone()
+        },
+    ]
+}
+
 /// The configurations of the accuracy targets: 200 Hz and 1 kHz; timestamp jitter with dropped
 /// samples; a non-zero `G`.
 pub fn standard_cases() -> Vec<Case> {
