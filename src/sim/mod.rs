@@ -58,6 +58,7 @@
 
 pub mod sensor;
 pub mod session;
+pub mod stream;
 pub mod trajectory;
 
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};

@@ -1,0 +1,241 @@
+//! Byte streams of a simulated recording in the serial wire formats, as a device would send
+//! them: for the simulated IMU on a pseudo-terminal, the recorder's tests and the demo.
+//!
+//! Each sample becomes one text line or one WitMotion frame pair, grouped into chunks by send
+//! time so a writer can pace them in real time (or faster). Damage can be injected on purpose
+//! (a banner, garbage bursts, corrupted frames); the stream records which samples a correct
+//! decoder must deliver, so tests can check that every valid sample arrived.
+
+use crate::sample::Recording;
+use crate::wire::text::{encode_text_line, TextConfig};
+use crate::wire::witmotion::encode_witmotion_pair;
+use crate::wire::WireSample;
+
+/// Which wire format to produce.
+#[derive(Debug, Clone)]
+pub enum StreamFormat {
+    /// ASCII lines in the given column layout (the device time, when the layout has one,
+    /// starts at `device_time_offset_s`).
+    Text(TextConfig),
+    /// WitMotion 0x51/0x52 frame pairs of the raw int16 counts.
+    Witmotion,
+}
+
+/// Damage to inject, all off by default.
+#[derive(Debug, Clone, Default)]
+pub struct Damage {
+    /// A banner line (text) or a burst of non-frame bytes (WitMotion) before the first sample.
+    pub banner: bool,
+    /// Every `n`-th sample is corrupted (a text line gets a letter in a number, a WitMotion
+    /// frame a wrong checksum): a decoder must drop exactly those.
+    pub corrupt_every: Option<usize>,
+    /// Every `n`-th sample is preceded by a burst of garbage bytes (a noise line of its own in
+    /// text, bytes without a frame start in WitMotion), so no valid sample is lost.
+    pub garbage_every: Option<usize>,
+}
+
+/// One chunk of bytes and the time at which a device would have sent it, seconds from the
+/// first sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chunk {
+    pub send_s: f64,
+    pub bytes: Vec<u8>,
+}
+
+/// An encoded recording.
+#[derive(Debug, Clone)]
+pub struct Stream {
+    pub chunks: Vec<Chunk>,
+    /// Indices (into the recording) of the samples sent undamaged, in order.
+    pub valid: Vec<usize>,
+}
+
+impl Stream {
+    pub fn total_bytes(&self) -> usize {
+        self.chunks.iter().map(|c| c.bytes.len()).sum()
+    }
+}
+
+/// Saturate a raw reading to the int16 a WitMotion frame carries.
+fn to_i16(v: f64) -> i16 {
+    v.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16
+}
+
+/// Encode `rec` (raw counts) in `format`, in chunks of `chunk_s` seconds of sample time.
+/// `temperature_c` is sent where the format has a temperature.
+pub fn encode(
+    rec: &Recording,
+    format: &StreamFormat,
+    damage: &Damage,
+    chunk_s: f64,
+    device_time_offset_s: f64,
+    temperature_c: f64,
+) -> Stream {
+    let mut chunks: Vec<Chunk> = Vec::new();
+    let mut valid = Vec::with_capacity(rec.len());
+    let mut cur = Vec::new();
+    let mut cur_start = rec.t_s.first().copied().unwrap_or(0.0);
+    let t0 = cur_start;
+    if damage.banner {
+        match format {
+            StreamFormat::Text(_) => {
+                cur.extend_from_slice(b"\r\nIMU ready (simulated)\r\nax,ay,az,gx,gy,gz\r\n")
+            }
+            StreamFormat::Witmotion => cur.extend_from_slice(&[0x00, 0xff, 0x12, 0x34, 0x56, 0x00]),
+        }
+    }
+    let mut line = Vec::with_capacity(64);
+    for i in 0..rec.len() {
+        let t = rec.t_s[i];
+        if t - cur_start >= chunk_s && !cur.is_empty() {
+            chunks.push(Chunk {
+                send_s: cur_start - t0,
+                bytes: std::mem::take(&mut cur),
+            });
+            cur_start = t;
+        }
+        let n = i + 1;
+        if damage.garbage_every.is_some_and(|k| k > 0 && n % k == 0) {
+            match format {
+                // A noise line of its own: it never glues onto a sample's line.
+                StreamFormat::Text(_) => cur.extend_from_slice(b"\x13#!\xaa\x7f\n"),
+                // No 0x55 (frame start): garbage can never hide a frame.
+                StreamFormat::Witmotion => cur.extend_from_slice(&[0x13, 0x37, 0xAA, 0x01, 0x7F]),
+            }
+        }
+        let corrupt = damage.corrupt_every.is_some_and(|k| k > 0 && n % k == 0);
+        let a = rec.acc_raw[i];
+        let g = rec.gyr_raw[i];
+        match format {
+            StreamFormat::Text(cfg) => {
+                line.clear();
+                let s = WireSample {
+                    device_time_s: Some(t - t0 + device_time_offset_s),
+                    acc: [a.x, a.y, a.z],
+                    gyr: [g.x, g.y, g.z],
+                    temperature_c: Some(temperature_c),
+                };
+                encode_text_line(cfg, &s, &mut line);
+                if corrupt {
+                    // A letter in the first number: the decoder skips the line.
+                    line.insert(0, b'x');
+                }
+                cur.extend_from_slice(&line);
+            }
+            StreamFormat::Witmotion => {
+                let mut pair = encode_witmotion_pair(
+                    [to_i16(a.x), to_i16(a.y), to_i16(a.z)],
+                    [to_i16(g.x), to_i16(g.y), to_i16(g.z)],
+                    to_i16(temperature_c * 100.0),
+                );
+                if corrupt {
+                    // Wrong checksum on the acceleration frame: the pair is incomplete.
+                    pair[10] = pair[10].wrapping_add(1);
+                }
+                cur.extend_from_slice(&pair);
+            }
+        }
+        if !corrupt {
+            valid.push(i);
+        }
+    }
+    if !cur.is_empty() {
+        chunks.push(Chunk {
+            send_s: cur_start - t0,
+            bytes: cur,
+        });
+    }
+    Stream { chunks, valid }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sample::Sample;
+    use crate::wire::text::{TextDecoder, TimeUnit};
+    use crate::wire::witmotion::WitmotionDecoder;
+    use crate::wire::Decoder;
+    use nalgebra::Vector3;
+
+    fn rec(n: usize) -> Recording {
+        let mut r = Recording::default();
+        for i in 0..n {
+            let k = i as f64;
+            r.push(Sample {
+                t_s: k * 0.005,
+                acc_raw: Vector3::new(k, -2.0 * k, 8192.0),
+                gyr_raw: Vector3::new(3.0, -k, 17.0),
+            });
+        }
+        r
+    }
+
+    fn decode_all(d: &mut dyn Decoder, s: &Stream) -> Vec<WireSample> {
+        let mut out = Vec::new();
+        for c in &s.chunks {
+            d.feed(&c.bytes, &mut out);
+        }
+        out
+    }
+
+    #[test]
+    fn damaged_text_stream_delivers_exactly_the_valid_samples() {
+        let r = rec(500);
+        let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
+        let damage = Damage {
+            banner: true,
+            corrupt_every: Some(7),
+            garbage_every: Some(11),
+        };
+        let s = encode(
+            &r,
+            &StreamFormat::Text(cfg.clone()),
+            &damage,
+            0.05,
+            12.0,
+            25.0,
+        );
+        let got = decode_all(&mut TextDecoder::new(cfg), &s);
+        assert_eq!(got.len(), s.valid.len());
+        assert!(s.valid.len() < 500 && s.valid.len() > 400);
+        for (w, &i) in got.iter().zip(&s.valid) {
+            assert_eq!(w.acc, [r.acc_raw[i].x, r.acc_raw[i].y, r.acc_raw[i].z]);
+            let t = w.device_time_s.expect("time column");
+            assert!((t - (r.t_s[i] + 12.0)).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn damaged_witmotion_stream_delivers_exactly_the_valid_samples() {
+        let r = rec(300);
+        let damage = Damage {
+            banner: true,
+            corrupt_every: Some(5),
+            garbage_every: Some(3),
+        };
+        let s = encode(&r, &StreamFormat::Witmotion, &damage, 0.02, 0.0, 21.5);
+        let got = decode_all(&mut WitmotionDecoder::default(), &s);
+        assert_eq!(got.len(), s.valid.len());
+        for (w, &i) in got.iter().zip(&s.valid) {
+            assert_eq!(w.gyr, [r.gyr_raw[i].x, r.gyr_raw[i].y, r.gyr_raw[i].z]);
+            assert_eq!(w.temperature_c, Some(21.5));
+        }
+    }
+
+    #[test]
+    fn chunks_follow_sample_time() {
+        let r = rec(1000); // 5 s at 200 Hz
+        let s = encode(
+            &r,
+            &StreamFormat::Witmotion,
+            &Damage::default(),
+            0.1,
+            0.0,
+            20.0,
+        );
+        // 5 s in 0.1 s chunks; rounding of the sample times may merge one boundary.
+        assert!((49..=50).contains(&s.chunks.len()), "{}", s.chunks.len());
+        assert!(s.chunks.windows(2).all(|w| w[1].send_s > w[0].send_s));
+        assert_eq!(s.total_bytes(), 1000 * 22);
+    }
+}
