@@ -30,8 +30,129 @@ pub enum Command {
     Calibrate(CalibrateArgs),
     /// Apply a calibration to acc/gyr files, writing calibrated m/s^2 and rad/s.
     Apply(ApplyArgs),
-    /// Write a simulated recording with known sensor errors (files; see --help).
+    /// Write a simulated recording with known sensor errors to files, a serial port or a new
+    /// pseudo-terminal (the simulated IMU).
     Simulate(SimulateArgs),
+    /// Record an IMU over a serial link until Ctrl-C / SIGTERM / SIGHUP, write the acc/gyr files
+    /// losslessly, then calibrate.
+    Record(RecordArgs),
+    /// Turn the crash journal of an interrupted recording back into its acc/gyr files.
+    Recover(RecoverArgs),
+    /// List serial ports with USB ids, serial numbers and stable /dev/serial/by-id names.
+    Ports,
+    /// Simulated IMU + recorder + calibration end to end on a pseudo-terminal: no hardware needed.
+    Demo(DemoArgs),
+}
+
+#[derive(Debug, Args, Clone)]
+pub struct WireArgs {
+    /// Wire format of the IMU stream.
+    #[arg(long, value_enum, default_value_t = FormatArg::Text)]
+    pub format: FormatArg,
+    /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
+    /// ignores a column, `t` is the device time, `temp` a temperature in deg C).
+    #[arg(long, default_value = "t,ax,ay,az,gx,gy,gz")]
+    pub columns: String,
+    /// Text format: unit of the `t` column.
+    #[arg(long = "time-unit", default_value = "us")]
+    pub time_unit: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    /// ASCII lines of numbers (Arduino/ESP32 sketches).
+    Text,
+    /// WitMotion / HiWonder 11-byte binary frames (raw int16 counts).
+    Witmotion,
+}
+
+#[derive(Debug, Args, Clone)]
+pub struct PortArgs {
+    /// Serial device, preferably a stable name (/dev/serial/by-id/..., or a udev symlink).
+    #[arg(long)]
+    pub port: PathBuf,
+    /// Line rate [bit/s] (ignored by pseudo-terminals).
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// Data bits: 5, 6, 7 or 8.
+    #[arg(long = "data-bits", default_value = "8")]
+    pub data_bits: String,
+    /// Parity: none, odd or even.
+    #[arg(long, default_value = "none")]
+    pub parity: String,
+    /// Stop bits: 1 or 2.
+    #[arg(long = "stop-bits", default_value = "1")]
+    pub stop_bits: String,
+    /// Flow control: none, software or hardware.
+    #[arg(long, default_value = "none")]
+    pub flow: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecoverPolicy {
+    /// Recover a journal left by an interrupted recording before starting.
+    Auto,
+    /// Refuse to start while such a journal exists.
+    Never,
+    /// Ask on a terminal (like `never` without one).
+    Ask,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub port: PortArgs,
+    #[command(flatten)]
+    pub wire: WireArgs,
+    /// Accelerometer output file (IMUCalibDumper format); parent folders are created.
+    #[arg(long = "acc-file", visible_alias = "acc_file")]
+    pub acc_file: PathBuf,
+    /// Gyroscope output file.
+    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
+    pub gyr_file: PathBuf,
+    /// Replace existing acc/gyr files.
+    #[arg(long)]
+    pub overwrite: bool,
+    /// What to do with a crash journal of an earlier recording to the same files.
+    #[arg(long, value_enum, default_value_t = RecoverPolicy::Ask)]
+    pub recover: RecoverPolicy,
+    /// Only record: skip the calibration.
+    #[arg(long = "no-calibrate")]
+    pub no_calibrate: bool,
+    #[command(flatten)]
+    pub calib: CalibOptionArgs,
+    /// Suffix of the calibration outputs.
+    #[arg(long, default_value = "params")]
+    pub suffix: String,
+    /// SVG plot of the calibrated accelerometer norm.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    /// The accelerometer file of the interrupted recording (its journal is `<acc-file>.journal`).
+    #[arg(long = "acc-file", visible_alias = "acc_file")]
+    pub acc_file: PathBuf,
+    /// The gyroscope file to write (default: the one the journal names).
+    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
+    pub gyr_file: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Where the recording and the calibration go.
+    #[arg(long = "out-dir", default_value = "out/demo")]
+    pub out_dir: PathBuf,
+    /// Replay speed (times real time): the session carries device timestamps.
+    #[arg(long, default_value_t = 25.0)]
+    pub speed: f64,
+    /// Random seed of the simulated unit and session.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Wire format used between the simulated IMU and the recorder.
+    #[arg(long, value_enum, default_value_t = FormatArg::Text)]
+    pub format: FormatArg,
 }
 
 /// Parse imu_tk2-style booleans.
@@ -222,14 +343,25 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 40)]
     pub poses: usize,
     /// Output accelerometer file.
-    #[arg(long = "acc-file", visible_alias = "acc_file")]
-    pub acc_file: PathBuf,
+    #[arg(long = "acc-file", visible_alias = "acc_file", required_unless_present_any = ["port", "pty"])]
+    pub acc_file: Option<PathBuf>,
     /// Output gyroscope file.
-    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
-    pub gyr_file: PathBuf,
+    #[arg(long = "gyr-file", visible_alias = "gyr_file", required_unless_present_any = ["port", "pty"])]
+    pub gyr_file: Option<PathBuf>,
     /// Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout).
     #[arg(long)]
     pub truth: bool,
+    /// Stream to this serial port (or pty slave) instead of writing files.
+    #[arg(long, conflicts_with = "pty")]
+    pub port: Option<PathBuf>,
+    /// Create a pseudo-terminal, print its path, and stream to it.
+    #[arg(long)]
+    pub pty: bool,
+    /// Replay speed when streaming (times real time).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    #[command(flatten)]
+    pub wire: WireArgs,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]

@@ -14,18 +14,29 @@ use imu_dumper::sim::{self, SensorSpec, SessionConfig, SessionKind};
 
 use crate::cli::{ApplyArgs, CalibrateArgs, Cli, Command, SessionArg, SimulateArgs};
 use crate::exit;
+use imu_dumper::shutdown::Shutdown;
 
-pub fn run(cli: Cli) -> Result<()> {
+pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
     match cli.command {
         Command::Calibrate(a) => calibrate(&a),
         Command::Apply(a) => apply(&a),
-        Command::Simulate(a) => simulate(&a),
+        Command::Simulate(a) => match (&a.port, a.pty) {
+            (None, false) => simulate(&a),
+            _ => crate::live::simulate_stream(&a, shutdown),
+        },
+        Command::Record(a) => crate::live::record(&a, shutdown),
+        Command::Recover(a) => crate::live::recover(&a),
+        Command::Ports => crate::live::ports(),
+        Command::Demo(a) => crate::live::demo(&a, shutdown),
     }
 }
 
 /// Map an error chain to the documented exit codes.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
+        if cause.downcast_ref::<crate::live::CalibFailed>().is_some() {
+            return exit::NOT_POSSIBLE;
+        }
         if let Some(c) = cause.downcast_ref::<CalibError>() {
             return match c {
                 CalibError::Cancelled => exit::CANCELLED,
@@ -211,7 +222,7 @@ fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-fn print_summary(r: &calib::Report) {
+pub fn print_summary(r: &calib::Report) {
     let a = &r.accelerometer;
     let g = &r.gyroscope;
     println!(
@@ -272,30 +283,43 @@ fn apply(a: &ApplyArgs) -> Result<()> {
     Ok(())
 }
 
-fn simulate(a: &SimulateArgs) -> Result<()> {
+/// The simulated session `simulate` and `demo` use: an MPU-9250-like unit.
+pub fn simulated_session(
+    session: SessionArg,
+    rate: f64,
+    seed: u64,
+    poses: usize,
+) -> Result<sim::SimOutput> {
     let spec = SensorSpec::mpu9250_like();
-    let (cfg, kind) = match a.session {
+    let (cfg, kind) = match session {
         SessionArg::Calibration => {
-            let mut c = SessionConfig::calibration(a.rate, a.seed);
-            c.n_poses = a.poses;
+            let mut c = SessionConfig::calibration(rate, seed);
+            c.n_poses = poses;
             (c, SessionKind::Calibration)
         }
         SessionArg::Test => (
-            SessionConfig::closed_loop_test(a.rate, a.seed),
+            SessionConfig::closed_loop_test(rate, seed),
             SessionKind::ClosedLoopTest,
         ),
     };
-    let out = sim::simulate(&cfg, &spec, kind).context("setting up the simulation")?;
-    for p in [&a.acc_file, &a.gyr_file] {
+    sim::simulate(&cfg, &spec, kind).context("setting up the simulation")
+}
+
+fn simulate(a: &SimulateArgs) -> Result<()> {
+    let out = simulated_session(a.session, a.rate, a.seed, a.poses)?;
+    let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
+        anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
+    };
+    for p in [acc_file, gyr_file] {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
     }
-    dumper::write_recording_files(&a.acc_file, &a.gyr_file, &out.recording)?;
+    dumper::write_recording_files(acc_file, gyr_file, &out.recording)?;
     if a.truth {
         params::save_calibration(
-            &with_suffix(&a.acc_file, "truth"),
-            &with_suffix(&a.gyr_file, "truth"),
+            &with_suffix(acc_file, "truth"),
+            &with_suffix(gyr_file, "truth"),
             &out.truth,
         )?;
     }
@@ -304,8 +328,8 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
         out.recording.len(),
         out.recording.duration_s(),
         a.rate,
-        a.acc_file.display(),
-        a.gyr_file.display()
+        acc_file.display(),
+        gyr_file.display()
     );
     Ok(())
 }

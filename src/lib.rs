@@ -9,16 +9,29 @@
 //!   event-driven ini.
 //! - [`plot`]: SVG output.
 //! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
+//! - [`serial`]: port settings, the dedicated reader thread (reconnects), port listing.
+//! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
+//! - [`session`]: the pose tracker, a pure state machine driven by sample timestamps.
+//! - [`prompt`]: the terminal display of the tracker (in-place redraw, plain log fallback).
+//! - [`record`]: the live recorder: reader thread, journal, lossless stop, calibration hand-off.
+//! - [`shutdown`]: the stop token a signal handler counts into.
 //! - [`sim`]: a physically modelled simulated IMU with known truth, for tests, the demo and the
 //!   benchmarks.
 //!
-//! Data flows one way: recording -> files -> calibration -> parameter files; each stage owns its
-//! output and hands it on.
+//! Data flows one way: serial port -> reader thread -> decoder -> timestamps -> journal and
+//! recording -> acc/gyr files -> calibration -> parameter files; each stage owns its output and
+//! hands it on, and the calibration sees only a finished recording.
 
 pub mod calib;
 pub mod eval;
 pub mod io;
 pub mod plot;
+pub mod prompt;
+pub mod record;
 pub mod sample;
+pub mod serial;
+pub mod session;
+pub mod shutdown;
 pub mod sim;
+pub mod timebase;
 pub mod wire;

@@ -3,6 +3,7 @@
 
 mod cli;
 mod commands;
+mod live;
 
 use std::process::ExitCode;
 
@@ -28,7 +29,14 @@ fn main() -> ExitCode {
         _ => true,
     };
     init_logging(verbose);
-    match commands::run(cli) {
+    // The one signal handler of the process: Ctrl-C, SIGTERM and SIGHUP only count a stop
+    // request; the library decides what a request means at each moment.
+    let shutdown = imu_dumper::shutdown::Shutdown::new();
+    let handler = shutdown.clone();
+    if let Err(e) = ctrlc::set_handler(move || handler.trigger()) {
+        tracing::warn!("cannot install the signal handler: {e}");
+    }
+    match commands::run(cli, shutdown) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");

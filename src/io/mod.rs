@@ -10,6 +10,9 @@
 //! and what was expected: nothing is skipped silently (the C++ tools skip bad lines; we do not).
 
 pub mod dumper;
+pub mod durable;
+pub mod journal;
+pub mod outputs;
 pub mod params;
 
 use std::fmt;

@@ -1,0 +1,417 @@
+//! The live commands: `record`, `recover`, `ports`, `simulate --port/--pty` and `demo`.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result};
+use serialport::SerialPort;
+
+use imu_dumper::calib::CalibOptions;
+use imu_dumper::io::journal;
+use imu_dumper::io::outputs::OutputPlan;
+use imu_dumper::record::{self, Progress, RecordOptions, RecordOutcome};
+use imu_dumper::serial::reader::{ByteSource, SerialSource};
+use imu_dumper::serial::{ports::list_ports, PortSettings};
+use imu_dumper::shutdown::Shutdown;
+use imu_dumper::sim::stream::{self, Damage, StreamFormat};
+use imu_dumper::timebase::{
+    Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
+};
+use imu_dumper::wire::text::{TextConfig, TimeUnit};
+use imu_dumper::wire::witmotion::WitmotionConfig;
+use imu_dumper::wire::WireFormat;
+
+use crate::cli::{
+    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SessionArg,
+    SimulateArgs, WireArgs,
+};
+use crate::commands::{print_summary, simulated_session};
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+fn wire_format(w: &WireArgs) -> Result<(WireFormat, Stamper)> {
+    match w.format {
+        FormatArg::Witmotion => Ok((
+            WireFormat::Witmotion(WitmotionConfig::default()),
+            Stamper::new(Clock::Host(HostClock::new(HostClockConfig::default()))),
+        )),
+        FormatArg::Text => {
+            let unit: TimeUnit = w
+                .time_unit
+                .parse()
+                .map_err(|e| anyhow::anyhow!("--time-unit: {e}"))?;
+            let cfg = TextConfig::parse(&w.columns, unit).context("--columns")?;
+            let clock = if cfg.has_time() {
+                Clock::Device(DeviceClock::new(DeviceClockConfig::for_unit(unit)))
+            } else {
+                Clock::Host(HostClock::new(HostClockConfig::default()))
+            };
+            Ok((WireFormat::Text(cfg), Stamper::new(clock)))
+        }
+    }
+}
+
+fn port_settings(p: &PortArgs) -> Result<PortSettings> {
+    let mut s = PortSettings::new(&p.port);
+    s.baud = p.baud;
+    s.data_bits = p.data_bits.parse().context("--data-bits")?;
+    s.parity = p.parity.parse().context("--parity")?;
+    s.stop_bits = p.stop_bits.parse().context("--stop-bits")?;
+    s.flow_control = p.flow.parse().context("--flow")?;
+    Ok(s)
+}
+
+/// Seconds since the Unix epoch as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days, proleptic Gregorian).
+fn utc_now() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+/// Device path, by-id name and USB serial number where the system knows them.
+fn provenance(port: &Path, format: &str) -> serde_json::Value {
+    let canon = std::fs::canonicalize(port).unwrap_or_else(|_| port.to_path_buf());
+    let info = list_ports()
+        .into_iter()
+        .find(|p| p.path == canon || p.by_id.as_deref() == Some(port));
+    serde_json::json!({
+        "device": port.display().to_string(),
+        "device_resolved": canon.display().to_string(),
+        "by_id": info.as_ref().and_then(|i| i.by_id.as_ref()).map(|p| p.display().to_string()),
+        "usb_serial_number": info.as_ref().and_then(|i| i.serial_number.clone()),
+        "wire_format": format,
+        "date_utc": utc_now(),
+        "tool_version": env!("CARGO_PKG_VERSION"),
+    })
+}
+
+/// Progress as log lines (the terminal timer builds on the same messages).
+fn log_progress() -> impl FnMut(&Progress) {
+    let mut n: usize = 0;
+    let mut last_t = f64::NEG_INFINITY;
+    let mut first = true;
+    move |p| match p {
+        Progress::Samples(s) => {
+            if first && !s.is_empty() {
+                tracing::info!("receiving samples");
+                first = false;
+            }
+            n += s.len();
+            if let Some(last) = s.last() {
+                if last.t_s - last_t >= 10.0 {
+                    tracing::info!("{n} samples, t = {:.1} s", last.t_s);
+                    last_t = last.t_s;
+                }
+            }
+        }
+        Progress::Disconnected(why) => {
+            tracing::warn!("device unplugged ({why}): waiting for it, everything recorded is kept")
+        }
+        Progress::Reconnected => tracing::info!("device back: recording continues"),
+        Progress::Ended(exit) => tracing::info!("input ended: {exit:?}"),
+    }
+}
+
+fn handle_journal(acc: &Path, gyr: &Path, policy: RecoverPolicy) -> Result<()> {
+    let Some(j) = journal::find_journal(acc) else {
+        return Ok(());
+    };
+    let ask = policy == RecoverPolicy::Ask && std::io::stdin().is_terminal();
+    let go = match policy {
+        RecoverPolicy::Auto => true,
+        RecoverPolicy::Never => false,
+        RecoverPolicy::Ask if ask => {
+            eprint!(
+                "{} holds an interrupted recording. Recover it into {} and {} first? [y/N] ",
+                j.display(),
+                acc.display(),
+                gyr.display()
+            );
+            let _ = std::io::stderr().flush();
+            let mut line = String::new();
+            std::io::stdin().read_line(&mut line).is_ok() && line.trim().eq_ignore_ascii_case("y")
+        }
+        RecoverPolicy::Ask => false,
+    };
+    if !go {
+        anyhow::bail!(
+            "{} holds an interrupted recording: run `imu-dumper recover --acc-file {}` or pass --recover=auto",
+            j.display(),
+            acc.display()
+        );
+    }
+    let r = journal::recover(&j, None).context("recovering the interrupted recording")?;
+    tracing::info!(
+        "recovered {} samples of the interrupted recording into {} and {}",
+        r.samples.len(),
+        r.acc_path.display(),
+        r.gyr_path.display()
+    );
+    Ok(())
+}
+
+fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<()> {
+    println!(
+        "recording: {} samples in {} and {} ({} checksum errors, {} skipped lines, {} disconnects)",
+        outcome.samples,
+        acc.display(),
+        gyr.display(),
+        outcome.decode.checksum_errors,
+        outcome.decode.skipped_lines,
+        outcome.disconnects
+    );
+    match &outcome.calibration {
+        None => Ok(()),
+        Some(Ok(o)) => {
+            print_summary(&o.report);
+            Ok(())
+        }
+        Some(Err(e)) => Err(
+            anyhow::Error::new(CalibFailed(e.to_string())).context(format!(
+                "the recording is kept in {} and {}; the calibration failed",
+                acc.display(),
+                gyr.display()
+            )),
+        ),
+    }
+}
+
+/// A failed calibration after a kept recording (exit code 4).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct CalibFailed(pub String);
+
+fn record_with(
+    source: impl ByteSource + 'static,
+    opts: RecordOptions,
+    shutdown: Shutdown,
+) -> Result<RecordOutcome> {
+    let rt = runtime()?;
+    let out = rt.block_on(record::record(source, opts, shutdown, log_progress()))?;
+    Ok(out)
+}
+
+pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
+    handle_journal(&a.acc_file, &a.gyr_file, a.recover)?;
+    let settings = port_settings(&a.port)?;
+    let (format, stamper) = wire_format(&a.wire)?;
+    let fmt_name = match a.wire.format {
+        FormatArg::Text => format!("text ({})", a.wire.columns),
+        FormatArg::Witmotion => "witmotion".to_string(),
+    };
+    let source = SerialSource::open(settings.clone())?;
+    tracing::info!("recording from {}", source.describe());
+    let mut plan = OutputPlan::beside(&a.acc_file, &a.gyr_file, &a.suffix, None);
+    plan.plot = a.plot.clone();
+    let opts = RecordOptions {
+        acc_file: a.acc_file.clone(),
+        gyr_file: a.gyr_file.clone(),
+        format,
+        stamper,
+        calibrate: (!a.no_calibrate).then(|| a.calib.to_options()),
+        outputs: Some(plan),
+        provenance: provenance(&settings.path, &fmt_name),
+        overwrite: a.overwrite,
+    };
+    let out = record_with(source, opts, shutdown)?;
+    report(&out, &a.acc_file, &a.gyr_file)
+}
+
+pub fn recover(a: &RecoverArgs) -> Result<()> {
+    let targets = a.gyr_file.as_deref().map(|g| (a.acc_file.as_path(), g));
+    let r = journal::recover(&a.acc_file, targets).context("recovering")?;
+    println!(
+        "recovered {} samples into {} and {} ({} torn bytes dropped)",
+        r.samples.len(),
+        r.acc_path.display(),
+        r.gyr_path.display(),
+        r.torn_bytes
+    );
+    Ok(())
+}
+
+pub fn ports() -> Result<()> {
+    let ports = list_ports();
+    if ports.is_empty() {
+        println!("no serial ports found");
+    }
+    for p in ports {
+        println!("{p}");
+    }
+    Ok(())
+}
+
+fn stream_format(w: &WireArgs) -> Result<StreamFormat> {
+    Ok(match wire_format(w)?.0 {
+        WireFormat::Text(c) => StreamFormat::Text(c),
+        WireFormat::Witmotion(_) => StreamFormat::Witmotion,
+    })
+}
+
+/// Write `chunks` to `w`, paced at `speed` times their send times; stops early on `stop`.
+fn pace(
+    w: &mut dyn Write,
+    s: &stream::Stream,
+    speed: f64,
+    stop: &dyn Fn() -> bool,
+) -> std::io::Result<()> {
+    let start = Instant::now();
+    for c in &s.chunks {
+        if stop() {
+            break;
+        }
+        let due = Duration::from_secs_f64((c.send_s / speed.max(1e-3)).max(0.0));
+        if let Some(wait) = due.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        write_fully(w, &c.bytes)?;
+    }
+    w.flush()
+}
+
+/// A pty or port write may time out while the reader is behind: retry until written.
+fn write_fully(w: &mut dyn Write, mut data: &[u8]) -> std::io::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !data.is_empty() {
+        match w.write(data) {
+            Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
+            Ok(n) => data = &data[n..],
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                        | std::io::ErrorKind::WouldBlock
+                ) && Instant::now() < deadline =>
+            {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
+}
+
+pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
+    let out = simulated_session(a.session, a.rate, a.seed, a.poses)?;
+    let fmt = stream_format(&a.wire)?;
+    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
+    let stop = || shutdown.count() > 0;
+    if a.pty {
+        let (mut master, slave) =
+            serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+        let name = slave.name().unwrap_or_default();
+        println!("{name}");
+        let _ = std::io::stdout().flush();
+        pace(&mut master, &s, a.speed, &stop).context("writing to the pseudo-terminal")?;
+        // Keep the pty open a moment so the reader drains it before the slave closes.
+        std::thread::sleep(Duration::from_millis(500));
+        drop(slave);
+    } else if let Some(port) = &a.port {
+        let mut p = imu_dumper::serial::open_port(&PortSettings::new(port))?;
+        pace(&mut p, &s, a.speed, &stop)
+            .with_context(|| format!("writing to {}", port.display()))?;
+    }
+    tracing::info!(
+        "streamed {} samples ({} bytes)",
+        out.recording.len(),
+        s.total_bytes()
+    );
+    Ok(())
+}
+
+pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
+    let rate = 200.0;
+    let out = simulated_session(SessionArg::Calibration, rate, a.seed, 40)?;
+    let wire = WireArgs {
+        format: a.format,
+        columns: "t,ax,ay,az,gx,gy,gz".into(),
+        time_unit: "us".into(),
+    };
+    let fmt = stream_format(&wire)?;
+    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
+    let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+    let slave_path = PathBuf::from(slave.name().unwrap_or_default());
+    std::fs::create_dir_all(&a.out_dir)
+        .with_context(|| format!("creating {}", a.out_dir.display()))?;
+    let acc = a.out_dir.join("acc.txt");
+    let gyr = a.out_dir.join("gyr.txt");
+    let duration = out.recording.duration_s();
+    println!(
+        "demo: simulated IMU on {} ({} samples, {:.0} s of session replayed at {}x)",
+        slave_path.display(),
+        out.recording.len(),
+        duration,
+        a.speed
+    );
+    let (format, stamper) = wire_format(&wire)?;
+    let opts = RecordOptions {
+        acc_file: acc.clone(),
+        gyr_file: gyr.clone(),
+        format,
+        stamper,
+        calibrate: Some(CalibOptions::default()),
+        outputs: Some(OutputPlan::beside(&acc, &gyr, "params", None)),
+        provenance: serde_json::json!({"device": slave_path.display().to_string(), "simulated": true, "seed": a.seed, "date_utc": utc_now(), "tool_version": env!("CARGO_PKG_VERSION")}),
+        overwrite: true,
+    };
+    let source = SerialSource::open(PortSettings::new(&slave_path))?;
+    let speed = a.speed;
+    let writer_stop = shutdown.clone();
+    let trigger = shutdown.clone();
+    let writer = std::thread::spawn(move || -> std::io::Result<()> {
+        let r = pace(&mut master, &s, speed, &|| writer_stop.count() > 0);
+        // Let the recorder drain what is in flight, then stop it as Ctrl-C would.
+        std::thread::sleep(Duration::from_millis(700));
+        trigger.trigger();
+        drop(slave);
+        r
+    });
+    let outcome = record_with(source, opts, shutdown)?;
+    writer
+        .join()
+        .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?
+        .context("streaming the simulated session")?;
+    report(&outcome, &acc, &gyr)?;
+    if let Some(Ok(o)) = &outcome.calibration {
+        let est = o.calibration;
+        let truth = out.truth;
+        println!("\nrecovered vs simulated truth:");
+        for (name, e, t) in [("acc", est.acc, truth.acc), ("gyr", est.gyr, truth.gyr)] {
+            println!(
+                "  {name} scale  {:>12.6e} {:>12.6e} {:>12.6e}\n  {name} truth  {:>12.6e} {:>12.6e} {:>12.6e}",
+                e.scale.x, e.scale.y, e.scale.z, t.scale.x, t.scale.y, t.scale.z
+            );
+            let errs = imu_dumper::eval::triad_errors(&e, &t);
+            println!(
+                "  {name} error: scale {:.0} {:.0} {:.0} ppm, misalignment up to {:.4} deg",
+                errs.scale_ppm[0], errs.scale_ppm[1], errs.scale_ppm[2], errs.max_misalignment_deg
+            );
+        }
+    }
+    Ok(())
+}

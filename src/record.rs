@@ -1,0 +1,341 @@
+//! The live recorder: reader thread -> decoder -> timestamps -> journal and recording, with the
+//! progress on the async side, a lossless stop, and the hand-off to the calibration.
+//!
+//! Invariants:
+//! - Everything a sample goes through before it is safe on disk happens on the reader thread,
+//!   in order: decode, stamp, append to the journal (synced at least once per second of sample
+//!   time), keep in memory. Nothing between the port and the journal can block on the async
+//!   side, so a slow terminal never makes the kernel's tty buffer overflow.
+//! - The async side only watches: it gets copies of the samples over an unbounded channel for
+//!   the progress display, and the stop request.
+//! - Stop order: stop the reader, join it, stamp what is still waiting, then sync the journal,
+//!   write both files (temporary, sync, rename, folder sync), remove the journal. A second stop
+//!   request during that waits; after it, it cancels the calibration.
+//! - The calibration runs on a blocking thread, on the values exactly as written to the files.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use tokio::sync::mpsc;
+
+use crate::calib::{self, CalibError, CalibOptions, Outcome};
+use crate::io::durable::{self, DurableError};
+use crate::io::journal::{JournalError, JournalWriter};
+use crate::io::outputs::{self, OutputError, OutputPlan};
+use crate::sample::{Recording, Sample};
+use crate::serial::reader::{spawn_reader, ByteSource, ReaderEvent, ReaderExit};
+use crate::shutdown::Shutdown;
+use crate::timebase::{Stamped, Stamper};
+use crate::wire::{self, DecodeStats, WireFormat};
+
+/// Everything a recording needs besides its byte source.
+pub struct RecordOptions {
+    pub acc_file: PathBuf,
+    pub gyr_file: PathBuf,
+    pub format: WireFormat,
+    /// The clock that stamps samples (device time or smoothed host time).
+    pub stamper: Stamper,
+    /// `None`: `--no-calibrate`.
+    pub calibrate: Option<CalibOptions>,
+    /// Where the calibration's files go.
+    pub outputs: Option<OutputPlan>,
+    /// Free-form provenance (device, format, date, tool version) for the journal and report.
+    pub provenance: serde_json::Value,
+    /// Replace existing acc/gyr files (a new recording to the same names).
+    pub overwrite: bool,
+}
+
+/// What the progress side is told.
+#[derive(Debug, Clone)]
+pub enum Progress {
+    Samples(Vec<Sample>),
+    Disconnected(String),
+    Reconnected,
+    Ended(ReaderExit),
+}
+
+/// How a recording ended.
+#[derive(Debug)]
+pub struct RecordOutcome {
+    pub samples: usize,
+    pub decode: DecodeStats,
+    pub temperature_range_c: Option<(f64, f64)>,
+    pub reader_exit: Option<ReaderExit>,
+    pub disconnects: u64,
+    /// The calibration, when one was asked for.
+    pub calibration: Option<Result<Outcome, CalibError>>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("journal")]
+    Journal(#[from] JournalError),
+    #[error("writing the recording")]
+    Durable(#[from] DurableError),
+    #[error("writing the calibration")]
+    Outputs(#[from] OutputError),
+    #[error("the reader thread failed: {0}")]
+    Reader(String),
+    #[error("{}: the file exists (pass --overwrite to replace it, or choose another name)", .0.display())]
+    Exists(PathBuf),
+    #[error("no sample was recorded (is the wire format right? {decode:?})")]
+    Nothing { decode: DecodeStats },
+}
+
+/// State owned by the reader thread's sink; the async side takes it after the thread ended.
+struct Pipeline {
+    decoder: Box<dyn wire::Decoder>,
+    stamper: Stamper,
+    journal: Option<JournalWriter>,
+    journal_error: Option<JournalError>,
+    samples: Vec<Sample>,
+    temp: Option<(f64, f64)>,
+    decoded: Vec<wire::WireSample>,
+    stamped: Vec<Stamped>,
+    epoch: Instant,
+    tx: mpsc::UnboundedSender<Progress>,
+    disconnects: u64,
+    /// When the last sample arrived: a stalled stream still gets its journal synced.
+    last_sample_at: Instant,
+    synced_since_stall: bool,
+}
+
+impl Pipeline {
+    /// Sample time does not advance without samples: sync what is buffered when the stream
+    /// stalls or the device goes away, so a crash then loses nothing.
+    fn sync_journal(&mut self) {
+        if let Some(j) = self.journal.as_mut() {
+            if let Err(e) = j.sync_now() {
+                tracing::error!("journal: {e}; continuing without crash protection");
+                self.journal_error = Some(e);
+                self.journal = None;
+            }
+        }
+        self.synced_since_stall = true;
+    }
+
+    fn take_stamped(&mut self) {
+        if self.stamped.is_empty() {
+            return;
+        }
+        let mut batch = Vec::with_capacity(self.stamped.len());
+        for st in self.stamped.drain(..) {
+            let s = st.to_sample();
+            if let Some(t) = st.sample.temperature_c {
+                self.temp = Some(match self.temp {
+                    Some((lo, hi)) => (lo.min(t), hi.max(t)),
+                    None => (t, t),
+                });
+            }
+            if let Some(j) = self.journal.as_mut() {
+                let r = j.append(&s).and_then(|()| j.sync_if_due(s.t_s).map(|_| ()));
+                if let Err(e) = r {
+                    // Keep recording in memory: the final files are still written at the stop.
+                    tracing::error!("journal: {e}; continuing without crash protection");
+                    self.journal_error = Some(e);
+                    self.journal = None;
+                }
+            }
+            self.samples.push(s);
+            batch.push(s);
+        }
+        self.last_sample_at = Instant::now();
+        self.synced_since_stall = false;
+        // The progress side may be gone at shutdown; the samples are kept here regardless.
+        let _ = self.tx.send(Progress::Samples(batch));
+    }
+
+    fn on_event(&mut self, ev: ReaderEvent) {
+        match ev {
+            ReaderEvent::Bytes(chunk) => {
+                self.decoded.clear();
+                self.decoder.feed(&chunk.data, &mut self.decoded);
+                let host_s = chunk
+                    .received_at
+                    .saturating_duration_since(self.epoch)
+                    .as_secs_f64();
+                let decoded = std::mem::take(&mut self.decoded);
+                self.stamper.push(&decoded, host_s, &mut self.stamped);
+                self.decoded = decoded;
+                self.take_stamped();
+            }
+            ReaderEvent::Disconnected { reason } => {
+                self.disconnects += 1;
+                self.sync_journal();
+                let _ = self.tx.send(Progress::Disconnected(reason));
+            }
+            ReaderEvent::Reconnected { .. } => {
+                // Host times after a replug start a new segment; device clocks see the reset.
+                self.stamper.reconnected();
+                let _ = self.tx.send(Progress::Reconnected);
+            }
+            ReaderEvent::ReconnectFailed { .. } => {}
+            ReaderEvent::Ended { exit, .. } => {
+                self.stamper.flush(&mut self.stamped);
+                self.take_stamped();
+                let _ = self.tx.send(Progress::Ended(exit));
+            }
+        }
+    }
+}
+
+/// Record from `source` until `shutdown` is requested (or a non-reopenable source ends), then
+/// write the files and, if asked, calibrate. `on_progress` runs on the async side for every
+/// progress message (the display, the service status); it must not block for long.
+pub async fn record(
+    source: impl ByteSource + 'static,
+    opts: RecordOptions,
+    shutdown: Shutdown,
+    mut on_progress: impl FnMut(&Progress),
+) -> Result<RecordOutcome, RecordError> {
+    if !opts.overwrite {
+        for f in [&opts.acc_file, &opts.gyr_file] {
+            if f.exists() {
+                return Err(RecordError::Exists(f.clone()));
+            }
+        }
+    }
+    let provenance = opts.provenance.to_string();
+    let journal = JournalWriter::create(&opts.acc_file, &opts.gyr_file, &provenance)?;
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    let pipeline = Arc::new(Mutex::new(Pipeline {
+        decoder: wire::decoder(&opts.format),
+        stamper: opts.stamper.clone(),
+        journal: Some(journal),
+        journal_error: None,
+        samples: Vec::new(),
+        temp: None,
+        decoded: Vec::new(),
+        stamped: Vec::new(),
+        epoch: Instant::now(),
+        tx,
+        disconnects: 0,
+        last_sample_at: Instant::now(),
+        synced_since_stall: true,
+    }));
+    let stop = Arc::new(AtomicBool::new(false));
+    let sink_state = Arc::clone(&pipeline);
+    let reader = spawn_reader(source, Arc::clone(&stop), move |ev| {
+        // A poisoned lock means a panic elsewhere; keep the data flowing all the same.
+        let mut p = sink_state.lock().unwrap_or_else(PoisonError::into_inner);
+        p.on_event(ev);
+    });
+
+    // Host-time clocks emit samples only some time after they arrive: drive them while the
+    // stream is quiet too.
+    let mut tick = tokio::time::interval(Duration::from_millis(100));
+    let mut reader_exit = None;
+    loop {
+        tokio::select! {
+            _ = shutdown.requested(1) => break,
+            msg = rx.recv() => match msg {
+                Some(Progress::Ended(exit)) => {
+                    on_progress(&Progress::Ended(exit.clone()));
+                    reader_exit = Some(exit);
+                    break;
+                }
+                Some(m) => on_progress(&m),
+                None => break,
+            },
+            _ = tick.tick() => {
+                let mut p = pipeline.lock().unwrap_or_else(PoisonError::into_inner);
+                let now = p.epoch.elapsed().as_secs_f64();
+                let mut stamped = std::mem::take(&mut p.stamped);
+                p.stamper.advance(now, &mut stamped);
+                p.stamped = stamped;
+                p.take_stamped();
+                if !p.synced_since_stall && p.last_sample_at.elapsed() >= Duration::from_secs(1) {
+                    p.sync_journal();
+                }
+            }
+        }
+    }
+
+    // The stop: nothing below is interrupted by further requests.
+    stop.store(true, Ordering::SeqCst);
+    let joined = tokio::task::spawn_blocking(move || reader.join())
+        .await
+        .map_err(|e| RecordError::Reader(e.to_string()))?;
+    if let Ok(exit) = joined {
+        reader_exit.get_or_insert(exit);
+    }
+    while let Ok(m) = rx.try_recv() {
+        on_progress(&m);
+    }
+    let (samples, journal, decode, temp, disconnects) = {
+        let mut p = pipeline.lock().unwrap_or_else(PoisonError::into_inner);
+        let mut stamped = std::mem::take(&mut p.stamped);
+        p.stamper.flush(&mut stamped);
+        p.stamped = stamped;
+        p.take_stamped();
+        (
+            std::mem::take(&mut p.samples),
+            p.journal.take(),
+            p.decoder.stats().clone(),
+            p.temp,
+            p.disconnects,
+        )
+    };
+    while let Ok(m) = rx.try_recv() {
+        on_progress(&m);
+    }
+    if samples.is_empty() {
+        if let Some(j) = journal {
+            // Nothing to keep: an empty journal is not a recording.
+            let _ = j.finish_and_remove();
+        }
+        return Err(RecordError::Nothing { decode });
+    }
+    let acc = opts.acc_file.clone();
+    let gyr = opts.gyr_file.clone();
+    let overwrite = opts.overwrite;
+    let samples = tokio::task::spawn_blocking(move || -> Result<Vec<Sample>, RecordError> {
+        match journal {
+            Some(j) => j.commit(&samples, overwrite)?,
+            None => durable::write_session_files(&acc, &gyr, &samples, overwrite)?,
+        }
+        Ok(samples)
+    })
+    .await
+    .map_err(|e| RecordError::Reader(e.to_string()))??;
+    tracing::info!(
+        "recorded {} samples to {} and {}",
+        samples.len(),
+        opts.acc_file.display(),
+        opts.gyr_file.display()
+    );
+
+    let mut outcome = RecordOutcome {
+        samples: samples.len(),
+        decode,
+        temperature_range_c: temp,
+        reader_exit,
+        disconnects,
+        calibration: None,
+    };
+    if let Some(mut copts) = opts.calibrate {
+        copts.cancel = Some(shutdown.hurry_flag());
+        let plan = opts.outputs.clone();
+        let title = format!("{}: calibrated accelerometer norm", opts.acc_file.display());
+        let provenance = opts.provenance.clone();
+        let result = tokio::task::spawn_blocking(
+            move || -> Result<Result<Outcome, CalibError>, RecordError> {
+                // The values exactly as written: `calibrate` on the files gives the same result.
+                let rec: Recording = durable::session_samples_as_written(&samples)?;
+                let mut res = calib::calibrate(&rec, &copts);
+                if let (Ok(o), Some(plan)) = (&mut res, &plan) {
+                    o.report.provenance = Some(provenance);
+                    let files = outputs::render(plan, o, &rec, copts.g_mag, &title)?;
+                    outputs::write_all_atomic(&files)?;
+                }
+                Ok(res)
+            },
+        )
+        .await
+        .map_err(|e| RecordError::Reader(e.to_string()))??;
+        outcome.calibration = Some(result);
+    }
+    Ok(outcome)
+}

@@ -1,0 +1,627 @@
+//! The serial ports of this machine, for `imu-dumper ports`, without libudev.
+//!
+//! On Linux the list comes from sysfs and `/dev/serial/by-id/` directly:
+//!
+//! - every `/sys/class/tty/NAME` with a `device` link is a real device (virtual consoles and
+//!   ptys have none), except 8250 placeholders whose `type` is 0 (`ttyS1`..`ttyS31` on most PCs,
+//!   UARTs that were never found); `rfcomm*` (Bluetooth, no `device` link) counts too;
+//! - the port is `/dev/NAME`, listed only if that node exists (a container may see the host's
+//!   sysfs but not its devices);
+//! - USB vendor and product ids, manufacturer, product and serial number come from the first
+//!   directory with an `idVendor` attribute found walking up from the resolved `device` link
+//!   (the USB device above the interface); otherwise the first `subsystem` on the way up says
+//!   whether it is a PCI card, a SoC UART (`platform`, `amba`) or a legacy port (`pnp`);
+//! - the stable name is the `/dev/serial/by-id/` symlink that points at `NAME`.
+//!
+//! `serialport::available_ports()` is not used on Linux: built without libudev it reads the same
+//! sysfs, panics when `/sys/class/tty` is missing, and lists the 8250 placeholders. Elsewhere
+//! (macOS, Windows) it is the source.
+//!
+//! [`list_ports_in`] takes the roots as parameters, so tests run it against a fake tree.
+
+use std::collections::HashMap;
+use std::ffi::{OsStr, OsString};
+use std::fmt;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// What kind of hardware is behind a port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PortKind {
+    /// A USB adapter or a USB CDC-ACM device (`ttyUSB*`, `ttyACM*`).
+    Usb,
+    /// A PCI or PCIe serial card.
+    Pci,
+    /// A UART of the system on chip (`ttyAMA*`, `ttyS*` on a Raspberry Pi, `ttyTHS*`).
+    Platform,
+    /// A legacy PC port (`ttyS0` on a motherboard header).
+    Pnp,
+    /// A Bluetooth serial link (`rfcomm*`).
+    Bluetooth,
+    /// Anything else.
+    Other,
+}
+
+impl fmt::Display for PortKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Usb => "usb",
+            Self::Pci => "pci",
+            Self::Platform => "platform",
+            Self::Pnp => "pnp",
+            Self::Bluetooth => "bluetooth",
+            Self::Other => "other",
+        })
+    }
+}
+
+/// One serial port and what is known about it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PortInfo {
+    /// Device node, e.g. `/dev/ttyUSB0`.
+    pub path: PathBuf,
+    /// The `/dev/serial/by-id/` name pointing at it (USB only): stable across replugs and
+    /// renumbering, so the one to record with.
+    pub by_id: Option<PathBuf>,
+    /// Hardware kind.
+    pub kind: PortKind,
+    /// USB vendor id.
+    pub vid: Option<u16>,
+    /// USB product id.
+    pub pid: Option<u16>,
+    /// USB manufacturer string.
+    pub manufacturer: Option<String>,
+    /// USB product string.
+    pub product: Option<String>,
+    /// USB serial number string (not every adapter has one).
+    pub serial_number: Option<String>,
+}
+
+impl PortInfo {
+    /// A port with nothing known but its path.
+    fn bare(path: PathBuf, kind: PortKind) -> Self {
+        Self {
+            path,
+            by_id: None,
+            kind,
+            vid: None,
+            pid: None,
+            manufacturer: None,
+            product: None,
+            serial_number: None,
+        }
+    }
+
+    /// The path to record with: the by-id name when there is one, else the device node.
+    pub fn stable_path(&self) -> &Path {
+        self.by_id.as_deref().unwrap_or(&self.path)
+    }
+}
+
+/// One line `path  kind vid:pid  manufacturer  product  serial S`, then the by-id name
+/// indented on a second line when there is one:
+///
+/// ```text
+/// /dev/ttyUSB0  usb 10c4:ea60  Silicon Labs  CP2102 USB to UART Bridge Controller  serial 0001
+///     by-id: /dev/serial/by-id/usb-Silicon_Labs_CP2102_USB_to_UART_Bridge_Controller_0001-if00-port0
+/// ```
+impl fmt::Display for PortInfo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}  {}", self.path.display(), self.kind)?;
+        if let (Some(vid), Some(pid)) = (self.vid, self.pid) {
+            write!(f, " {vid:04x}:{pid:04x}")?;
+        }
+        for text in [&self.manufacturer, &self.product].into_iter().flatten() {
+            write!(f, "  {text}")?;
+        }
+        if let Some(serial) = &self.serial_number {
+            write!(f, "  serial {serial}")?;
+        }
+        if let Some(by_id) = &self.by_id {
+            write!(f, "\n    by-id: {}", by_id.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// The serial ports of this machine, sorted by path (`ttyUSB2` before `ttyUSB10`). Never fails:
+/// what cannot be read is left out.
+pub fn list_ports() -> Vec<PortInfo> {
+    #[cfg(target_os = "linux")]
+    {
+        list_ports_in(
+            Path::new("/sys"),
+            Path::new("/dev"),
+            Path::new("/dev/serial/by-id"),
+        )
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let mut ports: Vec<PortInfo> = serialport::available_ports()
+            .unwrap_or_default()
+            .into_iter()
+            .map(from_serialport)
+            .collect();
+        sort_ports(&mut ports);
+        ports
+    }
+}
+
+/// [`list_ports`] on Linux, with the sysfs root (`/sys`), the device root (`/dev`) and the
+/// by-id folder (`/dev/serial/by-id`) as parameters.
+pub fn list_ports_in(sys_root: &Path, dev_root: &Path, by_id_dir: &Path) -> Vec<PortInfo> {
+    let by_id = by_id_names(by_id_dir);
+    let sys_root = fs::canonicalize(sys_root).unwrap_or_else(|_| sys_root.to_path_buf());
+    let Ok(entries) = fs::read_dir(sys_root.join("class").join("tty")) else {
+        return Vec::new();
+    };
+    let mut ports: Vec<PortInfo> = entries
+        .flatten()
+        .filter_map(|entry| {
+            let name = entry.file_name();
+            port_info(&entry.path(), &name, &sys_root, dev_root, &by_id)
+        })
+        .collect();
+    sort_ports(&mut ports);
+    ports
+}
+
+/// How far up from a tty's device to look for its USB device or bus.
+const MAX_DEPTH: usize = 16;
+
+fn port_info(
+    tty_dir: &Path,
+    name: &OsStr,
+    sys_root: &Path,
+    dev_root: &Path,
+    by_id: &HashMap<OsString, PathBuf>,
+) -> Option<PortInfo> {
+    let rfcomm = name.to_string_lossy().starts_with("rfcomm");
+    let device = fs::canonicalize(tty_dir.join("device")).ok();
+    if device.is_none() && !rfcomm {
+        return None;
+    }
+    // serial core's `type` is PORT_UNKNOWN (0) for a UART slot with no UART behind it.
+    if read_attr(tty_dir, "type").as_deref() == Some("0") {
+        return None;
+    }
+    let path = dev_root.join(name);
+    if fs::metadata(&path).is_err() {
+        return None;
+    }
+    let mut info = PortInfo::bare(path, PortKind::Other);
+    info.by_id = by_id.get(name).cloned();
+    if rfcomm {
+        info.kind = PortKind::Bluetooth;
+    } else if let Some(device) = device {
+        classify(&device, sys_root, &mut info);
+    }
+    Some(info)
+}
+
+/// Fills kind and USB attributes from the device directory and its parents.
+fn classify(device: &Path, sys_root: &Path, info: &mut PortInfo) {
+    let mut kind = None;
+    for dir in device.ancestors().take(MAX_DEPTH) {
+        if dir == sys_root || !dir.starts_with(sys_root) {
+            break;
+        }
+        if let Some(vid) = read_hex(dir, "idVendor") {
+            info.kind = PortKind::Usb;
+            info.vid = Some(vid);
+            info.pid = read_hex(dir, "idProduct");
+            info.manufacturer = read_attr(dir, "manufacturer");
+            info.product = read_attr(dir, "product");
+            info.serial_number = read_attr(dir, "serial");
+            return;
+        }
+        if kind.is_none() {
+            kind = match subsystem(dir).as_deref() {
+                Some("usb") => Some(PortKind::Usb),
+                Some("pci") => Some(PortKind::Pci),
+                Some("platform" | "amba") => Some(PortKind::Platform),
+                Some("pnp") => Some(PortKind::Pnp),
+                // serial-base, usb-serial, tty and the like sit between the tty and its
+                // hardware: keep climbing.
+                _ => None,
+            };
+        }
+    }
+    info.kind = kind.unwrap_or(PortKind::Other);
+}
+
+/// The name of the subsystem a sysfs device directory belongs to.
+fn subsystem(dir: &Path) -> Option<String> {
+    let target = fs::read_link(dir.join("subsystem")).ok()?;
+    Some(target.file_name()?.to_string_lossy().into_owned())
+}
+
+/// A sysfs attribute, trimmed; `None` when missing or empty.
+fn read_attr(dir: &Path, name: &str) -> Option<String> {
+    let bytes = fs::read(dir.join(name)).ok()?;
+    let text = String::from_utf8_lossy(&bytes).trim().to_owned();
+    (!text.is_empty()).then_some(text)
+}
+
+/// A hexadecimal sysfs attribute such as `idVendor` (`10c4`).
+fn read_hex(dir: &Path, name: &str) -> Option<u16> {
+    u16::from_str_radix(&read_attr(dir, name)?, 16).ok()
+}
+
+/// tty name -> by-id symlink, read from the links themselves (the first name in sorted order
+/// when several point at one tty).
+fn by_id_names(by_id_dir: &Path) -> HashMap<OsString, PathBuf> {
+    let mut links: Vec<PathBuf> = match fs::read_dir(by_id_dir) {
+        Ok(entries) => entries.flatten().map(|e| e.path()).collect(),
+        Err(_) => return HashMap::new(),
+    };
+    links.sort();
+    let mut names = HashMap::new();
+    for link in links {
+        let Ok(target) = fs::read_link(&link) else {
+            continue;
+        };
+        if let Some(tty) = target.file_name() {
+            names.entry(tty.to_os_string()).or_insert(link);
+        }
+    }
+    names
+}
+
+/// Sorts by file name prefix, then the number at its end, then the whole path.
+fn sort_ports(ports: &mut [PortInfo]) {
+    ports.sort_by_cached_key(|p| {
+        let name = p
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let prefix = name
+            .trim_end_matches(|c: char| c.is_ascii_digit())
+            .to_owned();
+        let number: u64 = name[prefix.len()..].parse().unwrap_or(0);
+        (prefix, number, p.path.clone())
+    });
+}
+
+/// A port as `serialport` describes it (the source outside Linux).
+#[cfg_attr(target_os = "linux", allow(dead_code))]
+fn from_serialport(port: serialport::SerialPortInfo) -> PortInfo {
+    let path = PathBuf::from(port.port_name);
+    match port.port_type {
+        serialport::SerialPortType::UsbPort(usb) => PortInfo {
+            vid: Some(usb.vid),
+            pid: Some(usb.pid),
+            manufacturer: usb.manufacturer,
+            product: usb.product,
+            serial_number: usb.serial_number,
+            ..PortInfo::bare(path, PortKind::Usb)
+        },
+        serialport::SerialPortType::PciPort => PortInfo::bare(path, PortKind::Pci),
+        serialport::SerialPortType::BluetoothPort => PortInfo::bare(path, PortKind::Bluetooth),
+        serialport::SerialPortType::Unknown => PortInfo::bare(path, PortKind::Other),
+    }
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+    use std::io;
+    use std::os::unix::fs::symlink;
+
+    /// Builds a fake `/sys` and `/dev` the way Linux lays them out: class entries and `device`,
+    /// `subsystem` links as relative symlinks into `devices/`.
+    struct FakeRoot {
+        dir: tempfile::TempDir,
+    }
+
+    impl FakeRoot {
+        fn new() -> io::Result<Self> {
+            let dir = tempfile::tempdir()?;
+            for d in ["sys/class/tty", "sys/bus", "dev/serial/by-id"] {
+                fs::create_dir_all(dir.path().join(d))?;
+            }
+            Ok(Self { dir })
+        }
+        fn sys(&self) -> PathBuf {
+            self.dir.path().join("sys")
+        }
+        fn dev(&self) -> PathBuf {
+            self.dir.path().join("dev")
+        }
+        fn by_id(&self) -> PathBuf {
+            self.dir.path().join("dev/serial/by-id")
+        }
+        /// A device directory under `sys/devices` with a subsystem link and attributes.
+        fn device(&self, rel: &str, subsystem: &str, attrs: &[(&str, &str)]) -> io::Result<()> {
+            let dir = self.sys().join("devices").join(rel);
+            fs::create_dir_all(&dir)?;
+            let depth = Path::new("devices").join(rel).components().count();
+            let up = "../".repeat(depth);
+            symlink(format!("{up}bus/{subsystem}"), dir.join("subsystem"))?;
+            for (name, value) in attrs {
+                fs::write(dir.join(name), format!("{value}\n"))?;
+            }
+            Ok(())
+        }
+        /// A tty class device at `devices/<parent>/tty/<name>` whose `device` link points at
+        /// `devices/<parent>` (`None`: a virtual tty without one), plus its `/dev` node.
+        fn tty(
+            &self,
+            name: &str,
+            parent: Option<&str>,
+            attrs: &[(&str, &str)],
+            dev_node: bool,
+        ) -> io::Result<()> {
+            let rel = match parent {
+                Some(p) => format!("{p}/tty/{name}"),
+                None => format!("virtual/tty/{name}"),
+            };
+            let dir = self.sys().join("devices").join(&rel);
+            fs::create_dir_all(&dir)?;
+            if parent.is_some() {
+                symlink("../..", dir.join("device"))?;
+            }
+            for (attr, value) in attrs {
+                fs::write(dir.join(attr), format!("{value}\n"))?;
+            }
+            symlink(
+                format!("../../devices/{rel}"),
+                self.sys().join("class/tty").join(name),
+            )?;
+            if dev_node {
+                fs::write(self.dev().join(name), b"")?;
+            }
+            Ok(())
+        }
+        fn by_id_link(&self, link: &str, tty: &str) -> io::Result<()> {
+            symlink(format!("../../{tty}"), self.by_id().join(link))
+        }
+    }
+
+    const CP2102_BY_ID: &str =
+        "usb-Silicon_Labs_CP2102_USB_to_UART_Bridge_Controller_0001-if00-port0";
+
+    /// A machine with a CP2102 (ttyUSB0, by-id), an Arduino (ttyACM0, no serial number), a
+    /// real and a placeholder 8250 port, a Raspberry Pi UART, a PCI card, Bluetooth, a virtual
+    /// console and a USB port whose `/dev` node is missing.
+    fn fake_machine() -> io::Result<FakeRoot> {
+        let root = FakeRoot::new()?;
+        let usb_bus = "pci0000:00/0000:00:14.0/usb1";
+        root.device("pci0000:00/0000:00:14.0", "pci", &[])?;
+        root.device(
+            usb_bus,
+            "usb",
+            &[("idVendor", "1d6b"), ("idProduct", "0002")],
+        )?;
+        // CP2102: device 1-2, interface 1-2:1.0, usb-serial port ttyUSB0.
+        root.device(
+            &format!("{usb_bus}/1-2"),
+            "usb",
+            &[
+                ("idVendor", "10c4"),
+                ("idProduct", "ea60"),
+                ("manufacturer", "Silicon Labs"),
+                ("product", "CP2102 USB to UART Bridge Controller"),
+                ("serial", "0001"),
+            ],
+        )?;
+        root.device(
+            &format!("{usb_bus}/1-2/1-2:1.0"),
+            "usb",
+            &[("bInterfaceNumber", "00")],
+        )?;
+        root.device(&format!("{usb_bus}/1-2/1-2:1.0/ttyUSB0"), "usb-serial", &[])?;
+        root.tty(
+            "ttyUSB0",
+            Some(&format!("{usb_bus}/1-2/1-2:1.0/ttyUSB0")),
+            &[],
+            true,
+        )?;
+        // Arduino Uno (CDC-ACM): the tty's device is the interface.
+        root.device(
+            &format!("{usb_bus}/1-3"),
+            "usb",
+            &[
+                ("idVendor", "2341"),
+                ("idProduct", "0043"),
+                ("manufacturer", "Arduino (www.arduino.cc)"),
+                ("product", "Arduino Uno"),
+            ],
+        )?;
+        root.device(&format!("{usb_bus}/1-3/1-3:1.0"), "usb", &[])?;
+        root.tty(
+            "ttyACM0",
+            Some(&format!("{usb_bus}/1-3/1-3:1.0")),
+            &[],
+            true,
+        )?;
+        // A second CH340 whose /dev node is not there.
+        root.device(
+            &format!("{usb_bus}/1-4"),
+            "usb",
+            &[("idVendor", "1a86"), ("idProduct", "7523")],
+        )?;
+        root.device(&format!("{usb_bus}/1-4/1-4:1.0"), "usb", &[])?;
+        root.device(&format!("{usb_bus}/1-4/1-4:1.0/ttyUSB1"), "usb-serial", &[])?;
+        root.tty(
+            "ttyUSB1",
+            Some(&format!("{usb_bus}/1-4/1-4:1.0/ttyUSB1")),
+            &[],
+            false,
+        )?;
+        // Legacy 16550A on pnp behind serial-base (kernel 6.5+ layout), and a placeholder.
+        root.device("pnp0/00:01", "pnp", &[])?;
+        root.device("pnp0/00:01/00:01:0", "serial-base", &[])?;
+        root.device("pnp0/00:01/00:01:0/00:01:0.0", "serial-base", &[])?;
+        root.tty(
+            "ttyS0",
+            Some("pnp0/00:01/00:01:0/00:01:0.0"),
+            &[("type", "4")],
+            true,
+        )?;
+        root.device("platform/serial8250", "platform", &[])?;
+        root.tty("ttyS1", Some("platform/serial8250"), &[("type", "0")], true)?;
+        // Raspberry Pi PL011 and an Exar PCI card.
+        root.device("platform/soc/fe201000.serial", "amba", &[])?;
+        root.tty(
+            "ttyAMA0",
+            Some("platform/soc/fe201000.serial"),
+            &[("type", "32")],
+            true,
+        )?;
+        root.device("pci0000:00/0000:00:1c.0/0000:03:00.0", "pci", &[])?;
+        root.tty(
+            "ttyS4",
+            Some("pci0000:00/0000:00:1c.0/0000:03:00.0"),
+            &[("type", "4")],
+            true,
+        )?;
+        // Bluetooth (no device link) and a virtual console (no device link, not listed).
+        root.tty("rfcomm0", None, &[], true)?;
+        root.tty("tty0", None, &[], true)?;
+        // ttyUSB10 sorts after ttyUSB0 and ttyUSB2.
+        for (name, port) in [("ttyUSB10", "1-5"), ("ttyUSB2", "1-6")] {
+            root.device(
+                &format!("{usb_bus}/{port}"),
+                "usb",
+                &[("idVendor", "0403"), ("idProduct", "6001")],
+            )?;
+            root.device(&format!("{usb_bus}/{port}/{port}:1.0"), "usb", &[])?;
+            root.device(
+                &format!("{usb_bus}/{port}/{port}:1.0/{name}"),
+                "usb-serial",
+                &[],
+            )?;
+            root.tty(
+                name,
+                Some(&format!("{usb_bus}/{port}/{port}:1.0/{name}")),
+                &[],
+                true,
+            )?;
+        }
+        root.by_id_link(CP2102_BY_ID, "ttyUSB0")?;
+        root.by_id_link("usb-Arduino__www.arduino.cc__Arduino_Uno-if00", "ttyACM0")?;
+        Ok(root)
+    }
+
+    #[test]
+    fn fake_sysfs_lists_real_ports_with_usb_details_and_by_id_names() -> io::Result<()> {
+        let root = fake_machine()?;
+        let ports = list_ports_in(&root.sys(), &root.dev(), &root.by_id());
+        let dev = root.dev();
+        let usb = |name: &str, vid: u16, pid: u16| PortInfo {
+            vid: Some(vid),
+            pid: Some(pid),
+            ..PortInfo::bare(dev.join(name), PortKind::Usb)
+        };
+        let expected =
+            vec![
+                PortInfo::bare(dev.join("rfcomm0"), PortKind::Bluetooth),
+                PortInfo {
+                    by_id: Some(
+                        root.by_id()
+                            .join("usb-Arduino__www.arduino.cc__Arduino_Uno-if00"),
+                    ),
+                    manufacturer: Some("Arduino (www.arduino.cc)".to_owned()),
+                    product: Some("Arduino Uno".to_owned()),
+                    ..usb("ttyACM0", 0x2341, 0x0043)
+                },
+                PortInfo::bare(dev.join("ttyAMA0"), PortKind::Platform),
+                PortInfo::bare(dev.join("ttyS0"), PortKind::Pnp),
+                PortInfo::bare(dev.join("ttyS4"), PortKind::Pci),
+                PortInfo {
+                    by_id: Some(root.by_id().join(
+                        "usb-Silicon_Labs_CP2102_USB_to_UART_Bridge_Controller_0001-if00-port0",
+                    )),
+                    manufacturer: Some("Silicon Labs".to_owned()),
+                    product: Some("CP2102 USB to UART Bridge Controller".to_owned()),
+                    serial_number: Some("0001".to_owned()),
+                    ..usb("ttyUSB0", 0x10c4, 0xea60)
+                },
+                usb("ttyUSB2", 0x0403, 0x6001),
+                usb("ttyUSB10", 0x0403, 0x6001),
+            ];
+        assert_eq!(ports, expected);
+        Ok(())
+    }
+
+    #[test]
+    fn display_shows_ids_strings_and_the_stable_name() -> io::Result<()> {
+        let root = fake_machine()?;
+        let ports = list_ports_in(&root.sys(), &root.dev(), &root.by_id());
+        let dev = root.dev().display().to_string();
+        let by_id = root.by_id().display().to_string();
+        let text: Vec<String> = ports.iter().map(ToString::to_string).collect();
+        assert_eq!(
+            text,
+            [
+                format!("{dev}/rfcomm0  bluetooth"),
+                format!(
+                    "{dev}/ttyACM0  usb 2341:0043  Arduino (www.arduino.cc)  Arduino Uno\n    \
+                     by-id: {by_id}/usb-Arduino__www.arduino.cc__Arduino_Uno-if00"
+                ),
+                format!("{dev}/ttyAMA0  platform"),
+                format!("{dev}/ttyS0  pnp"),
+                format!("{dev}/ttyS4  pci"),
+                format!(
+                    "{dev}/ttyUSB0  usb 10c4:ea60  Silicon Labs  CP2102 USB to UART Bridge \
+                     Controller  serial 0001\n    by-id: {by_id}/{CP2102_BY_ID}"
+                ),
+                format!("{dev}/ttyUSB2  usb 0403:6001"),
+                format!("{dev}/ttyUSB10  usb 0403:6001"),
+            ]
+        );
+        let cp2102 = &ports[5];
+        assert_eq!(
+            cp2102.stable_path(),
+            cp2102.by_id.as_deref().unwrap_or(Path::new(""))
+        );
+        assert_eq!(ports[6].stable_path(), ports[6].path);
+        Ok(())
+    }
+
+    #[test]
+    fn missing_roots_give_an_empty_list() -> io::Result<()> {
+        let dir = tempfile::tempdir()?;
+        let nowhere = dir.path().join("nowhere");
+        assert!(list_ports_in(&nowhere, &nowhere, &nowhere).is_empty());
+        // A tree without a by-id folder still lists the ports.
+        let root = fake_machine()?;
+        let ports = list_ports_in(&root.sys(), &root.dev(), &nowhere);
+        assert_eq!(ports.len(), 8);
+        assert!(ports.iter().all(|p| p.by_id.is_none()));
+        Ok(())
+    }
+
+    #[test]
+    fn the_real_machine_lists_without_panicking() {
+        // Whatever this machine has (often nothing): it returns, and lists only existing nodes.
+        for port in list_ports() {
+            assert!(fs::metadata(&port.path).is_ok(), "{port}");
+        }
+    }
+
+    #[test]
+    fn serialport_descriptions_convert() {
+        let usb = from_serialport(serialport::SerialPortInfo {
+            port_name: "/dev/cu.usbserial-0001".to_owned(),
+            port_type: serialport::SerialPortType::UsbPort(serialport::UsbPortInfo {
+                vid: 0x10c4,
+                pid: 0xea60,
+                serial_number: Some("0001".to_owned()),
+                manufacturer: Some("Silicon Labs".to_owned()),
+                product: None,
+            }),
+        });
+        assert_eq!(usb.kind, PortKind::Usb);
+        assert_eq!((usb.vid, usb.pid), (Some(0x10c4), Some(0xea60)));
+        assert_eq!(usb.serial_number.as_deref(), Some("0001"));
+        let bt = from_serialport(serialport::SerialPortInfo {
+            port_name: "COM7".to_owned(),
+            port_type: serialport::SerialPortType::BluetoothPort,
+        });
+        assert_eq!(bt.kind, PortKind::Bluetooth);
+        assert_eq!(bt.to_string(), "COM7  bluetooth");
+    }
+}
