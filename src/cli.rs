@@ -127,6 +127,19 @@ pub struct RecordArgs {
     /// SVG plot of the calibrated accelerometer norm.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Hold time of each pose [s] (the initial still period is --init_interval_duration).
+    #[arg(long = "t-wait", visible_alias = "t_wait", default_value_t = 3.0)]
+    pub t_wait: f64,
+    /// Number of poses to collect.
+    #[arg(long, default_value_t = 40)]
+    pub poses: usize,
+    /// Wait this long [s] before the initial still period starts (sensor warm-up).
+    #[arg(long, default_value_t = 0.0)]
+    pub warmup: f64,
+    /// Stop by itself once the target poses (plus a small margin) are in and the coverage of
+    /// gravity directions is good.
+    #[arg(long = "auto-stop")]
+    pub auto_stop: bool,
 }
 
 #[derive(Debug, Args)]

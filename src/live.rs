@@ -10,9 +10,11 @@ use serialport::SerialPort;
 use imu_dumper::calib::CalibOptions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
+use imu_dumper::prompt;
 use imu_dumper::record::{self, Progress, RecordOptions, RecordOutcome};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
+use imu_dumper::session::{Session, SessionConfig};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage, StreamFormat};
 use imu_dumper::timebase::{
@@ -205,13 +207,47 @@ fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<()> {
 #[error("{0}")]
 pub struct CalibFailed(pub String);
 
+/// Progress through the pose tracker and the terminal timer (or plain lines without a
+/// terminal); with `auto_stop`, a finished session stops the recording as Ctrl-C would.
+fn tracker_progress(cfg: SessionConfig, shutdown: Shutdown) -> impl FnMut(&Progress) {
+    let auto_stop = cfg.auto_stop;
+    let mut session = Session::new(cfg);
+    let mut display = prompt::Display::stdout();
+    let mut stopping = false;
+    move |p| match p {
+        Progress::Samples(batch) => {
+            for s in batch {
+                if let Some(ev) = session.push(s) {
+                    display.event(&ev);
+                }
+                while let Some(ev) = session.poll_event() {
+                    display.event(&ev);
+                }
+            }
+            let st = session.status();
+            display.update(&st, Instant::now());
+            if auto_stop && st.should_stop && !stopping {
+                stopping = true;
+                display.message("enough poses with good coverage: stopping");
+                shutdown.trigger();
+            }
+        }
+        Progress::Disconnected(why) => display.message(&format!(
+            "device unplugged ({why}): waiting for it, everything recorded is kept"
+        )),
+        Progress::Reconnected => display.message("device back: recording continues"),
+        Progress::Ended(_) => display.finish(),
+    }
+}
+
 fn record_with(
     source: impl ByteSource + 'static,
     opts: RecordOptions,
     shutdown: Shutdown,
+    on_progress: impl FnMut(&Progress),
 ) -> Result<RecordOutcome> {
     let rt = runtime()?;
-    let out = rt.block_on(record::record(source, opts, shutdown, log_progress()))?;
+    let out = rt.block_on(record::record(source, opts, shutdown, on_progress))?;
     Ok(out)
 }
 
@@ -219,6 +255,8 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
     handle_journal(&a.acc_file, &a.gyr_file, a.recover)?;
     let settings = port_settings(&a.port)?;
     let (format, stamper) = wire_format(&a.wire)?;
+    // Datasheet scales the format implies (WitMotion): the tracker's initial guesses.
+    let nominal = imu_dumper::wire::decoder(&format).nominal_scales();
     let fmt_name = match a.wire.format {
         FormatArg::Text => format!("text ({})", a.wire.columns),
         FormatArg::Witmotion => "witmotion".to_string(),
@@ -237,7 +275,19 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
         provenance: provenance(&settings.path, &fmt_name),
         overwrite: a.overwrite,
     };
-    let out = record_with(source, opts, shutdown)?;
+    let calib_opts = a.calib.to_options();
+    let mut scfg = SessionConfig::from_calib_options(&calib_opts);
+    scfg.t_wait_s = a.t_wait;
+    scfg.target_poses = a.poses;
+    scfg.warmup_s = a.warmup;
+    scfg.auto_stop = a.auto_stop;
+    if let Some(scales) = nominal {
+        scfg.acc_scale = Some(scales.0);
+        scfg.gyr_scale = Some(scales.1);
+        scfg.acc_offset_counts = Some(0.0);
+    }
+    let progress = tracker_progress(scfg, shutdown.clone());
+    let out = record_with(source, opts, shutdown, progress)?;
     report(&out, &a.acc_file, &a.gyr_file)
 }
 
@@ -391,7 +441,7 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         drop(slave);
         r
     });
-    let outcome = record_with(source, opts, shutdown)?;
+    let outcome = record_with(source, opts, shutdown, log_progress())?;
     writer
         .join()
         .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?
