@@ -1,15 +1,14 @@
 //! The subcommands, with context on every error (anyhow at the edge of the program).
 
 use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 
 use imu_dumper::calib::{self, CalibError};
+use imu_dumper::io::outputs::{self, with_suffix, OutputPlan};
 use imu_dumper::io::{dumper, params, FormatError};
-use imu_dumper::plot;
 use imu_dumper::sim::{self, SensorSpec, SessionConfig, SessionKind};
 
 use crate::cli::{ApplyArgs, CalibrateArgs, Cli, Command, SessionArg, SimulateArgs};
@@ -54,68 +53,6 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     exit::FAILURE
 }
 
-/// `<path>.<suffix>` (appending, as imu_tk2 does: `acc.mat` -> `acc.mat.params`).
-pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".");
-    s.push(suffix);
-    PathBuf::from(s)
-}
-
-/// Write files so that a reader never sees one half-written and a failure leaves none of them:
-/// every file goes to a temporary beside it and is synced, and only when all are written are
-/// they renamed into place. Two outputs with the same path are refused before anything is
-/// written.
-pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
-    for (i, (p, _)) in files.iter().enumerate() {
-        if files[..i].iter().any(|(q, _)| q == p) {
-            anyhow::bail!(
-                "two outputs would be written to {}: give the accelerometer and gyroscope files different names",
-                p.display()
-            );
-        }
-    }
-    let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
-    let result = (|| -> Result<()> {
-        for (path, bytes) in files {
-            let tmp = temp_path(path)?;
-            temps.push(tmp.clone());
-            let mut f =
-                fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-            f.write_all(bytes)
-                .and_then(|()| f.sync_all())
-                .with_context(|| format!("writing {}", tmp.display()))?;
-        }
-        for ((path, _), tmp) in files.iter().zip(&temps) {
-            fs::rename(tmp, path)
-                .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        for t in &temps {
-            // Best effort: a temporary that was never created is not an error here.
-            let _ = fs::remove_file(t);
-        }
-    }
-    result
-}
-
-/// `.<name>.tmp` beside `path`.
-fn temp_path(path: &Path) -> Result<PathBuf> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file path", path.display()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(".tmp");
-    Ok(dir.join(tmp_name))
-}
-
 fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let t_start = Instant::now();
     let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
@@ -135,58 +72,19 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
         )
     })?;
     let t_calib = t_start.elapsed();
-    let cal = &outcome.calibration;
     let r = &outcome.report;
 
-    let place = |p: &Path| match &a.out_dir {
-        Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
-        None => p.to_path_buf(),
-    };
-    let acc_out = with_suffix(&place(&a.acc_file), &a.suffix);
-    let gyr_out = with_suffix(&place(&a.gyr_file), &a.suffix);
-    let json_out = with_suffix(&acc_out, "json");
-
-    // Every output is formatted first and written all together, so a failure in any of them
-    // leaves no result behind.
-    let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let mut acc_txt = Vec::new();
-    params::write_imutk_acc(&mut acc_txt, &cal.acc)?;
-    outputs.push((acc_out.clone(), acc_txt));
-    let mut gyr_txt = Vec::new();
-    params::write_imutk_gyr(&mut gyr_txt, &cal.gyr, &cal.gyr_g)?;
-    outputs.push((gyr_out.clone(), gyr_txt));
-    outputs.push((
-        json_out.clone(),
-        serde_json::to_vec_pretty(r).context("serialising the report")?,
-    ));
-    if let Some(ini) = &a.ini {
-        let mut txt = Vec::new();
-        params::write_ini(&mut txt, cal, a.ini_g_line).with_context(|| {
-            format!(
-                "{}: the event-driven ini has no place for G (use --ini-g-line)",
-                ini.display()
-            )
-        })?;
-        outputs.push((ini.clone(), txt));
-    }
-    if let Some(svg_path) = &a.plot {
-        let (acc_cal, _) = calib::apply_recording(cal, &rec);
-        let t0 = rec.t_s[0];
-        let t: Vec<f64> = rec.t_s.iter().map(|t| t - t0).collect();
-        let norm: Vec<f64> = acc_cal.iter().map(|v| v.norm()).collect();
-        let svg = plot::acc_norm_svg(
-            &t,
-            &norm,
-            &outcome.static_intervals_s,
-            opts.g_mag,
-            &format!("{}: calibrated accelerometer norm", a.acc_file.display()),
-        );
-        outputs.push((svg_path.clone(), svg.into_bytes()));
-    }
+    let mut plan = OutputPlan::beside(&a.acc_file, &a.gyr_file, &a.suffix, a.out_dir.as_deref());
+    plan.ini = a.ini.clone();
+    plan.ini_g_line = a.ini_g_line;
+    plan.plot = a.plot.clone();
+    let title = format!("{}: calibrated accelerometer norm", a.acc_file.display());
+    let files = outputs::render(&plan, &outcome, &rec, opts.g_mag, &title)?;
     if let Some(dir) = &a.out_dir {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    write_all_atomic(&outputs)?;
+    outputs::write_all_atomic(&files)?;
+    let (acc_out, gyr_out, json_out) = (plan.acc_params, plan.gyr_params, plan.report);
     let t_done = t_start.elapsed();
 
     for w in &r.quality.warnings {
@@ -277,7 +175,7 @@ fn apply(a: &ApplyArgs) -> Result<()> {
     dumper::write_triad(&mut acc_buf, &rec.t_s, &acc_cal).context("formatting")?;
     let mut gyr_buf = Vec::new();
     dumper::write_triad(&mut gyr_buf, &rec.t_s, &gyr_cal).context("formatting")?;
-    write_all_atomic(&[(acc_out.clone(), acc_buf), (gyr_out.clone(), gyr_buf)])?;
+    outputs::write_all_atomic(&[(acc_out.clone(), acc_buf), (gyr_out.clone(), gyr_buf)])?;
     println!("calibrated accelerometer [m/s^2]: {}", acc_out.display());
     println!("calibrated gyroscope [rad/s]:     {}", gyr_out.display());
     Ok(())
