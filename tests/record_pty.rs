@@ -59,6 +59,19 @@ fn wait_journal_quiet(dir: &Path, quiet: Duration) {
     panic!("the journal never settled");
 }
 
+/// Wait until the journal holds records: the recorder is up and reading.
+fn wait_journal_growing(dir: &Path) {
+    let j = dir.join("acc.txt.journal");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline {
+        if fs::metadata(&j).map(|m| m.len()).unwrap_or(0) > 64 * 1024 {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("the recorder never started writing its journal");
+}
+
 fn signal(child: &Child, sig: &str) {
     let st = Command::new("kill")
         .args([sig, &child.id().to_string()])
@@ -132,7 +145,9 @@ fn sigint_writes_every_valid_sample_and_calibrates() {
     for c in &s.chunks {
         write_fully(&mut master, &c.bytes);
     }
-    wait_journal_quiet(dir.path(), Duration::from_millis(1500));
+    // The recorder must have started reading (the journal grows), but the tail of the stream
+    // may still sit in the tty buffer when the signal comes: a clean stop drains it.
+    wait_journal_growing(dir.path());
     signal(&child, "-INT");
     let out = child.wait_with_output().expect("wait");
     let err = String::from_utf8_lossy(&out.stderr);

@@ -60,6 +60,12 @@ pub trait ByteSource: Send {
     fn reopen(&mut self) -> Option<io::Result<()>>;
     /// What this source is, for logs: `/dev/ttyUSB0 at 115200 baud 8N1`, `session.bin`.
     fn describe(&self) -> String;
+    /// True when `read` returns within a bounded time even without data (a read timeout): only
+    /// then is what is already buffered drained at a stop, since a blocking read of an idle
+    /// pipe would never return.
+    fn reads_time_out(&self) -> bool {
+        false
+    }
 }
 
 impl<S: ByteSource + ?Sized> ByteSource for Box<S> {
@@ -71,6 +77,9 @@ impl<S: ByteSource + ?Sized> ByteSource for Box<S> {
     }
     fn describe(&self) -> String {
         (**self).describe()
+    }
+    fn reads_time_out(&self) -> bool {
+        (**self).reads_time_out()
     }
 }
 
@@ -140,6 +149,11 @@ impl ByteSource for SerialSource {
 
     fn describe(&self) -> String {
         self.settings.to_string()
+    }
+
+    fn reads_time_out(&self) -> bool {
+        // Opened with READ_TIMEOUT: a read returns `TimedOut` when the line is quiet.
+        true
     }
 }
 
@@ -255,6 +269,9 @@ pub struct ReaderStats {
     /// Times it came back.
     pub reconnects: u64,
 }
+
+/// Longest time spent draining buffered bytes after a stop request.
+const DRAIN_LIMIT: Duration = Duration::from_millis(500);
 
 /// Tunables of the loop; tests shrink the back-off.
 #[derive(Debug, Clone, Copy)]
@@ -394,6 +411,7 @@ impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
         let mut buf = vec![0u8; self.config.buffer_bytes.max(1)];
         loop {
             if self.stopped() {
+                self.drain(&mut buf);
                 return ReaderExit::Stopped;
             }
             let lost = match self.source.read(&mut buf) {
@@ -418,6 +436,25 @@ impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
             };
             if let Err(exit) = self.reconnect(lost) {
                 return exit;
+            }
+        }
+    }
+
+    /// At a stop, hand on what the device already sent (the kernel's buffer): a clean stop
+    /// loses no sample that reached the machine. Bounded in time, and only for sources whose
+    /// reads time out.
+    fn drain(&mut self, buf: &mut [u8]) {
+        if !self.source.reads_time_out() {
+            return;
+        }
+        let deadline = Instant::now() + DRAIN_LIMIT;
+        while Instant::now() < deadline {
+            match self.source.read(buf) {
+                Ok(n) if n > 0 => {
+                    let data = buf[..n.min(buf.len())].to_vec();
+                    self.deliver(data, Instant::now());
+                }
+                _ => break,
             }
         }
     }
