@@ -25,6 +25,22 @@ fn write_fully(master: &mut TTYPort, mut data: &[u8]) {
     }
 }
 
+/// serialport opens ptys without close-on-exec: a child would inherit the master and keep the
+/// "device" alive after the test closes it. Mark both ends close-on-exec.
+fn cloexec(p: &TTYPort) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: fcntl on a descriptor we own, setting only FD_CLOEXEC.
+    let rc = unsafe { libc::fcntl(p.as_raw_fd(), libc::F_SETFD, libc::FD_CLOEXEC) };
+    assert_eq!(rc, 0, "fcntl(FD_CLOEXEC)");
+}
+
+fn pty() -> (TTYPort, TTYPort) {
+    let (m, s) = TTYPort::pair().expect("pty");
+    cloexec(&m);
+    cloexec(&s);
+    (m, s)
+}
+
 fn spawn_record(slave: &str, dir: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
         .arg("record")
@@ -138,7 +154,7 @@ fn sigint_writes_every_valid_sample_and_calibrates() {
         3.25,
         25.0,
     );
-    let (mut master, slave) = TTYPort::pair().expect("pty");
+    let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
     let dir = tempfile::tempdir().expect("temp dir");
     let child = spawn_record(&slave_name, dir.path(), &["--time-unit", "us"]);
@@ -190,7 +206,7 @@ fn sigterm_stops_a_witmotion_recording_without_losing_samples() {
         garbage_every: Some(17),
     };
     let s = stream::encode(&rec, &StreamFormat::Witmotion, &damage, 0.01, 0.0, 24.5);
-    let (mut master, slave) = TTYPort::pair().expect("pty");
+    let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
     let dir = tempfile::tempdir().expect("temp dir");
     let child = spawn_record(
@@ -240,7 +256,7 @@ fn kill_9_loses_at_most_a_second_once_recovered() {
         1.0,
         25.0,
     );
-    let (mut master, slave) = TTYPort::pair().expect("pty");
+    let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
     let dir = tempfile::tempdir().expect("temp dir");
     let mut child = spawn_record(
@@ -287,4 +303,62 @@ fn kill_9_loses_at_most_a_second_once_recovered() {
         assert_eq!(got.acc_raw[k], sim.recording.acc_raw[k]);
     }
     drop(slave);
+}
+
+#[test]
+fn unplug_and_replug_at_the_same_path_loses_nothing_recorded() {
+    use std::os::unix::fs::symlink;
+    let sim = session(14);
+    let cfg = text_format();
+    let s = stream::encode(
+        &sim.recording,
+        &StreamFormat::Text(cfg),
+        &Damage::default(),
+        0.05,
+        5.0,
+        25.0,
+    );
+    let dir = tempfile::tempdir().expect("temp dir");
+    let link = dir.path().join("imu");
+    let (mut master1, slave1) = pty();
+    symlink(slave1.name().expect("name"), &link).expect("symlink");
+    let link_s = link.to_string_lossy().into_owned();
+    let child = spawn_record(
+        &link_s,
+        dir.path(),
+        &["--time-unit", "us", "--no-calibrate"],
+    );
+    let half = s.chunks.len() / 2;
+    for c in &s.chunks[..half] {
+        write_fully(&mut master1, &c.bytes);
+    }
+    wait_journal_quiet(dir.path(), Duration::from_millis(800));
+    // Unplug: the pty disappears; a /dev/pts/N never comes back, so the "device" reappears as
+    // a new pty behind the same stable path.
+    drop(master1);
+    drop(slave1);
+    std::thread::sleep(Duration::from_millis(300));
+    let (mut master2, slave2) = pty();
+    let tmp = dir.path().join("imu.new");
+    symlink(slave2.name().expect("name"), &tmp).expect("symlink");
+    fs::rename(&tmp, &link).expect("re-point");
+    // Give the reader time to reopen (back-off up to 2 s) before the rest arrives.
+    std::thread::sleep(Duration::from_millis(2500));
+    for c in &s.chunks[half..] {
+        write_fully(&mut master2, &c.bytes);
+    }
+    wait_journal_quiet(dir.path(), Duration::from_millis(1500));
+    signal(&child, "-INT");
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("unplugged"),
+        "the unplug is shown: {stdout}"
+    );
+    assert!(stdout.contains("1 disconnects"), "{stdout}");
+    let all: Vec<usize> = (0..sim.recording.len()).collect();
+    assert_all_valid_samples(dir.path(), &sim, &all);
+    drop(slave2);
 }
