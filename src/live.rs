@@ -18,7 +18,7 @@ use imu_dumper::session::{Session, SessionConfig};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage, StreamFormat};
 use imu_dumper::timebase::{
-    Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
+    self, Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
 };
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use imu_dumper::wire::witmotion::WitmotionConfig;
@@ -214,6 +214,7 @@ fn tracker_progress(cfg: SessionConfig, shutdown: Shutdown) -> impl FnMut(&Progr
     let mut session = Session::new(cfg);
     let mut display = prompt::Display::stdout();
     let mut stopping = false;
+    let mut rate_warned = false;
     move |p| match p {
         Progress::Samples(batch) => {
             for s in batch {
@@ -225,6 +226,15 @@ fn tracker_progress(cfg: SessionConfig, shutdown: Shutdown) -> impl FnMut(&Progr
                 }
             }
             let st = session.status();
+            if let Some(hz) = st.rate_hz.filter(|hz| *hz < timebase::DEFAULT_MIN_RATE_HZ) {
+                if !rate_warned {
+                    rate_warned = true;
+                    display.message(&format!(
+                        "{hz:.1} Hz: set the module to at least {:.0} Hz for a calibration",
+                        timebase::DEFAULT_MIN_RATE_HZ
+                    ));
+                }
+            }
             display.update(&st, Instant::now());
             if auto_stop && st.should_stop && !stopping {
                 stopping = true;
