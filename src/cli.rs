@@ -373,6 +373,12 @@ pub struct SimulateArgs {
     /// Replay speed when streaming (times real time).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// Multiply the simulated noise densities and bias random walks (0: noise-free).
+    #[arg(long = "noise-scale", default_value_t = 1.0)]
+    pub noise_scale: f64,
+    /// Multiply the simulated unit's error ranges (gain errors, axis tilts, biases).
+    #[arg(long = "error-scale", default_value_t = 1.0)]
+    pub error_scale: f64,
     #[command(flatten)]
     pub wire: WireArgs,
 }

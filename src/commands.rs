@@ -187,8 +187,18 @@ pub fn simulated_session(
     rate: f64,
     seed: u64,
     poses: usize,
+    noise_scale: f64,
+    error_scale: f64,
 ) -> Result<sim::SimOutput> {
-    let spec = SensorSpec::mpu9250_like();
+    let mut spec = SensorSpec::mpu9250_like();
+    for t in [&mut spec.acc, &mut spec.gyr] {
+        t.noise_density *= noise_scale;
+        t.bias_random_walk *= noise_scale;
+        t.max_gain_error *= error_scale;
+        t.max_axis_tilt_rad *= error_scale;
+        t.max_bias_counts *= error_scale;
+    }
+    spec.gyr_max_misalignment_rad *= error_scale;
     let (cfg, kind) = match session {
         SessionArg::Calibration => {
             let mut c = SessionConfig::calibration(rate, seed);
@@ -204,7 +214,14 @@ pub fn simulated_session(
 }
 
 fn simulate(a: &SimulateArgs) -> Result<()> {
-    let out = simulated_session(a.session, a.rate, a.seed, a.poses)?;
+    let out = simulated_session(
+        a.session,
+        a.rate,
+        a.seed,
+        a.poses,
+        a.noise_scale,
+        a.error_scale,
+    )?;
     let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
         anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
     };

@@ -377,7 +377,14 @@ fn write_fully(w: &mut dyn Write, mut data: &[u8]) -> std::io::Result<()> {
 }
 
 pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
-    let out = simulated_session(a.session, a.rate, a.seed, a.poses)?;
+    let out = simulated_session(
+        a.session,
+        a.rate,
+        a.seed,
+        a.poses,
+        a.noise_scale,
+        a.error_scale,
+    )?;
     let fmt = stream_format(&a.wire)?;
     let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
     let stop = || shutdown.count() > 0;
@@ -406,7 +413,7 @@ pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
 
 pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let rate = 200.0;
-    let out = simulated_session(SessionArg::Calibration, rate, a.seed, 40)?;
+    let out = simulated_session(SessionArg::Calibration, rate, a.seed, 40, 1.0, 1.0)?;
     let wire = WireArgs {
         format: a.format,
         columns: "t,ax,ay,az,gx,gy,gz".into(),

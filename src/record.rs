@@ -319,7 +319,22 @@ pub async fn record(
         copts.cancel = Some(shutdown.hurry_flag());
         let plan = opts.outputs.clone();
         let title = format!("{}: calibrated accelerometer norm", opts.acc_file.display());
-        let provenance = opts.provenance.clone();
+        let mut provenance = opts.provenance.clone();
+        if let Some(obj) = provenance.as_object_mut() {
+            let rate = Recording {
+                t_s: samples.iter().map(|s| s.t_s).collect(),
+                ..Recording::default()
+            }
+            .median_period_s()
+            .map(|p| 1.0 / p);
+            obj.insert("measured_rate_hz".into(), serde_json::json!(rate));
+            obj.insert(
+                "temperature_range_c".into(),
+                serde_json::json!(temp.map(|(lo, hi)| [lo, hi])),
+            );
+            obj.insert("samples".into(), serde_json::json!(samples.len()));
+            obj.insert("disconnects".into(), serde_json::json!(disconnects));
+        }
         let result = tokio::task::spawn_blocking(
             move || -> Result<Result<Outcome, CalibError>, RecordError> {
                 // The values exactly as written: `calibrate` on the files gives the same result.
