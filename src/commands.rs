@@ -213,15 +213,20 @@ pub fn simulated_session(
     sim::simulate(&cfg, &spec, kind).context("setting up the simulation")
 }
 
-fn simulate(a: &SimulateArgs) -> Result<()> {
-    let out = simulated_session(
+/// The session `simulate` describes.
+pub fn simulated_session_of(a: &SimulateArgs) -> Result<sim::SimOutput> {
+    simulated_session(
         a.session,
         a.rate,
         a.seed,
         a.poses,
         a.noise_scale,
         a.error_scale,
-    )?;
+    )
+}
+
+fn simulate(a: &SimulateArgs) -> Result<()> {
+    let out = simulated_session_of(a)?;
     let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
         anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
     };

@@ -28,7 +28,7 @@ use crate::cli::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SessionArg,
     SimulateArgs, WireArgs,
 };
-use crate::commands::{print_summary, simulated_session};
+use crate::commands::{print_summary, simulated_session, simulated_session_of};
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
@@ -377,14 +377,7 @@ fn write_fully(w: &mut dyn Write, mut data: &[u8]) -> std::io::Result<()> {
 }
 
 pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
-    let out = simulated_session(
-        a.session,
-        a.rate,
-        a.seed,
-        a.poses,
-        a.noise_scale,
-        a.error_scale,
-    )?;
+    let out = simulated_session_of(a)?;
     let fmt = stream_format(&a.wire)?;
     let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
     let stop = || shutdown.count() > 0;
