@@ -25,8 +25,9 @@ const ARGS: [&str; 8] = [
     "--init_acc_bias=32768",
 ];
 
-#[test]
-fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
+/// Run `calibrate` on the Xsens files with `args` into a temporary folder; returns the folder
+/// (kept alive by the caller) and the calibration read back from the parameter files.
+fn calibrate_xsens(args: &[&str]) -> (tempfile::TempDir, imu_dumper::calib::Calibration) {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
         .arg("calibrate")
@@ -38,8 +39,7 @@ fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
             "--gyr_file={}",
             data_dir().join("xsens_gyro.mat").display()
         ))
-        .args(ARGS)
-        .arg("--init_gyr_scale=0.00015979546180888463")
+        .args(args)
         .arg("--out-dir")
         .arg(dir.path())
         .arg("--verbose=false")
@@ -55,6 +55,14 @@ fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
         &dir.path().join("xsens_gyro.mat.params"),
     )
     .expect("parameter files");
+    (dir, cal)
+}
+
+#[test]
+fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
+    let mut args = ARGS.to_vec();
+    args.push("--init_gyr_scale=0.00015979546180888463");
+    let (_dir, cal) = calibrate_xsens(&args);
 
     // imu_tk2 (Ceres 2.1): threshold multiplier 6, 38 intervals.
     let t_ref = [
@@ -155,29 +163,7 @@ fn refined_spans_fit_the_real_rotations_better_than_imu_tk2_spans() {
 fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
     // imu_tk2 with its defaults (16384 counts per g, bias 1) fails on this data; here the initial
     // guesses come from the data.
-    let dir = tempfile::tempdir().expect("temp dir");
-    let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
-        .arg("calibrate")
-        .arg("--acc-file")
-        .arg(data_dir().join("xsens_acc.mat"))
-        .arg("--gyr-file")
-        .arg(data_dir().join("xsens_gyro.mat"))
-        .arg("--g_mag=9.81744")
-        .arg("--out-dir")
-        .arg(dir.path())
-        .arg("--verbose=false")
-        .output()
-        .expect("run imu-dumper");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let cal = load_calibration(
-        &dir.path().join("xsens_acc.mat.params"),
-        &dir.path().join("xsens_gyro.mat.params"),
-    )
-    .expect("parameter files");
+    let (_dir, cal) = calibrate_xsens(&["--g_mag=9.81744"]);
     // Close to the reference with acc_use_means (same physics, all samples of each pose).
     let k_ref = [2.41302e-3, 2.42700e-3, 2.41184e-3];
     for a in 0..3 {
