@@ -756,24 +756,7 @@ fn recording_without_a_still_start_is_not_possible_and_says_what_to_change() {
         "the needed duration is not named\n{r}"
     );
 
-    // Too short: the first 20 s only. Exit 4, nothing written (the message: see the next test).
-    for f in ["acc", "gyr"] {
-        let text = read(&d.join(f));
-        let kept: Vec<&str> = text.lines().take(20 * 200).collect();
-        write(&d.join(format!("{f}_short")), &(kept.join("\n") + "\n"));
-    }
-    expect_failure_without_output(
-        d,
-        &[
-            "calibrate",
-            "--acc-file",
-            "acc_short",
-            "--gyr-file",
-            "gyr_short",
-        ],
-        Some(EXIT_NOT_POSSIBLE),
-        "20 s recording",
-    );
+    // A 20 s recording: `too_short_recording_says_what_to_change`.
     // Three samples: exit 4 as well, not a crash.
     write(&d.join("acc3"), &join_lines(&handmade(3)));
     write(&d.join("gyr3"), &join_lines(&handmade(3)));
@@ -786,7 +769,6 @@ fn recording_without_a_still_start_is_not_possible_and_says_what_to_change() {
 }
 
 #[test]
-
 fn too_short_recording_says_what_to_change() {
     let dir = tempdir();
     let d = dir.path();

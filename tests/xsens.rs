@@ -116,29 +116,9 @@ fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
 }
 
 fn gyro_residual_rms(extra: &[&str]) -> f64 {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
-        .arg("calibrate")
-        .arg(format!(
-            "--acc_file={}",
-            data_dir().join("xsens_acc.mat").display()
-        ))
-        .arg(format!(
-            "--gyr_file={}",
-            data_dir().join("xsens_gyro.mat").display()
-        ))
-        .args(ARGS)
-        .args(extra)
-        .arg("--out-dir")
-        .arg(dir.path())
-        .arg("--verbose=false")
-        .output()
-        .expect("run imu-dumper");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut args = ARGS.to_vec();
+    args.extend_from_slice(extra);
+    let (dir, _) = calibrate_xsens(&args);
     let text =
         std::fs::read_to_string(dir.path().join("xsens_acc.mat.params.json")).expect("report");
     let v: serde_json::Value = serde_json::from_str(&text).expect("json");
