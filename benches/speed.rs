@@ -1,9 +1,11 @@
 //! Whole-process speed and peak memory of `imu-dumper calibrate` (file parsing included), on
-//! the Xsens reference recording and on a simulated 10-minute 1 kHz recording.
+//! the Xsens reference recording (`tests/data/xsens/`, decompressed to plain files as the C++
+//! tool reads them, and as vendored, gzip) and on a simulated 10-minute 1 kHz recording (plain
+//! and gzip).
 //!
 //! `cargo bench --bench speed` (optionally `-- RUNS`, default 15). Wall times are the median of
 //! the runs; peak memory is the largest resident set of any run (`VmHWM`, reported by
-//! `--timing`).
+//! `--timing`), also per sample of the recording.
 //! Figures to compare against, from the same machine class: imu_tk2's C++ tool takes about 0.63 s
 //! and 78 MB on the Xsens recording (0.31 s with acc_use_means).
 
@@ -14,8 +16,33 @@ use std::time::Instant;
 
 const BIN: &str = env!("CARGO_BIN_EXE_imu-dumper");
 
-fn shared_xsens() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/xsens")
+fn vendored_xsens() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/xsens")
+}
+
+/// Decompress `gz` into `plain`.
+fn unpack(gz: &Path, plain: &Path) {
+    let mut input = imu_dumper::io::input::Input::open(gz).expect("open the vendored file");
+    let mut out = std::fs::File::create(plain).expect("create the plain copy");
+    std::io::copy(&mut input, &mut out).expect("decompress");
+}
+
+/// Compress `plain` into `gz` with gzip's default level, as an archive would be.
+fn pack(plain: &Path, gz: &Path) {
+    use flate2::{write::GzEncoder, Compression};
+    let mut input = std::fs::File::open(plain).expect("open");
+    let mut e = GzEncoder::new(
+        std::fs::File::create(gz).expect("create"),
+        Compression::default(),
+    );
+    std::io::copy(&mut input, &mut e).expect("compress");
+    e.finish().expect("finish");
+}
+
+fn lines_of(path: &Path) -> usize {
+    std::fs::read(path)
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count())
+        .unwrap_or(0)
 }
 
 /// Run `calibrate --timing` `runs` times; returns (median wall s, largest peak RSS of a run in
@@ -52,10 +79,13 @@ fn measure(args: &[String], out_dir: &Path, runs: usize) -> (f64, u64) {
 fn main() {
     let runs = common::runs_arg(15);
     let dir = tempfile::tempdir().expect("temp dir");
-    let x = shared_xsens();
-    let xsens: Vec<String> = vec![
-        format!("--acc_file={}", x.join("xsens_acc.mat").display()),
-        format!("--gyr_file={}", x.join("xsens_gyro.mat").display()),
+    let x = vendored_xsens();
+    let xsens_acc = dir.path().join("xsens_acc.mat");
+    let xsens_gyr = dir.path().join("xsens_gyro.mat");
+    unpack(&x.join("xsens_acc.mat.gz"), &xsens_acc);
+    unpack(&x.join("xsens_gyro.mat.gz"), &xsens_gyr);
+    let xsens_lines = lines_of(&xsens_acc);
+    let options: Vec<String> = vec![
         "--g_mag=9.81744".into(),
         "--init_interval_duration=50".into(),
         "--gyr_dt=-1".into(),
@@ -66,6 +96,18 @@ fn main() {
         "--init_acc_bias=32768".into(),
         "--init_gyr_scale=0.00015979546180888463".into(),
     ];
+    let files = |a: &Path, g: &Path| -> Vec<String> {
+        vec![
+            format!("--acc_file={}", a.display()),
+            format!("--gyr_file={}", g.display()),
+        ]
+    };
+    let xsens = [files(&xsens_acc, &xsens_gyr), options.clone()].concat();
+    let xsens_gz = [
+        files(&x.join("xsens_acc.mat.gz"), &x.join("xsens_gyro.mat.gz")),
+        options,
+    ]
+    .concat();
     let mut xsens_means = xsens.clone();
     xsens_means.push("--acc_use_means=true".into());
 
@@ -87,38 +129,59 @@ fn main() {
         "{}",
         String::from_utf8_lossy(&st.stderr)
     );
-    let sim_lines = std::fs::read_to_string(&acc)
-        .map(|s| s.lines().count())
-        .unwrap_or(0);
-    let sim: Vec<String> = vec![
-        format!("--acc-file={}", acc.display()),
-        format!("--gyr-file={}", gyr.display()),
-    ];
+    let sim_lines = lines_of(&acc);
+    let sim = files(&acc, &gyr);
+    let (acc_gz, gyr_gz) = (
+        dir.path().join("sim_acc.txt.gz"),
+        dir.path().join("sim_gyr.txt.gz"),
+    );
+    pack(&acc, &acc_gz);
+    pack(&gyr, &gyr_gz);
+    let sim_gz = files(&acc_gz, &gyr_gz);
 
     println!("imu-dumper calibrate, whole process, median of {runs} runs");
     println!(
-        "{:<44} {:>10} {:>12} {:>14}",
-        "case", "wall ms", "peak MB", "target"
+        "{:<44} {:>10} {:>10} {:>12} {:>22}",
+        "case", "wall ms", "peak MB", "B/sample", "target"
     );
-    let cases: [(&str, &Vec<String>, &str); 4] = [
-        ("xsens, IMU-TK example options", &xsens, "25 ms, 20 MB"),
-        ("xsens, acc_use_means", &xsens_means, "25 ms, 20 MB"),
+    let cases: [(&str, &Vec<String>, usize, &str); 6] = [
+        (
+            "xsens, IMU-TK example options",
+            &xsens,
+            xsens_lines,
+            "25 ms, 20 MB",
+        ),
+        ("xsens, the same from .gz", &xsens_gz, xsens_lines, "-"),
+        (
+            "xsens, acc_use_means",
+            &xsens_means,
+            xsens_lines,
+            "25 ms, 20 MB",
+        ),
         (
             "xsens, datasheet-free defaults",
             &xsens[..3].to_vec(),
+            xsens_lines,
             "25 ms, 20 MB",
         ),
-        ("simulated 1 kHz, 10 min", &sim, "300 ms"),
+        (
+            "simulated 1 kHz, 10 min",
+            &sim,
+            sim_lines,
+            "250 ms, 100 B/sample",
+        ),
+        ("simulated 1 kHz, 10 min, from .gz", &sim_gz, sim_lines, "-"),
     ];
-    for (name, args, target) in cases {
+    for (name, args, samples, target) in cases {
         let (wall, rss) = measure(args, dir.path(), runs);
         println!(
-            "{:<44} {:>10.1} {:>12.1} {:>14}",
+            "{:<44} {:>10.1} {:>10.1} {:>12.0} {:>22}",
             name,
             wall * 1e3,
             rss as f64 / 1e6,
+            rss as f64 / samples.max(1) as f64,
             target
         );
     }
-    println!("simulated recording: {sim_lines} samples per file");
+    println!("samples per file: xsens {xsens_lines}, simulated {sim_lines}");
 }

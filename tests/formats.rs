@@ -1,5 +1,6 @@
-//! The file formats on real data: the Xsens reference recording shipped in `shared/`, a
-//! write/read round trip through real files, and (ignored by default) speed figures:
+//! The file formats on real data: the Xsens reference recording vendored in `tests/data/xsens/`
+//! (gzip-compressed, read as it is), a write/read round trip through real files, and (ignored by
+//! default) speed figures:
 //!
 //!     cargo test --release --test formats -- --ignored --nocapture
 
@@ -10,16 +11,33 @@ use imu_dumper::io::dumper::{
     pair, parse_triad, read_pair, read_recording, read_triad_file, write_recording_files,
     write_triad, written_timestamp,
 };
+use imu_dumper::io::input::Input;
+use imu_dumper::io::FormatError;
 use imu_dumper::sample::Recording;
 use nalgebra::Vector3;
+use std::io::Read;
 
 fn xsens_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/xsens")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/xsens")
 }
 
 fn xsens_paths() -> (PathBuf, PathBuf) {
     let d = xsens_dir();
-    (d.join("xsens_acc.mat"), d.join("xsens_gyro.mat"))
+    (d.join("xsens_acc.mat.gz"), d.join("xsens_gyro.mat.gz"))
+}
+
+/// The decompressed text of a vendored file.
+fn unpacked(path: &Path) -> Vec<u8> {
+    let mut text = Vec::new();
+    Input::open(path)
+        .and_then(|mut i| {
+            i.read_to_end(&mut text).map_err(|source| FormatError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        })
+        .expect("the vendored file decompresses");
+    text
 }
 
 #[test]
@@ -72,6 +90,50 @@ fn xsens_round_trips_through_our_writer_bit_for_bit() {
     assert!(report.is_clean());
     // The Xsens timestamps have at most 6 decimals, so even they come back exactly.
     assert_eq!(rec2, rec);
+}
+
+#[test]
+fn compressed_and_plain_copies_read_the_same() {
+    let (acc_path, _) = xsens_paths();
+    let text = unpacked(&acc_path);
+    let dir = tempfile::tempdir().unwrap();
+    let plain = dir.path().join("xsens_acc.mat");
+    std::fs::write(&plain, &text).unwrap();
+    // The same gzip data under a name without `.gz`: recognised by its magic bytes.
+    let renamed = dir.path().join("acc.txt");
+    std::fs::copy(&acc_path, &renamed).unwrap();
+
+    let from_gz = read_triad_file(&acc_path).unwrap();
+    let from_plain = read_triad_file(&plain).unwrap();
+    let from_renamed = read_triad_file(&renamed).unwrap();
+    assert_eq!(from_gz.t_s, from_plain.t_s);
+    assert_eq!(from_gz.xyz, from_plain.xyz);
+    assert_eq!(from_renamed.xyz, from_plain.xyz);
+    assert_eq!(from_gz, parse_triad(&text, &acc_path).unwrap());
+}
+
+#[test]
+fn errors_in_compressed_files_name_the_file_and_the_line() {
+    use flate2::{write::GzEncoder, Compression};
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    // 300,000 good lines (several read blocks), then a damaged one.
+    let mut text = String::new();
+    for i in 0..300_000 {
+        text.push_str(&format!("{}.{:03} 1 2 3\n", i / 1000, i % 1000));
+    }
+    text.push_str("300.000 1 2 3.31O8e4\n");
+    let path = dir.path().join("acc.txt.gz");
+    let mut e = GzEncoder::new(Vec::new(), Compression::fast());
+    e.write_all(text.as_bytes()).unwrap();
+    std::fs::write(&path, e.finish().unwrap()).unwrap();
+    assert_eq!(
+        read_triad_file(&path).unwrap_err().to_string(),
+        format!(
+            "{}:300001: field `z`: expected a number, found `3.31O8e4`",
+            path.display()
+        )
+    );
 }
 
 #[test]
@@ -140,7 +202,7 @@ fn speed() {
     let (t_rec, _) = best_of(20, || read_recording(&acc_path, &gyr_path).unwrap());
     println!("xsens: read_recording (read_pair + pair_owned): {t_rec:?}");
 
-    let bytes = std::fs::read(&acc_path).unwrap();
+    let bytes = unpacked(&acc_path);
     let (t_parse, _) = best_of(20, || parse_triad(&bytes, &acc_path).unwrap());
     println!("xsens: parse_triad one file from memory: {t_parse:?}");
 

@@ -1,6 +1,7 @@
 //! The real Xsens recording shipped with IMU-TK, calibrated through the command line with the
 //! options of IMU-TK's own example, against what imu_tk2's C++ `test_imu_calib` gives on it
-//! (`../shared/data/xsens/README.md`).
+//! (`tests/data/xsens/README.md`). The files are read as vendored, gzip-compressed; the outputs
+//! are named for the files without `.gz`.
 
 // Matrix entries are compared by (row, column): index loops say that most plainly.
 #![allow(clippy::needless_range_loop)]
@@ -11,7 +12,7 @@ use std::process::Command;
 use imu_dumper::io::params::load_calibration;
 
 fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/xsens")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/xsens")
 }
 
 const ARGS: [&str; 8] = [
@@ -33,11 +34,11 @@ fn calibrate_xsens(args: &[&str]) -> (tempfile::TempDir, imu_dumper::calib::Cali
         .arg("calibrate")
         .arg(format!(
             "--acc_file={}",
-            data_dir().join("xsens_acc.mat").display()
+            data_dir().join("xsens_acc.mat.gz").display()
         ))
         .arg(format!(
             "--gyr_file={}",
-            data_dir().join("xsens_gyro.mat").display()
+            data_dir().join("xsens_gyro.mat.gz").display()
         ))
         .args(args)
         .arg("--out-dir")

@@ -9,11 +9,13 @@
 //! exactly four finite numbers is a [`FormatError::Parse`] naming the line and the field; the C++
 //! tools skip such lines silently, which hides truncated or corrupted recordings.
 //!
-//! The file is read into memory once, cut into line-aligned chunks and parsed in parallel. Each
-//! chunk writes straight into its own slice of the final arrays (sized by a newline count), so
-//! there is one allocation per column and no per-line allocation. Line numbers are not stored per
-//! sample: [`TriadFile::line_of`] recovers them from a list of the places where the mapping from
-//! sample to line jumps (blank or comment lines), which is empty-ish for ordinary files.
+//! The file (plain or gzip, [`super::input`]) is read in line-aligned blocks of a few MB and
+//! each block is parsed as it arrives, so the text is never resident whole: only the parsed
+//! samples stay. A block is cut into chunks parsed in parallel, each writing straight into its
+//! own slice of the growing columns (sized by a newline count), so there is no per-line
+//! allocation. Line numbers are not stored per sample: [`TriadFile::line_of`] recovers them from
+//! a list of the places where the mapping from sample to line jumps (blank or comment lines),
+//! which is empty-ish for ordinary files.
 //!
 //! # Pairing
 //!
@@ -50,6 +52,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+use super::input::{count_newlines, Block, LineBlocks};
 use super::{Field, FormatError};
 use crate::sample::Recording;
 
@@ -94,6 +97,16 @@ impl TriadFile {
         })
     }
 
+    /// No samples yet; [`parse_into`] appends to it.
+    fn empty(path: &Path) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            t_s: Vec::new(),
+            xyz: Vec::new(),
+            line_runs: Vec::new(),
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.t_s.len()
     }
@@ -112,13 +125,31 @@ impl TriadFile {
     }
 }
 
-/// Read and parse one sample file.
+/// Text read and parsed at a time: large enough that the parallel parse of a block keeps every
+/// core busy (16 chunks of 64 KB), small enough that the text is never resident whole (about a
+/// MB per file, whatever its length).
+const BLOCK_BYTES: usize = 1 << 20;
+
+/// Read and parse one sample file, plain or gzip ([`super::input`]), streaming: the text is
+/// parsed block by block as it is read, so only the parsed samples stay in memory.
 pub fn read_triad_file(path: &Path) -> Result<TriadFile, FormatError> {
-    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    parse_triad(&bytes, path)
+    let mut blocks = LineBlocks::open(path, BLOCK_BYTES)?;
+    let mut out = TriadFile::empty(path);
+    while let Some(block) = blocks.next_block()? {
+        parse_into(&mut out, block_text(&block), block.lines_before)?;
+    }
+    if out.is_empty() {
+        return Err(FormatError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    // Whole-block growth leaves at most a block of spare room; worth giving back only when
+    // comment or blank lines left much more.
+    if out.t_s.capacity() - out.len() > out.len() / 4 {
+        out.t_s.shrink_to_fit();
+        out.xyz.shrink_to_fit();
+    }
+    Ok(out)
 }
 
 /// Read both files of a recording, in parallel.
@@ -131,31 +162,59 @@ pub fn read_pair(acc: &Path, gyr: &Path) -> Result<(TriadFile, TriadFile), Forma
 /// Smallest chunk worth a rayon task; below it the split costs more than it gains.
 const MIN_CHUNK_BYTES: usize = 64 * 1024;
 
-/// Parse the contents of a sample file; `path` is only used in messages.
+/// Parse the contents of a sample file held in memory; `path` is only used in messages.
 ///
 /// Errors: the first malformed line in file order, or [`FormatError::Empty`] when no line holds
 /// a sample.
 pub fn parse_triad(bytes: &[u8], path: &Path) -> Result<TriadFile, FormatError> {
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let mut out = TriadFile::empty(path);
+    parse_into(&mut out, strip_bom(bytes), 0)?;
+    if out.is_empty() {
+        return Err(FormatError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(out)
+}
 
+fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
+/// A block's text, without the byte-order mark a file may start with.
+fn block_text<'a>(block: &Block<'a>) -> &'a [u8] {
+    if block.first {
+        strip_bom(block.bytes)
+    } else {
+        block.bytes
+    }
+}
+
+/// Parse whole lines that follow `lines_before` lines of the same file, appending their samples
+/// to `out` (whose line map continues across calls). The lines are cut into chunks parsed in
+/// parallel, each writing straight into its own slice of `out`'s columns.
+///
+/// Errors: the first malformed line in file order, with its line number in the whole file.
+fn parse_into(out: &mut TriadFile, bytes: &[u8], lines_before: usize) -> Result<(), FormatError> {
     let tasks = rayon::current_num_threads().max(1) * 8;
     let target = (bytes.len() / tasks).max(MIN_CHUNK_BYTES);
     let chunks = line_aligned_chunks(bytes, target);
 
     // A line holds at most one sample, so a chunk's line count bounds its samples: counting
-    // newlines first lets every chunk write into its own disjoint slice of the final columns.
+    // newlines first lets every chunk write into its own disjoint slice of the columns.
     let line_counts: Vec<usize> = chunks
         .par_iter()
         .map(|r| count_lines(&bytes[r.clone()]))
         .collect();
     let total_lines: usize = line_counts.iter().sum();
 
-    let mut t_s = vec![0.0; total_lines];
-    let mut xyz = vec![Vector3::zeros(); total_lines];
+    let base = out.len();
+    out.t_s.resize(base + total_lines, 0.0);
+    out.xyz.resize(base + total_lines, Vector3::zeros());
     let mut jobs = Vec::with_capacity(chunks.len());
     {
-        let mut t_rest = t_s.as_mut_slice();
-        let mut xyz_rest = xyz.as_mut_slice();
+        let mut t_rest = &mut out.t_s[base..];
+        let mut xyz_rest = &mut out.xyz[base..];
         for (r, &n) in chunks.iter().zip(&line_counts) {
             let (t_here, t_next) = t_rest.split_at_mut(n);
             let (x_here, x_next) = xyz_rest.split_at_mut(n);
@@ -170,61 +229,48 @@ pub fn parse_triad(bytes: &[u8], path: &Path) -> Result<TriadFile, FormatError> 
         .collect();
 
     // Compact the chunks' samples down over the gaps left by blank lines, in file order.
-    let mut line_base = 0;
-    let mut slot_base = 0;
-    let mut n_samples = 0;
-    let mut line_runs: Vec<LineRun> = Vec::new();
+    let mut line_base = lines_before;
+    let mut slot_base = base;
+    let mut n_samples = base;
     for (res, &n_lines) in results.into_iter().zip(&line_counts) {
-        let out = match res {
-            Ok(out) => out,
+        let chunk = match res {
+            Ok(chunk) => chunk,
             Err(e) => {
+                out.t_s.truncate(n_samples);
+                out.xyz.truncate(n_samples);
                 return Err(FormatError::Parse {
-                    path: path.to_path_buf(),
+                    path: out.path.clone(),
                     line: line_base + e.line + 1,
                     field: e.field,
                     found: e.found,
                     expected: e.expected,
-                })
+                });
             }
         };
-        t_s.copy_within(slot_base..slot_base + out.samples, n_samples);
-        xyz.copy_within(slot_base..slot_base + out.samples, n_samples);
-        for run in out.runs {
+        out.t_s
+            .copy_within(slot_base..slot_base + chunk.samples, n_samples);
+        out.xyz
+            .copy_within(slot_base..slot_base + chunk.samples, n_samples);
+        for run in chunk.runs {
             let global = LineRun {
                 first_sample: n_samples + run.first_sample,
                 first_line: line_base + run.first_line + 1,
             };
             // Each chunk starts a run; drop it when it just continues the previous chunk's.
-            let continues = line_runs.last().is_some_and(|last| {
+            let continues = out.line_runs.last().is_some_and(|last| {
                 last.first_line + (global.first_sample - last.first_sample) == global.first_line
             });
             if !continues {
-                line_runs.push(global);
+                out.line_runs.push(global);
             }
         }
-        n_samples += out.samples;
+        n_samples += chunk.samples;
         line_base += n_lines;
         slot_base += n_lines;
     }
-
-    if n_samples == 0 {
-        return Err(FormatError::Empty {
-            path: path.to_path_buf(),
-        });
-    }
-    t_s.truncate(n_samples);
-    xyz.truncate(n_samples);
-    // Only worth a copy when comment or blank lines left much unused capacity.
-    if n_samples < total_lines - total_lines / 4 {
-        t_s.shrink_to_fit();
-        xyz.shrink_to_fit();
-    }
-    Ok(TriadFile {
-        path: path.to_path_buf(),
-        t_s,
-        xyz,
-        line_runs,
-    })
+    out.t_s.truncate(n_samples);
+    out.xyz.truncate(n_samples);
+    Ok(())
 }
 
 /// Ranges of about `target` bytes, each ending just after a `\n` (the last at the end).
@@ -245,19 +291,7 @@ fn line_aligned_chunks(bytes: &[u8], target: usize) -> Vec<Range<usize>> {
 
 /// Lines in a chunk: its newlines, plus one for a final line without a newline.
 fn count_lines(chunk: &[u8]) -> usize {
-    // A byte-wide counter per 64-byte block lets the compiler keep 16 or 32 lanes per vector;
-    // a plain `filter().count()` widens every byte to 64 bits and was a quarter of parse time.
-    let mut blocks = chunk.chunks_exact(64);
-    let mut newlines = 0;
-    for block in &mut blocks {
-        let mut c = 0u8;
-        for &b in block {
-            c += u8::from(b == b'\n');
-        }
-        newlines += usize::from(c);
-    }
-    newlines += blocks.remainder().iter().filter(|&&b| b == b'\n').count();
-    newlines + usize::from(chunk.last().is_some_and(|&b| b != b'\n'))
+    count_newlines(chunk) + usize::from(chunk.last().is_some_and(|&b| b != b'\n'))
 }
 
 struct ChunkOut {
@@ -1056,111 +1090,47 @@ pub fn write_recording_files(
     a.and(g)
 }
 
-/// Read a sample file in line-aligned chunks of about `chunk_bytes`, handing every sample to
-/// `f(t_s, xyz)` in file order, without holding the file: memory is one chunk whatever the
-/// length (hours of 1 kHz data). Errors name the file and the line as [`read_triad_file`]'s
-/// do, including timestamps that decrease across a chunk boundary. Returns the samples read.
+/// Read a sample file (plain or gzip) in line-aligned blocks of about `chunk_bytes`, handing
+/// every sample to `f(t_s, xyz)` in file order, without holding the file: memory is one block
+/// whatever the length (hours of 1 kHz data). Errors name the file and the line as
+/// [`read_triad_file`]'s do, including timestamps that decrease across a block boundary.
+/// Returns the samples read.
 pub fn for_each_sample(
     path: &Path,
     chunk_bytes: usize,
     mut f: impl FnMut(f64, &Vector3<f64>),
 ) -> Result<usize, FormatError> {
-    use std::io::Read;
-    let io_err = |source| FormatError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut file = std::fs::File::open(path).map_err(io_err)?;
-    let chunk_bytes = chunk_bytes.max(4096);
-    let mut buf: Vec<u8> = Vec::with_capacity(chunk_bytes + 4096);
-    let mut lines_before = 0usize;
+    let mut blocks = LineBlocks::open(path, chunk_bytes)?;
+    // One block's samples, reused: its line map gives lines of the whole file.
+    let mut part = TriadFile::empty(path);
     let mut samples = 0usize;
     let mut prev: Option<(f64, usize)> = None;
-    let mut eof = false;
-    while !eof || !buf.is_empty() {
-        if !eof {
-            let start = buf.len();
-            buf.resize(start + chunk_bytes, 0);
-            let n = file.read(&mut buf[start..]).map_err(io_err)?;
-            buf.truncate(start + n);
-            eof = n == 0;
-            // A short read is not the end of the file: fill the chunk first.
-            if !eof && buf.len() < chunk_bytes {
-                continue;
-            }
-        }
-        // Parse up to the last complete line (everything at the end of the file).
-        let cut = if eof {
-            buf.len()
-        } else {
-            match buf.iter().rposition(|&b| b == b'\n') {
-                Some(i) => i + 1,
-                None => continue,
-            }
+    while let Some(block) = blocks.next_block()? {
+        part.t_s.clear();
+        part.xyz.clear();
+        part.line_runs.clear();
+        parse_into(&mut part, block_text(&block), block.lines_before)?;
+        let (Some(&first), Some(&last)) = (part.t_s.first(), part.t_s.last()) else {
+            // Blank and comment lines only; a file without any sample is reported below.
+            continue;
         };
-        let chunk = &buf[..cut];
-        let lines_in_chunk = chunk.iter().filter(|&&b| b == b'\n').count()
-            + usize::from(eof && !chunk.is_empty() && chunk.last() != Some(&b'\n'));
-        let shift = |e: FormatError| match e {
-            FormatError::Parse {
-                path,
-                line,
-                field,
-                found,
-                expected,
-            } => FormatError::Parse {
-                path,
-                line: line + lines_before,
-                field,
-                found,
-                expected,
-            },
-            FormatError::Unsorted {
-                path,
-                line,
-                prev_line,
-                this_s,
-                prev_s,
-            } => FormatError::Unsorted {
-                path,
-                line: line + lines_before,
-                prev_line: prev_line + lines_before,
-                this_s,
-                prev_s,
-            },
-            other => other,
-        };
-        match parse_triad(chunk, path) {
-            Ok(tf) => {
-                check_order(&tf).map_err(shift)?;
-                if let (Some((pt, pl)), Some(&t)) = (prev, tf.t_s.first()) {
-                    if t < pt {
-                        return Err(FormatError::Unsorted {
-                            path: path.to_path_buf(),
-                            line: tf.line_of(0) + lines_before,
-                            prev_line: pl,
-                            this_s: t,
-                            prev_s: pt,
-                        });
-                    }
-                }
-                for (t, v) in tf.t_s.iter().zip(&tf.xyz) {
-                    f(*t, v);
-                }
-                if let Some(&t) = tf.t_s.last() {
-                    prev = Some((t, tf.line_of(tf.len() - 1) + lines_before));
-                }
-                samples += tf.len();
+        check_order(&part)?;
+        if let Some((pt, pl)) = prev {
+            if first < pt {
+                return Err(FormatError::Unsorted {
+                    path: path.to_path_buf(),
+                    line: part.line_of(0),
+                    prev_line: pl,
+                    this_s: first,
+                    prev_s: pt,
+                });
             }
-            // A chunk of blank lines only; the whole file being empty is reported below.
-            Err(FormatError::Empty { .. }) => {}
-            Err(e) => return Err(shift(e)),
         }
-        lines_before += lines_in_chunk;
-        buf.drain(..cut);
-        if eof {
-            break;
+        for (t, v) in part.t_s.iter().zip(&part.xyz) {
+            f(*t, v);
         }
+        prev = Some((last, part.line_of(part.len() - 1)));
+        samples += part.len();
     }
     if samples == 0 {
         return Err(FormatError::Empty {

@@ -3,6 +3,7 @@
 //!
 //! - [`dumper`]: the IMUCalibDumper accelerometer/gyroscope text files (`timestamp_s x y z`, one
 //!   sample a line), read in parallel and paired by timestamp into a [`crate::sample::Recording`].
+//! - [`input`]: opening those files, plain or gzip (by their magic bytes), in line-aligned blocks.
 //! - [`params`]: the IMU-TK parameter files (`T`, `K`, bias, optionally `G`) and the robotology
 //!   event-driven ini.
 //!
@@ -11,6 +12,7 @@
 
 pub mod dumper;
 pub mod durable;
+pub mod input;
 pub mod journal;
 pub mod kalibr;
 pub mod outputs;
@@ -74,6 +76,19 @@ pub enum FormatError {
     #[error("writing {what} failed")]
     Write {
         what: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A compressed input cannot be decompressed: its gzip data are damaged or cut short.
+    /// `after_line` whole lines were read before the damage.
+    #[error(
+        "{}: the gzip data are damaged or cut short after line {after_line}",
+        path.display()
+    )]
+    Decompress {
+        path: PathBuf,
+        after_line: usize,
         #[source]
         source: std::io::Error,
     },

@@ -11,7 +11,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::calib::{self, Outcome};
-use crate::io::{kalibr, params};
+use crate::io::{input, kalibr, params};
 use crate::plot;
 use crate::sample::Recording;
 
@@ -61,11 +61,15 @@ pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
 
 impl OutputPlan {
     /// imu_tk2's names: `<acc_file>.<suffix>`, `<gyr_file>.<suffix>`, `<acc_file>.<suffix>.json`,
-    /// next to the inputs or inside `out_dir`.
+    /// next to the inputs or inside `out_dir`. A compressed input is named for what it holds:
+    /// `acc.mat.gz` gives `acc.mat.params`.
     pub fn beside(acc_file: &Path, gyr_file: &Path, suffix: &str, out_dir: Option<&Path>) -> Self {
-        let place = |p: &Path| match out_dir {
-            Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
-            None => p.to_path_buf(),
+        let place = |p: &Path| {
+            let p = input::without_gz(p);
+            match out_dir {
+                Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
+                None => p,
+            }
         };
         let acc_params = with_suffix(&place(acc_file), suffix);
         let gyr_params = with_suffix(&place(gyr_file), suffix);
