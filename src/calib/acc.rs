@@ -9,7 +9,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 use rayon::prelude::*;
 
-use super::detect::{self, Interval, RunningStats};
+use super::detect::{self, Interval, RunningStats, Sliding};
 use super::lm::{self, NormalEquations, Problem, SolveReport};
 use super::model::TriadParams;
 use super::quality;
@@ -114,13 +114,12 @@ impl Problem for AccProblem<'_> {
             return None;
         }
         let ne = if self.samples.len() >= PARALLEL_MIN {
-            self.samples
-                .par_chunks(PARALLEL_MIN / 2)
-                .map(|c| self.accumulate(x, c, with_jacobian))
-                .reduce_with(|mut a, b| {
-                    a.merge(&b);
-                    a
-                })?
+            NormalEquations::sum_in_order(
+                self.samples
+                    .par_chunks(PARALLEL_MIN / 2)
+                    .map(|c| self.accumulate(x, c, with_jacobian))
+                    .collect(),
+            )?
         } else {
             self.accumulate(x, self.samples, with_jacobian)
         };
@@ -213,7 +212,7 @@ pub struct AccStage {
 /// Inputs of the accelerometer stage that do not depend on the multiplier.
 pub struct AccInputs<'a> {
     pub acc: &'a [Vector3<f64>],
-    pub stats: &'a RunningStats,
+    pub stats: &'a RunningStats<'a>,
     pub var_norms: &'a [f64],
     pub base_threshold: f64,
     pub interval_n_samples: usize,
@@ -253,6 +252,7 @@ pub fn residual_samples(inp: &AccInputs<'_>, intervals: &[Interval]) -> Vec<Vect
             .collect();
     }
     let mut out = Vec::new();
+    let mut blocks = Sliding::new(inp.stats);
     for iv in intervals {
         if !inp.use_whole_intervals {
             let p = iv.first(inp.interval_n_samples);
@@ -265,7 +265,7 @@ pub fn residual_samples(inp: &AccInputs<'_>, intervals: &[Interval]) -> Vec<Vect
             let e = (s + b - 1).min(iv.end);
             // A short tail block is noisier: keep it only when it holds at least half a block.
             if e + 1 - s >= b.div_ceil(2) {
-                out.push(inp.stats.mean(Interval { start: s, end: e }));
+                out.push(blocks.mean(Interval { start: s, end: e }));
             }
             s = e + 1;
         }

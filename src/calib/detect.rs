@@ -3,7 +3,8 @@
 //!
 //! Everything here is O(n) in the number of samples: window variances come from running sums
 //! (prefix sums of the values and their squares, re-centred on the first sample so that large raw
-//! offsets such as unsigned counts near 32768 do not cost precision).
+//! offsets such as unsigned counts near 32768 do not cost precision), of which only every 32nd
+//! is stored ([`RunningStats`]).
 //!
 //! Index conventions: an [`Interval`] is `start..=end` (both inclusive), as IMU-TK's
 //! `DataInterval`.
@@ -36,30 +37,50 @@ impl Interval {
     }
 }
 
-/// Prefix sums of a 3-vector signal and of its squares, centred on a reference value.
-pub struct RunningStats {
+/// Samples between two stored prefix sums of [`RunningStats`]: the stored sums cost
+/// `48 / STATS_STRIDE` bytes a sample (1.5 at 32, instead of 48), and a sum in between is at most
+/// 31 additions away.
+const STATS_STRIDE: usize = 32;
+
+/// Prefix sums of a 3-vector signal and of its squares, centred on a reference value, for means
+/// and variances over any interval in O(1).
+///
+/// Only every [`STATS_STRIDE`]-th prefix sum is stored; the others are replayed from the values,
+/// adding the same terms in the same order, so every sum (and every mean and variance) is bit for
+/// bit what a table of all of them would give, in a thirty-second of the memory. [`Sliding`]
+/// follows windows that move forward one sample at a time with two additions a step.
+pub struct RunningStats<'a> {
+    values: &'a [Vector3<f64>],
     reference: Vector3<f64>,
+    /// `sum[c]`: the sum of `values[..c * STATS_STRIDE] - reference`.
     sum: Vec<Vector3<f64>>,
+    /// The same for the squares, component-wise.
     sum_sq: Vec<Vector3<f64>>,
 }
 
-impl RunningStats {
-    pub fn new(values: &[Vector3<f64>]) -> Self {
+impl<'a> RunningStats<'a> {
+    pub fn new(values: &'a [Vector3<f64>]) -> Self {
         let reference = values.first().copied().unwrap_or_else(Vector3::zeros);
-        let mut sum = Vec::with_capacity(values.len() + 1);
-        let mut sum_sq = Vec::with_capacity(values.len() + 1);
+        let stored = values.len() / STATS_STRIDE + 1;
+        let mut sum = Vec::with_capacity(stored);
+        let mut sum_sq = Vec::with_capacity(stored);
         let mut s = Vector3::zeros();
         let mut s2 = Vector3::zeros();
-        sum.push(s);
-        sum_sq.push(s2);
-        for v in values {
+        for (i, v) in values.iter().enumerate() {
+            if i.is_multiple_of(STATS_STRIDE) {
+                sum.push(s);
+                sum_sq.push(s2);
+            }
             let d = v - reference;
             s += d;
             s2 += d.component_mul(&d);
+        }
+        if values.len().is_multiple_of(STATS_STRIDE) {
             sum.push(s);
             sum_sq.push(s2);
         }
         Self {
+            values,
             reference,
             sum,
             sum_sq,
@@ -68,18 +89,88 @@ impl RunningStats {
 
     /// Mean over `iv`.
     pub fn mean(&self, iv: Interval) -> Vector3<f64> {
-        let n = iv.len() as f64;
-        (self.sum[iv.end + 1] - self.sum[iv.start]) / n + self.reference
+        Sliding::new(self).mean(iv)
     }
 
     /// Unbiased per-axis variance over `iv` (zero for a single sample).
     pub fn variance(&self, iv: Interval) -> Vector3<f64> {
+        Sliding::new(self).variance(iv)
+    }
+
+    /// A cursor at the stored prefix sum at or before `k`.
+    fn cursor_at(&self, k: usize) -> Cursor {
+        let c = k / STATS_STRIDE;
+        Cursor {
+            k: c * STATS_STRIDE,
+            s: self.sum[c],
+            s2: self.sum_sq[c],
+        }
+    }
+
+    /// Move `cur` to prefix `k`: forward from where it is, or from the stored sum before `k`
+    /// when that is nearer (or `k` lies behind). Either way the terms and their order are those of
+    /// the full table, so the result does not depend on the path.
+    fn seek(&self, cur: &mut Cursor, k: usize) {
+        if k < cur.k || (k / STATS_STRIDE) * STATS_STRIDE > cur.k {
+            *cur = self.cursor_at(k);
+        }
+        for v in &self.values[cur.k..k] {
+            let d = v - self.reference;
+            cur.s += d;
+            cur.s2 += d.component_mul(&d);
+        }
+        cur.k = k;
+    }
+}
+
+/// A prefix sum of [`RunningStats`]: `s` and `s2` sum the first `k` centred values.
+#[derive(Clone, Copy)]
+struct Cursor {
+    k: usize,
+    s: Vector3<f64>,
+    s2: Vector3<f64>,
+}
+
+/// Means and variances of a window that moves forward through a [`RunningStats`]: each end is a
+/// cursor, so a window that advances one sample costs two additions. Jumps anywhere work too.
+pub struct Sliding<'s, 'a> {
+    stats: &'s RunningStats<'a>,
+    lo: Cursor,
+    hi: Cursor,
+}
+
+impl<'s, 'a> Sliding<'s, 'a> {
+    pub fn new(stats: &'s RunningStats<'a>) -> Self {
+        let start = stats.cursor_at(0);
+        Self {
+            stats,
+            lo: start,
+            hi: start,
+        }
+    }
+
+    /// Sums over `iv` (`s`, `s2`).
+    fn sums(&mut self, iv: Interval) -> (Vector3<f64>, Vector3<f64>) {
+        // The end first: it never lies behind the start, so a forward walk stays forward.
+        self.stats.seek(&mut self.hi, iv.end + 1);
+        self.stats.seek(&mut self.lo, iv.start);
+        (self.hi.s - self.lo.s, self.hi.s2 - self.lo.s2)
+    }
+
+    /// Mean over `iv`.
+    pub fn mean(&mut self, iv: Interval) -> Vector3<f64> {
+        let n = iv.len() as f64;
+        let (s, _) = self.sums(iv);
+        s / n + self.stats.reference
+    }
+
+    /// Unbiased per-axis variance over `iv` (zero for a single sample).
+    pub fn variance(&mut self, iv: Interval) -> Vector3<f64> {
         let n = iv.len() as f64;
         if n < 2.0 {
             return Vector3::zeros();
         }
-        let s = self.sum[iv.end + 1] - self.sum[iv.start];
-        let s2 = self.sum_sq[iv.end + 1] - self.sum_sq[iv.start];
+        let (s, s2) = self.sums(iv);
         let mut var = (s2 - s.component_mul(&s) / n) / (n - 1.0);
         // Cancellation can leave tiny negative values on perfectly constant data.
         var.apply(|v| *v = v.max(0.0));
@@ -90,14 +181,15 @@ impl RunningStats {
 /// Norm of the windowed variance around every sample (window of `win` samples, odd, centred).
 /// Samples closer than `win/2` to either end get `f64::INFINITY`: they can never be static, as in
 /// IMU-TK.
-pub fn window_variance_norms(stats: &RunningStats, n: usize, win: usize) -> Vec<f64> {
+pub fn window_variance_norms(stats: &RunningStats<'_>, n: usize, win: usize) -> Vec<f64> {
     let h = win / 2;
     let mut out = vec![f64::INFINITY; n];
     if n < win {
         return out;
     }
+    let mut window = Sliding::new(stats);
     for (i, o) in out.iter_mut().enumerate().take(n - h).skip(h) {
-        *o = stats
+        *o = window
             .variance(Interval {
                 start: i - h,
                 end: i + h,
@@ -161,7 +253,7 @@ pub struct InitialInterval {
 /// otherwise it is the first run of quiet samples lasting `duration_s`.
 pub fn find_initial_interval(
     t_s: &[f64],
-    stats: &RunningStats,
+    stats: &RunningStats<'_>,
     var_norms: &[f64],
     duration_s: f64,
     quiet_factor: f64,
@@ -201,12 +293,11 @@ pub fn find_initial_interval(
 }
 
 /// 10th percentile of the finite window variances.
-fn noise_floor(var_norms: &[f64]) -> Option<f64> {
-    let mut finite: Vec<f64> = var_norms
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .collect();
+pub(crate) fn noise_floor(var_norms: &[f64]) -> Option<f64> {
+    // Sized exactly: a collect that grows by doubling would hold up to twice the samples.
+    let n_finite = var_norms.iter().filter(|v| v.is_finite()).count();
+    let mut finite: Vec<f64> = Vec::with_capacity(n_finite);
+    finite.extend(var_norms.iter().copied().filter(|v| v.is_finite()));
     if finite.is_empty() {
         return None;
     }
@@ -227,7 +318,7 @@ fn noise_floor(var_norms: &[f64]) -> Option<f64> {
 /// fraction of the per-sample noise, which is many times the noise of a window mean). The core is the longest run of still
 /// samples; `None` when it is shorter than `min_len`.
 pub fn still_core(
-    gyr_stats: &RunningStats,
+    gyr_stats: &RunningStats<'_>,
     gyr: &[Vector3<f64>],
     iv: Interval,
     sigma: &Vector3<f64>,
@@ -255,13 +346,18 @@ pub fn still_core(
 }
 
 /// Per-axis median of the means of consecutive windows of `win` samples in `iv`.
-fn median_of_window_means(stats: &RunningStats, iv: Interval, win: usize) -> Option<Vector3<f64>> {
+fn median_of_window_means(
+    stats: &RunningStats<'_>,
+    iv: Interval,
+    win: usize,
+) -> Option<Vector3<f64>> {
     let win = win.max(1);
+    let mut window = Sliding::new(stats);
     let means: Vec<Vector3<f64>> = (iv.start..=iv.end)
         .step_by(win)
         .filter(|s| s + win - 1 <= iv.end)
         .map(|s| {
-            stats.mean(Interval {
+            window.mean(Interval {
                 start: s,
                 end: s + win - 1,
             })
@@ -271,7 +367,7 @@ fn median_of_window_means(stats: &RunningStats, iv: Interval, win: usize) -> Opt
 }
 
 fn longest_still_run(
-    gyr_stats: &RunningStats,
+    gyr_stats: &RunningStats<'_>,
     iv: Interval,
     level: &Vector3<f64>,
     sigma: &Vector3<f64>,
@@ -288,11 +384,12 @@ fn longest_still_run(
             *best = Some(cand);
         }
     };
+    let mut window = Sliding::new(gyr_stats);
     for i in iv.start..=iv.end {
         // Windows are clipped to the interval: samples outside it may be moving.
         let lo = i.saturating_sub(h).max(iv.start);
         let hi = (i + h).min(iv.end);
-        let m = gyr_stats.mean(Interval { start: lo, end: hi }) - level;
+        let m = window.mean(Interval { start: lo, end: hi }) - level;
         let n = (hi - lo + 1) as f64;
         let chi2 = n * (m.x * m.x * inv_var.x + m.y * m.y * inv_var.y + m.z * m.z * inv_var.z);
         match (chi2 < chi2_limit, run_start) {
@@ -340,13 +437,73 @@ mod tests {
         let vals: Vec<f64> = (0..50)
             .map(|i| 32768.0 + ((i * 7919) % 13) as f64)
             .collect();
-        let s = RunningStats::new(&series(&vals));
+        let values = series(&vals);
+        let s = RunningStats::new(&values);
         let iv = Interval { start: 5, end: 40 };
         let xs = &vals[5..=40];
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (xs.len() - 1) as f64;
         assert!((s.variance(iv).x - var).abs() < 1e-9 * var);
         assert!((s.mean(iv).x - mean).abs() < 1e-9);
+    }
+
+    /// The table [`RunningStats`] stands for: every prefix sum, as plain sequential additions.
+    fn full_table(values: &[Vector3<f64>]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let r = values[0];
+        let (mut s, mut s2) = (Vector3::zeros(), Vector3::zeros());
+        let (mut sum, mut sum_sq) = (vec![s], vec![s2]);
+        for v in values {
+            let d = v - r;
+            s += d;
+            s2 += d.component_mul(&d);
+            sum.push(s);
+            sum_sq.push(s2);
+        }
+        (sum, sum_sq)
+    }
+
+    proptest::proptest! {
+        /// The stored sums are a thirty-second of the table, yet every mean and variance is bit
+        /// for bit the table's, for one-shot queries, sliding windows and windows that jump back.
+        #[test]
+        fn strided_sums_equal_the_full_table_bit_for_bit(
+            raw in proptest::collection::vec(-1e5f64..1e5, 1..300),
+            queries in proptest::collection::vec((0usize..300, 0usize..300), 1..40),
+        ) {
+            let values: Vec<Vector3<f64>> = raw
+                .iter()
+                .map(|x| Vector3::new(32768.0 + x, x * 1e-3, 1e6 - x))
+                .collect();
+            let n = values.len();
+            let (sum, sum_sq) = full_table(&values);
+            let stats = RunningStats::new(&values);
+            let mut sliding = Sliding::new(&stats);
+            for (a, b) in queries {
+                let iv = Interval { start: a.min(b) % n, end: a.max(b) % n };
+                let iv = Interval { start: iv.start.min(iv.end), end: iv.start.max(iv.end) };
+                let len = iv.len() as f64;
+                let s = sum[iv.end + 1] - sum[iv.start];
+                let s2 = sum_sq[iv.end + 1] - sum_sq[iv.start];
+                let mean = s / len + values[0];
+                proptest::prop_assert_eq!(stats.mean(iv), mean);
+                proptest::prop_assert_eq!(sliding.mean(iv), mean);
+                if iv.len() > 1 {
+                    let mut var = (s2 - s.component_mul(&s) / len) / (len - 1.0);
+                    var.apply(|v| *v = v.max(0.0));
+                    proptest::prop_assert_eq!(stats.variance(iv), var);
+                    proptest::prop_assert_eq!(sliding.variance(iv), var);
+                }
+            }
+            // A window sliding over everything, as the detector moves it.
+            let win = 11.min(n);
+            let h = win / 2;
+            let mut slide = Sliding::new(&stats);
+            for i in h..n - h {
+                let iv = Interval { start: i - h, end: i + h };
+                let s = sum[iv.end + 1] - sum[iv.start];
+                proptest::prop_assert_eq!(slide.mean(iv), s / iv.len() as f64 + values[0]);
+            }
+        }
     }
 
     #[test]

@@ -161,15 +161,13 @@ impl Problem for GyroProblem<'_> {
             return None;
         }
         let m = m_from(x);
-        let ne = self
-            .pairs
-            .par_iter()
-            .with_min_len(4)
-            .map(|p| self.pair_equations(&m, p, with_jacobian))
-            .reduce_with(|mut a, b| {
-                a.merge(&b);
-                a
-            })?;
+        let ne = NormalEquations::sum_in_order(
+            self.pairs
+                .par_iter()
+                .with_min_len(4)
+                .map(|p| self.pair_equations(&m, p, with_jacobian))
+                .collect(),
+        )?;
         ne.cost.is_finite().then_some(ne)
     }
 }

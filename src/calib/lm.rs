@@ -108,8 +108,22 @@ impl NormalEquations {
         self.cost += 0.5 * residual * residual;
     }
 
-    /// Add `other` into `self`, e.g. to sum chunks evaluated in parallel:
-    /// `chunks.par_iter().map(eval_chunk).reduce(|| NormalEquations::new(n), |mut a, b| { a.merge(&b); a })`.
+    /// The sum of parts evaluated in parallel, added in their order (`None` for no part).
+    ///
+    /// Always in that order, never as a parallel reduction: rayon's reduction tree follows its
+    /// work stealing, so a reduced sum (and the solution) would change in the last digits with
+    /// the load of the machine, and a recording calibrated twice could differ.
+    pub fn sum_in_order(parts: Vec<NormalEquations>) -> Option<NormalEquations> {
+        let mut parts = parts.into_iter();
+        let mut total = parts.next()?;
+        for p in parts {
+            total.merge(&p);
+        }
+        Some(total)
+    }
+
+    /// Add `other` into `self`, e.g. to sum chunks evaluated in parallel
+    /// ([`NormalEquations::sum_in_order`]).
     ///
     /// The sum is symmetric when both parts are; if either was filled upper-triangle-only, so
     /// is the sum (see the type-level contract). Equations of different sizes poison `cost` with NaN instead of panicking.
