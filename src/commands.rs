@@ -105,9 +105,7 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let (acc_out, gyr_out, json_out) = (plan.acc_params, plan.gyr_params, plan.report);
     let t_done = t_start.elapsed();
 
-    for w in &r.quality.warnings {
-        tracing::warn!("{w}");
-    }
+    print_warnings(&outcome);
     if a.verbose {
         print_summary(r);
     }
@@ -139,6 +137,14 @@ pub fn peak_rss_kb() -> Option<u64> {
 
 fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
+}
+
+/// The calibration's warnings, one line per kind (the JSON report keeps every one).
+pub fn print_warnings(outcome: &calib::Outcome) {
+    let pose_changes = outcome.report.gyroscope.n_pose_pairs;
+    for line in calib::warning::summarize(&outcome.warnings, pose_changes) {
+        tracing::warn!("{line}");
+    }
 }
 
 pub fn print_summary(r: &calib::Report) {

@@ -29,7 +29,9 @@ use imu_dumper::wire::WireFormat;
 use crate::cli::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimulateArgs, WireArgs,
 };
-use crate::commands::{print_summary, simulated_session, simulated_session_of, SimChoice};
+use crate::commands::{
+    print_summary, print_warnings, simulated_session, simulated_session_of, SimChoice,
+};
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
@@ -184,6 +186,7 @@ fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<()> {
     match &outcome.calibration {
         None => Ok(()),
         Some(Ok(o)) => {
+            print_warnings(o);
             print_summary(&o.report);
             Ok(())
         }

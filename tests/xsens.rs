@@ -29,6 +29,14 @@ const ARGS: [&str; 8] = [
 /// Run `calibrate` on the Xsens files with `args` into a temporary folder; returns the folder
 /// (kept alive by the caller) and the calibration read back from the parameter files.
 fn calibrate_xsens(args: &[&str]) -> (tempfile::TempDir, imu_dumper::calib::Calibration) {
+    let (dir, cal, _) = calibrate_xsens_logged(args);
+    (dir, cal)
+}
+
+/// [`calibrate_xsens`], with what the run printed on stderr.
+fn calibrate_xsens_logged(
+    args: &[&str],
+) -> (tempfile::TempDir, imu_dumper::calib::Calibration, String) {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
         .arg("calibrate")
@@ -56,7 +64,7 @@ fn calibrate_xsens(args: &[&str]) -> (tempfile::TempDir, imu_dumper::calib::Cali
         &dir.path().join("xsens_gyro.mat.params"),
     )
     .expect("parameter files");
-    (dir, cal)
+    (dir, cal, String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 #[test]
@@ -157,4 +165,42 @@ fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
             "gyr scale {a}"
         );
     }
+}
+
+#[test]
+fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
+    // IMU-TK's authors turned the unit by up to 178 deg between poses: 29 of the 37 pose changes
+    // exceed the 90 deg the integration is good for.
+    let (dir, _, stderr) = calibrate_xsens_logged(&["--g_mag=9.81744"]);
+    let warn_lines: Vec<&str> = stderr.lines().filter(|l| l.contains("WARN")).collect();
+    assert!(warn_lines.len() <= 5, "{stderr}");
+    let rotation: Vec<&&str> = warn_lines.iter().filter(|l| l.contains("deg")).collect();
+    assert_eq!(rotation.len(), 1, "{stderr}");
+    assert!(
+        rotation[0].contains(
+            "29 of 37 pose changes rotate more than 90 deg (largest 178 deg at t = 147.7 s): keep rotations under 90 deg"
+        ),
+        "{stderr}"
+    );
+
+    let text =
+        std::fs::read_to_string(dir.path().join("xsens_acc.mat.params.json")).expect("report");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let warnings: Vec<&str> = v["quality"]["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .filter_map(|w| w.as_str())
+        .collect();
+    assert_eq!(warnings.len(), 29, "{warnings:?}");
+    // Each one worded as the engine found it.
+    assert!(
+        warnings.iter().all(|w| w.starts_with("rotation of ")
+            && w.contains(" deg between poses at t = ")
+            && w.ends_with(" s (keep rotations under 90 deg)")),
+        "{warnings:?}"
+    );
+    assert!(warnings.contains(
+        &"rotation of 178 deg between poses at t = 147.7 s (keep rotations under 90 deg)"
+    ));
 }

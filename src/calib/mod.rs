@@ -23,6 +23,7 @@ pub mod options;
 pub mod quality;
 pub mod report;
 pub mod rotation;
+pub mod warning;
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -32,6 +33,7 @@ use detect::{Interval, RunningStats};
 pub use model::{Calibration, TriadParams};
 pub use options::CalibOptions;
 pub use report::Report;
+use warning::{Warning, WarningKind};
 
 /// Why a calibration could not be made. Every message says what to change.
 #[derive(Debug, thiserror::Error)]
@@ -88,6 +90,9 @@ pub struct Outcome {
     pub static_intervals_s: Vec<(f64, f64)>,
     /// The still cores (time spans from the first sample, s) the final fits used.
     pub still_cores_s: Vec<(f64, f64)>,
+    /// The report's warnings (same sentences, same order), with their kind, place and size for
+    /// [`warning::summarize`].
+    pub warnings: Vec<Warning>,
 }
 
 /// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
@@ -117,7 +122,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
                 hint: "record at least the initial still period and the poses".into(),
             })?;
     let derived = opts.derive(period);
-    let mut warnings: Vec<String> = Vec::new();
+    let mut warnings: Vec<Warning> = Vec::new();
     if rec.duration_s() < opts.init_interval_duration_s || n < 2 * derived.win_n_samples {
         return Err(CalibError::TooShort {
             n,
@@ -310,9 +315,12 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         });
     }
     if cov[0] < quality::WARN_COVERAGE_EIGENVALUE {
-        warnings.push(format!(
-            "coverage of gravity directions is low (smallest eigenvalue {:.3}, uniform 0.333)",
-            cov[0]
+        warnings.push(Warning::plain(
+            WarningKind::LowCoverage,
+            format!(
+                "coverage of gravity directions is low (smallest eigenvalue {:.3}, uniform 0.333)",
+                cov[0]
+            ),
         ));
     }
     let acc_params = acc_stage.params;
@@ -326,10 +334,13 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         return Err(CalibError::Implausible(why));
     }
     if acc_stage.intervals.len() < options::RECOMMENDED_INTERVALS {
-        warnings.push(format!(
-            "{} static intervals: fewer than the recommended {}",
-            acc_stage.intervals.len(),
-            options::RECOMMENDED_INTERVALS
+        warnings.push(Warning::plain(
+            WarningKind::FewIntervals,
+            format!(
+                "{} static intervals: fewer than the recommended {}",
+                acc_stage.intervals.len(),
+                options::RECOMMENDED_INTERVALS
+            ),
         ));
     }
     let acc_cal = |i: usize| acc_params.apply(&rec.acc_raw[i]);
@@ -337,9 +348,12 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     phase("still cores");
     let n_no_core = cores.iter().filter(|c| c.is_none()).count();
     if n_no_core > 0 {
-        warnings.push(format!(
-            "{n_no_core} static intervals had no gyroscope-still part of {} samples and were not used by the gyroscope stage",
-            min_core
+        warnings.push(Warning::plain(
+            WarningKind::NoStillCore,
+            format!(
+                "{n_no_core} static intervals had no gyroscope-still part of {} samples and were not used by the gyroscope stage",
+                min_core
+            ),
         ));
     }
     let use_g = opts.use_gyr_g;
@@ -402,18 +416,25 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             .windows(2)
             .map(|p| p[1] - p[0])
             .fold(0.0, f64::max);
+        let at_s = rec.t_s[s] - rec.t_s[0];
         if max_step > GAP_FACTOR * period {
-            dropped.push(format!(
-                "pose change at t = {:.2} s dropped: a gap of {:.1} ms in the data (never integrated across)",
-                rec.t_s[s] - rec.t_s[0],
-                max_step * 1e3
+            dropped.push(Warning::at(
+                WarningKind::DroppedForGap,
+                format!(
+                    "pose change at t = {at_s:.2} s dropped: a gap of {:.1} ms in the data (never integrated across)",
+                    max_step * 1e3
+                ),
+                at_s,
+                max_step * 1e3,
             ));
             continue;
         }
         if span_s > MAX_SPAN_S {
-            dropped.push(format!(
-                "pose change at t = {:.2} s dropped: it took {span_s:.1} s (keep rotations short)",
-                rec.t_s[s] - rec.t_s[0]
+            dropped.push(Warning::at(
+                WarningKind::DroppedTooLong,
+                format!("pose change at t = {at_s:.2} s dropped: it took {span_s:.1} s (keep rotations short)"),
+                at_s,
+                span_s,
             ));
             continue;
         }
@@ -452,7 +473,11 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
                     acc_stage.intervals.len()
                 )
             } else {
-                dropped.join("; ")
+                dropped
+                    .iter()
+                    .map(|w| w.text.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ")
             },
         });
     }
@@ -504,9 +529,14 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         let res = rotation::to_matrix(q).transpose() * p.u0 - p.u1;
         let angle_deg = rotation::angle(q).to_degrees();
         if angle_deg > quality::WARN_ROTATION_DEG {
-            warnings.push(format!(
-                "rotation of {angle_deg:.0} deg between poses at t = {t0:.1} s (keep rotations under {} deg)",
-                quality::WARN_ROTATION_DEG
+            warnings.push(Warning::at(
+                WarningKind::LargeRotation,
+                format!(
+                    "rotation of {angle_deg:.0} deg between poses at t = {t0:.1} s (keep rotations under {} deg)",
+                    quality::WARN_ROTATION_DEG
+                ),
+                *t0,
+                angle_deg,
             ));
         }
         pair_reports.push(report::PairReport {
@@ -534,8 +564,11 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     let clipped_acc = quality::clipped_samples(&rec.acc_raw, |i| moving[i]);
     let clipped_gyr = quality::clipped_samples(&rec.gyr_raw, |i| moving[i]);
     if clipped_acc + clipped_gyr > 0 {
-        warnings.push(format!(
-            "{clipped_acc} accelerometer and {clipped_gyr} gyroscope samples look clipped (saturated): rotate more slowly or use a larger full-scale range"
+        warnings.push(Warning::plain(
+            WarningKind::Clipped,
+            format!(
+                "{clipped_acc} accelerometer and {clipped_gyr} gyroscope samples look clipped (saturated): rotate more slowly or use a larger full-scale range"
+            ),
         ));
     }
     let t0 = rec.t_s[0];
@@ -563,7 +596,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         coverage: cov,
         clipped_acc,
         clipped_gyr,
-        warnings,
+        warnings: warnings.iter().map(|w| w.text.clone()).collect(),
     });
     let still_cores_s = valid_cores
         .iter()
@@ -574,6 +607,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         report,
         static_intervals_s,
         still_cores_s,
+        warnings,
     })
 }
 
@@ -583,16 +617,8 @@ fn rms(cost: f64, n: usize) -> f64 {
 
 /// The error for a missing initial interval, with the longest quiet stretch found.
 fn longest_still(rec: &Recording, var_norms: &[f64], opts: &CalibOptions) -> CalibError {
-    let mut finite: Vec<f64> = var_norms
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .collect();
     let (mut longest_s, mut at_s) = (0.0, 0.0);
-    if !finite.is_empty() {
-        let k = finite.len() / 10;
-        let (_, floor, _) = finite.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
-        let floor = *floor;
+    if let Some(floor) = detect::noise_floor(var_norms) {
         for iv in detect::static_intervals(var_norms, 10.0 * floor) {
             let d = rec.t_s[iv.end] - rec.t_s[iv.start];
             if d > longest_s {

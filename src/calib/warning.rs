@@ -1,0 +1,191 @@
+//! The warnings a calibration carries, and their summary for a terminal.
+//!
+//! Every warning keeps its own sentence: the JSON report lists each one, worded as it was found.
+//! A person at a terminal needs less: 29 lines of "rotation of N deg between poses" hide the one
+//! warning that matters. [`summarize`] gives one line per kind, with how many, the worst case and
+//! where it is.
+
+/// What a warning is about. Warnings of one kind are summarised together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarningKind {
+    /// The gravity directions of the poses cover the sphere poorly.
+    LowCoverage,
+    /// Fewer static intervals than recommended.
+    FewIntervals,
+    /// Static intervals without a gyroscope-still part.
+    NoStillCore,
+    /// A pose change dropped because of a gap in the data; `value` is the gap in ms.
+    DroppedForGap,
+    /// A pose change dropped because it took too long; `value` is its duration in s.
+    DroppedTooLong,
+    /// A rotation between poses beyond [`super::quality::WARN_ROTATION_DEG`]; `value` in deg.
+    LargeRotation,
+    /// Samples that look clipped (saturated).
+    Clipped,
+}
+
+/// One warning: its sentence, and for the summary, where it is and how bad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    pub kind: WarningKind,
+    /// The full sentence, as the report keeps it.
+    pub text: String,
+    /// Where it is, seconds from the first sample.
+    pub at_s: Option<f64>,
+    /// How bad, in the unit its kind names; the summary quotes the largest.
+    pub value: Option<f64>,
+}
+
+impl Warning {
+    /// A warning that stands alone (no place in the recording, nothing to rank).
+    pub fn plain(kind: WarningKind, text: String) -> Self {
+        Self {
+            kind,
+            text,
+            at_s: None,
+            value: None,
+        }
+    }
+
+    /// A warning about one place of the recording.
+    pub fn at(kind: WarningKind, text: String, at_s: f64, value: f64) -> Self {
+        Self {
+            kind,
+            text,
+            at_s: Some(at_s),
+            value: Some(value),
+        }
+    }
+}
+
+/// One line per kind, in the order the kinds first occur. A kind that occurs once keeps its own
+/// sentence; several of a kind become one line with the count, the worst case and where it is.
+/// `pose_changes` is the number of pose changes the gyroscope stage integrated (the base of the
+/// rotation count).
+pub fn summarize(warnings: &[Warning], pose_changes: usize) -> Vec<String> {
+    let mut kinds: Vec<WarningKind> = Vec::new();
+    for w in warnings {
+        if !kinds.contains(&w.kind) {
+            kinds.push(w.kind);
+        }
+    }
+    kinds
+        .into_iter()
+        .map(|kind| {
+            let group: Vec<&Warning> = warnings.iter().filter(|w| w.kind == kind).collect();
+            match group.as_slice() {
+                [one] => one.text.clone(),
+                many => summary_line(kind, many, pose_changes),
+            }
+        })
+        .collect()
+}
+
+/// The line for several warnings of one kind.
+fn summary_line(kind: WarningKind, group: &[&Warning], pose_changes: usize) -> String {
+    let n = group.len();
+    let worst = group
+        .iter()
+        .filter_map(|w| Some((w.value?, w.at_s?)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let worst_at = |unit: &str, digits: usize| match worst {
+        Some((v, t)) => format!(" ({} {v:.digits$} {unit} at t = {t:.1} s)", largest(kind)),
+        None => String::new(),
+    };
+    match kind {
+        WarningKind::LargeRotation => format!(
+            "{n} of {} pose changes rotate more than {} deg{}: keep rotations under {} deg",
+            pose_changes.max(n),
+            super::quality::WARN_ROTATION_DEG,
+            worst_at("deg", 0),
+            super::quality::WARN_ROTATION_DEG
+        ),
+        WarningKind::DroppedForGap => format!(
+            "{n} pose changes dropped for gaps in the data{}: the gyroscope is never integrated across a gap",
+            worst_at("ms", 1)
+        ),
+        WarningKind::DroppedTooLong => format!(
+            "{n} pose changes dropped because they took too long{}: keep rotations short",
+            worst_at("s", 1)
+        ),
+        // Kinds the engine gives at most once; should one repeat, every sentence is kept.
+        WarningKind::LowCoverage
+        | WarningKind::FewIntervals
+        | WarningKind::NoStillCore
+        | WarningKind::Clipped => group
+            .iter()
+            .map(|w| w.text.as_str())
+            .collect::<Vec<_>>()
+            .join("; "),
+    }
+}
+
+fn largest(kind: WarningKind) -> &'static str {
+    match kind {
+        WarningKind::DroppedForGap | WarningKind::DroppedTooLong => "longest",
+        _ => "largest",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotation(deg: f64, t: f64) -> Warning {
+        Warning::at(
+            WarningKind::LargeRotation,
+            format!("rotation of {deg:.0} deg between poses at t = {t:.1} s (keep rotations under 90 deg)"),
+            t,
+            deg,
+        )
+    }
+
+    #[test]
+    fn many_of_a_kind_become_one_line_with_the_worst_case() {
+        let mut w = vec![Warning::plain(
+            WarningKind::FewIntervals,
+            "30 static intervals: fewer than the recommended 36".into(),
+        )];
+        w.extend([
+            rotation(120.0, 10.0),
+            rotation(178.4, 147.7),
+            rotation(95.0, 200.0),
+        ]);
+        w.push(Warning::at(
+            WarningKind::DroppedForGap,
+            "pose change at t = 50.00 s dropped: a gap of 45.0 ms in the data (never integrated across)".into(),
+            50.0,
+            45.0,
+        ));
+        let lines = summarize(&w, 37);
+        assert_eq!(
+            lines,
+            vec![
+                "30 static intervals: fewer than the recommended 36".to_string(),
+                "3 of 37 pose changes rotate more than 90 deg (largest 178 deg at t = 147.7 s): keep rotations under 90 deg".to_string(),
+                "pose change at t = 50.00 s dropped: a gap of 45.0 ms in the data (never integrated across)".to_string(),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_single_warning_keeps_its_sentence_and_nothing_gives_nothing() {
+        assert_eq!(
+            summarize(&[rotation(100.0, 3.0)], 20),
+            vec![rotation(100.0, 3.0).text]
+        );
+        assert!(summarize(&[], 20).is_empty());
+    }
+
+    #[test]
+    fn dropped_pose_changes_name_the_longest() {
+        let w: Vec<Warning> = [(2.5, 30.0), (4.0, 80.0)]
+            .iter()
+            .map(|&(d, t)| Warning::at(WarningKind::DroppedTooLong, format!("took {d}"), t, d))
+            .collect();
+        assert_eq!(
+            summarize(&w, 10),
+            vec!["2 pose changes dropped because they took too long (longest 4.0 s at t = 80.0 s): keep rotations short"]
+        );
+    }
+}
