@@ -14,7 +14,7 @@ use imu_dumper::calib::model::{Calibration, TriadParamsJson};
 use imu_dumper::eval::closed_loop::{Baseline, EvalOptions};
 use imu_dumper::eval::matrix::{self, Candidate, Row, UNCALIBRATED};
 use imu_dumper::eval::BiasPolicy;
-use imu_dumper::io::{dumper, params};
+use imu_dumper::io::{dumper, input, params};
 use imu_dumper::plot::{self, BoxGroup, BoxSeries, HistPanel};
 use imu_dumper::sample::Recording;
 
@@ -22,14 +22,16 @@ use crate::cli::EvaluateArgs;
 use crate::commands::InvalidOption;
 
 /// Short, unique names for a list of acc files: the parent folders when every file has the same
-/// name (`trial03/acc.txt` -> `trial03`), else the file stems when they differ, else the whole
-/// paths.
+/// name (`trial03/acc.txt` -> `trial03`), else the file stems (of the name without `.gz`) when
+/// they differ, else the whole paths.
 fn labels(accs: &[&Path]) -> Vec<String> {
     let unique = |v: &Vec<String>| v.iter().collect::<BTreeSet<_>>().len() == v.len();
     let stems: Vec<String> = accs
         .iter()
         .map(|p| {
-            p.file_stem()
+            // `acc.txt.gz` is labelled as `acc.txt` would be.
+            input::without_gz(p)
+                .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default()
         })

@@ -1633,3 +1633,140 @@ fn calibrating_the_same_files_twice_gives_identical_bytes() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Compressed input
+// ---------------------------------------------------------------------------------------------
+
+/// `path` compressed with gzip into `dest`.
+fn gzip(path: &Path, dest: &Path) {
+    use flate2::{write::GzEncoder, Compression};
+    use std::io::Write;
+    let mut e = GzEncoder::new(Vec::new(), Compression::default());
+    e.write_all(&read_bytes(path)).expect("compress");
+    fs::write(dest, e.finish().expect("compress")).expect("write the .gz");
+}
+
+/// A JSON document without the entries that name input or output files.
+fn without_paths(mut v: Value) -> Value {
+    match &mut v {
+        Value::Object(map) => {
+            map.retain(|k, _| !k.contains("file") && !k.contains("path") && k != "params");
+            for x in map.values_mut() {
+                *x = without_paths(x.take());
+            }
+        }
+        Value::Array(items) => {
+            for x in items.iter_mut() {
+                *x = without_paths(x.take());
+            }
+        }
+        _ => {}
+    }
+    v
+}
+
+#[test]
+fn compressed_inputs_give_what_the_plain_files_give_in_every_command() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate_named(d, 31, None, "acc.txt", "gyr.txt");
+    gzip(&d.join("acc.txt"), &d.join("acc.txt.gz"));
+    // Recognised by its first bytes, not by its name.
+    gzip(&d.join("gyr.txt"), &d.join("gyr_packed.txt"));
+    let (acc_gz, gyr_gz) = ("acc.txt.gz", "gyr_packed.txt");
+
+    // calibrate: the same bytes, named for the file without `.gz`.
+    for (out, a, g) in [("plain", "acc.txt", "gyr.txt"), ("gz", acc_gz, gyr_gz)] {
+        run(
+            d,
+            &[
+                "calibrate",
+                "--acc-file",
+                a,
+                "--gyr-file",
+                g,
+                "--out-dir",
+                out,
+            ],
+        )
+        .expect_ok("calibrate");
+    }
+    assert_eq!(
+        read_bytes(&d.join("plain/acc.txt.params")),
+        read_bytes(&d.join("gz/acc.txt.params"))
+    );
+    assert_eq!(
+        read_bytes(&d.join("plain/gyr.txt.params")),
+        read_bytes(&d.join("gz/gyr_packed.txt.params"))
+    );
+    assert!(!d.join("gz/acc.txt.gz.params").exists());
+
+    // apply: the same calibrated files.
+    let params = ["--params", "plain/acc.txt.params", "plain/gyr.txt.params"];
+    for (out, a, g) in [
+        ("a_plain_", "acc.txt", "gyr.txt"),
+        ("a_gz_", acc_gz, gyr_gz),
+    ] {
+        let mut args = vec!["apply"];
+        args.extend(params);
+        args.extend(["--acc-file", a, "--gyr-file", g, "--out", out]);
+        run(d, &args).expect_ok("apply");
+    }
+    assert_eq!(
+        read_bytes(&d.join("a_plain_acc")),
+        read_bytes(&d.join("a_gz_acc"))
+    );
+    assert_eq!(
+        read_bytes(&d.join("a_plain_gyr")),
+        read_bytes(&d.join("a_gz_gyr"))
+    );
+
+    // noise: the same figures.
+    for (json, a, g) in [
+        ("n_plain.json", "acc.txt", "gyr.txt"),
+        ("n_gz.json", acc_gz, gyr_gz),
+    ] {
+        let mut args = vec!["noise", "--acc-file", a, "--gyr-file", g];
+        args.extend(params);
+        args.extend(["--json", json]);
+        run(d, &args).expect_ok("noise");
+    }
+    let (n_plain, n_gz) = (json(&d.join("n_plain.json")), json(&d.join("n_gz.json")));
+    assert!(n_plain["gyroscope"].is_object(), "{n_plain}");
+    assert_eq!(without_paths(n_plain), without_paths(n_gz));
+
+    // evaluate: the same scores.
+    for (json, a, g) in [
+        ("e_plain.json", "acc.txt", "gyr.txt"),
+        ("e_gz.json", acc_gz, gyr_gz),
+    ] {
+        let mut args = vec!["evaluate"];
+        args.extend(params);
+        args.extend(["--test", a, g, "--json", json]);
+        run(d, &args).expect_ok("evaluate");
+    }
+    let (e_plain, e_gz) = (json(&d.join("e_plain.json")), json(&d.join("e_gz.json")));
+    assert_eq!(without_paths(e_plain), without_paths(e_gz));
+}
+
+#[test]
+fn cut_short_gzip_is_bad_input_naming_the_file_and_the_line() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate(d, 32);
+    gzip(&d.join("acc"), &d.join("acc.gz"));
+    let packed = read_bytes(&d.join("acc.gz"));
+    fs::write(d.join("cut.gz"), &packed[..packed.len() / 2]).expect("write");
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--acc-file", "cut.gz", "--gyr-file", "gyr"],
+        Some(EXIT_BAD_INPUT),
+        "a gzip file cut in the middle",
+    );
+    assert!(
+        r.stderr
+            .contains("cut.gz: the gzip data are damaged or cut short after line "),
+        "{r}"
+    );
+}
