@@ -561,7 +561,8 @@ pub struct NoiseArgs {
     /// Write a log-log SVG plot of both sensors with the fitted lines.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Write Kalibr's imu.yaml (the larger axis figure of each sensor).
+    /// Write Kalibr's imu.yaml: each figure of a sensor is the largest of the axes that show it
+    /// (refused when none does).
     #[arg(long)]
     pub kalibr: Option<PathBuf>,
     /// The IMU topic written into imu.yaml.

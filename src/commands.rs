@@ -50,7 +50,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if cause.downcast_ref::<crate::live::DeviceMissing>().is_some() {
             return exit::DEVICE_MISSING;
         }
-        if cause.downcast_ref::<crate::live::CalibFailed>().is_some() {
+        if cause.downcast_ref::<crate::live::CalibFailed>().is_some()
+            || cause
+                .downcast_ref::<crate::noise_command::KalibrRefused>()
+                .is_some()
+        {
             return exit::NOT_POSSIBLE;
         }
         if let Some(c) = cause.downcast_ref::<CalibError>() {

@@ -20,7 +20,7 @@ pub mod exit {
     /// Bad input: a malformed or inconsistent data or parameter file.
     pub const BAD_INPUT: u8 = 3;
     /// The data cannot support a calibration (too few poses, poor coverage, solver failure,
-    /// implausible result).
+    /// implausible result), or a figure of Kalibr's imu.yaml (`noise --kalibr`).
     pub const NOT_POSSIBLE: u8 = 4;
     /// The serial device did not appear within the wait (`--wait-device`): a service should not
     /// be restarted for it.

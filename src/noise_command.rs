@@ -1,5 +1,10 @@
 //! The `noise` command: stream both files of a still recording through the Allan deviation,
 //! print the noise figures with their units, and write the JSON, the plot and Kalibr's imu.yaml.
+//!
+//! imu.yaml takes one figure per sensor: the largest of the axes that show it. An axis without
+//! the slope is named on the terminal and in the file rather than blocking the others; only a
+//! sensor with no axis showing a figure stops the file, with an estimate of how much longer to
+//! record when the missing figure is the random walk.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -7,9 +12,11 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use nalgebra::Matrix3;
 
-use imu_dumper::io::kalibr::{imu_yaml, NoiseModel};
+use imu_dumper::io::kalibr::{imu_yaml_with_notes, NoiseModel, NoiseNotes};
 use imu_dumper::io::params;
-use imu_dumper::noise::{self, NoiseOptions, TriadNoise};
+use imu_dumper::noise::{
+    self, longer_recording, Figure, LongerRecording, NoiseOptions, SensorFigure, TriadNoise,
+};
 use imu_dumper::plot::{allan_svg, AllanPanel};
 
 use crate::cli::NoiseArgs;
@@ -80,6 +87,178 @@ fn table(name: &str, unit: &str, r: &TriadNoise) -> String {
     s
 }
 
+/// A figure of imu.yaml: its key, sensor, unit and what the axes show.
+struct KalibrEntry<'a> {
+    key: &'static str,
+    sensor: &'static str,
+    unit: &'static str,
+    figure: SensorFigure,
+    triad: &'a TriadNoise,
+}
+
+impl KalibrEntry<'_> {
+    fn missing(&self, opts: &NoiseOptions) -> Option<MissingFigure> {
+        if self.figure.value.is_some() {
+            return None;
+        }
+        let sensor = self.sensor;
+        Some(match self.figure.figure {
+            Figure::WhiteNoise => MissingFigure::WhiteNoise { sensor },
+            Figure::RandomWalk => MissingFigure::RandomWalk {
+                sensor,
+                longer: longer_recording(self.triad, opts),
+            },
+        })
+    }
+
+    fn json(&self, opts: &NoiseOptions) -> serde_json::Value {
+        let mut v = serde_json::json!({
+            "value": self.figure.value,
+            "axes": self.figure.axes(true),
+            "missing": self.figure.axes(false),
+            "note": self.figure.note(),
+        });
+        if let Some(MissingFigure::RandomWalk {
+            longer: Some(l), ..
+        }) = self.missing(opts)
+        {
+            v["record_longer"] = serde_json::json!(l);
+        }
+        v
+    }
+}
+
+fn kalibr_entries<'a>(acc: &'a TriadNoise, gyr: &'a TriadNoise) -> [KalibrEntry<'a>; 4] {
+    let entry = |key, sensor, unit, triad: &'a TriadNoise, figure| KalibrEntry {
+        key,
+        sensor,
+        unit,
+        figure: SensorFigure::of(&triad.fits, figure),
+        triad,
+    };
+    [
+        entry(
+            "accelerometer_noise_density",
+            "accelerometer",
+            "m/s^2/sqrt(Hz)",
+            acc,
+            Figure::WhiteNoise,
+        ),
+        entry(
+            "accelerometer_random_walk",
+            "accelerometer",
+            "m/s^3/sqrt(Hz)",
+            acc,
+            Figure::RandomWalk,
+        ),
+        entry(
+            "gyroscope_noise_density",
+            "gyroscope",
+            "rad/s/sqrt(Hz)",
+            gyr,
+            Figure::WhiteNoise,
+        ),
+        entry(
+            "gyroscope_random_walk",
+            "gyroscope",
+            "rad/s^2/sqrt(Hz)",
+            gyr,
+            Figure::RandomWalk,
+        ),
+    ]
+}
+
+/// A figure of imu.yaml that no axis of a sensor shows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MissingFigure {
+    WhiteNoise {
+        sensor: &'static str,
+    },
+    RandomWalk {
+        sensor: &'static str,
+        /// The estimate of the recording that would show it (`None`: the curve gives none).
+        longer: Option<LongerRecording>,
+    },
+}
+
+/// `s` seconds as a recording length, rounded up: the estimate is a lower bound.
+fn length(s: f64) -> String {
+    if s >= 3600.0 {
+        format!("{:.1} h", (s / 360.0).ceil() / 10.0)
+    } else if s >= 60.0 {
+        format!("{:.0} min", (s / 60.0).ceil())
+    } else {
+        format!("{:.0} s", s.ceil())
+    }
+}
+
+fn seconds(s: f64) -> String {
+    if s >= 10.0 {
+        format!("{s:.0}")
+    } else {
+        format!("{s:.3}")
+    }
+}
+
+impl std::fmt::Display for MissingFigure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::WhiteNoise { sensor } => write!(
+                f,
+                "{sensor} white noise could not be read off the curve (no axis shows the -1/2 \
+                 slope): it shows at the shortest averaging times, where a longer recording \
+                 changes little (--plot shows what the curve does there)"
+            ),
+            Self::RandomWalk { sensor, longer } => {
+                write!(
+                    f,
+                    "{sensor} random walk could not be read off the curve (no axis shows the +1/2 \
+                     slope): "
+                )?;
+                let Some(l) = longer else {
+                    return write!(f, "record longer");
+                };
+                let tau = seconds(l.tau_s);
+                let reach = format!("1/{:.0}", l.duration_s / l.tau_s);
+                match (l.more_s > 0.0, l.max_tau_cap_s) {
+                    (true, cap) => {
+                        write!(
+                            f,
+                            "record at least about {} more (an estimate from the curve: it would \
+                             need tau up to {tau} s, and the curve runs to {reach} of the \
+                             recording)",
+                            length(l.more_s)
+                        )?;
+                        match cap {
+                            Some(cap) => write!(
+                                f,
+                                ", and raise --max-tau to at least {tau} s (it stops the curve at \
+                                 {} s)",
+                                seconds(cap)
+                            ),
+                            None => Ok(()),
+                        }
+                    }
+                    (false, Some(cap)) => write!(
+                        f,
+                        "raise --max-tau to at least {tau} s (it stops the curve at {} s, and the \
+                         recording is long enough to reach that, by an estimate from the curve)",
+                        seconds(cap)
+                    ),
+                    // The recording already reaches the estimate and nothing caps the curve:
+                    // the estimate has nothing to add.
+                    (false, None) => write!(f, "record longer"),
+                }
+            }
+        }
+    }
+}
+
+/// imu.yaml refused: the figures no axis of a sensor shows.
+#[derive(Debug, thiserror::Error)]
+#[error("imu.yaml not written: {}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+pub struct KalibrRefused(Vec<MissingFigure>);
+
 fn panel(title: &str, unit: &str, r: &TriadNoise) -> AllanPanel {
     AllanPanel {
         title: title.to_owned(),
@@ -130,6 +309,10 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
             "options": opts,
             "accelerometer": acc,
             "gyroscope": gyr,
+            "kalibr": kalibr_entries(&acc, &gyr)
+                .iter()
+                .map(|e| (e.key.to_owned(), e.json(&opts)))
+                .collect::<serde_json::Map<_, _>>(),
         });
         let text = serde_json::to_string_pretty(&doc).context("encoding the JSON")?;
         std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
@@ -145,34 +328,126 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
         std::fs::write(p, svg).with_context(|| format!("writing {}", p.display()))?;
     }
     if let Some(p) = &a.kalibr {
-        let need = |v: Option<f64>, what: &str| {
-            v.ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{what} could not be read off the curve (the recording shows no such slope; record longer): imu.yaml not written"
-                )
-            })
+        let entries = kalibr_entries(&acc, &gyr);
+        let [an, ak, gn, gk] = &entries;
+        let (Some(acc_n), Some(acc_k), Some(gyr_n), Some(gyr_k)) = (
+            an.figure.value,
+            ak.figure.value,
+            gn.figure.value,
+            gk.figure.value,
+        ) else {
+            let missing = entries.iter().filter_map(|e| e.missing(&opts)).collect();
+            return Err(KalibrRefused(missing).into());
         };
+        let notes = entries.each_ref().map(|e| e.figure.note());
+        if notes.iter().any(Option::is_some) {
+            println!("imu.yaml: one figure per sensor, the largest of the axes that show it:");
+            for (e, note) in entries.iter().zip(&notes) {
+                if let Some(note) = note {
+                    println!("  {} = {} {}: {note}", e.key, fmt(e.figure.value), e.unit);
+                }
+            }
+        }
         let model = NoiseModel {
-            acc_noise_density: need(
-                noise::worst(&acc.fits, |f| f.white),
-                "accelerometer white noise",
-            )?,
-            acc_random_walk: need(
-                noise::worst(&acc.fits, |f| f.random_walk),
-                "accelerometer random walk",
-            )?,
-            gyr_noise_density: need(
-                noise::worst(&gyr.fits, |f| f.white),
-                "gyroscope white noise",
-            )?,
-            gyr_random_walk: need(
-                noise::worst(&gyr.fits, |f| f.random_walk),
-                "gyroscope random walk",
-            )?,
+            acc_noise_density: acc_n,
+            acc_random_walk: acc_k,
+            gyr_noise_density: gyr_n,
+            gyr_random_walk: gyr_k,
             update_rate_hz: gyr.rate_hz,
             rostopic: a.rostopic.clone(),
         };
-        std::fs::write(p, imu_yaml(&model)).with_context(|| format!("writing {}", p.display()))?;
+        let [acc_noise_density, acc_random_walk, gyr_noise_density, gyr_random_walk] = notes;
+        let notes = NoiseNotes {
+            acc_noise_density,
+            acc_random_walk,
+            gyr_noise_density,
+            gyr_random_walk,
+        };
+        std::fs::write(p, imu_yaml_with_notes(&model, &notes))
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn walk(tau_s: f64, more_s: f64, max_tau_cap_s: Option<f64>) -> MissingFigure {
+        MissingFigure::RandomWalk {
+            sensor: "accelerometer",
+            longer: Some(LongerRecording {
+                tau_s,
+                duration_s: 9.0 * tau_s,
+                more_s,
+                max_tau_cap_s,
+            }),
+        }
+    }
+
+    #[test]
+    fn the_refusal_says_how_much_longer_rounded_up() {
+        let m = walk(1400.0, 9000.0, None).to_string();
+        assert!(
+            m.ends_with(
+                "no axis shows the +1/2 slope): record at least about 2.5 h more (an estimate \
+                 from the curve: it would need tau up to 1400 s, and the curve runs to 1/9 of the \
+                 recording)"
+            ),
+            "{m}"
+        );
+        // 2.46 h is "at least about 2.5 h", 20.1 min "21 min": the estimate is a lower bound.
+        assert!(walk(1400.0, 8856.0, None)
+            .to_string()
+            .contains("about 2.5 h more"));
+        assert!(walk(200.0, 1206.0, None)
+            .to_string()
+            .contains("about 21 min more"));
+        let m = walk(200.0, 1206.0, Some(60.0)).to_string();
+        assert!(
+            m.ends_with(
+                "recording), and raise --max-tau to at least 200 s (it stops the curve at 60 s)"
+            ),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn a_cap_on_tau_alone_asks_to_raise_it() {
+        let m = walk(60.0, 0.0, Some(20.0)).to_string();
+        assert!(
+            m.ends_with(
+                "no axis shows the +1/2 slope): raise --max-tau to at least 60 s (it stops the \
+                 curve at 20 s, and the recording is long enough to reach that, by an estimate \
+                 from the curve)"
+            ),
+            "{m}"
+        );
+        // No ";": that separates the figures of one refusal.
+        assert!(!m.contains(';'), "{m}");
+    }
+
+    #[test]
+    fn refusals_of_several_figures_are_listed_in_one_message() {
+        let e = KalibrRefused(vec![
+            MissingFigure::WhiteNoise {
+                sensor: "gyroscope",
+            },
+            MissingFigure::RandomWalk {
+                sensor: "gyroscope",
+                longer: None,
+            },
+        ]);
+        let m = e.to_string();
+        assert!(
+            m.starts_with("imu.yaml not written: gyroscope white noise"),
+            "{m}"
+        );
+        assert!(m.ends_with("; gyroscope random walk could not be read off the curve (no axis shows the +1/2 slope): record longer"), "{m}");
+        assert_eq!(
+            m.matches("; ").count(),
+            1,
+            "one separator between figures: {m}"
+        );
+    }
 }

@@ -14,6 +14,8 @@
 //! sample (Kalibr's "IMU Noise Model" wiki page; the optimiser uses the continuous value directly,
 //! as the weight `1 / sigma_c^2` of its bias splines' motion term). Kalibr refuses a value `<= 0`;
 //! [`NoiseModel::validate`] applies that check and also refuses values that are not finite.
+//! Kalibr takes one figure per sensor; [`NoiseNotes`] carries comments written above a figure
+//! (which axes it comes from, when some show none), so the file says how it was chosen.
 //! We write the values as measured. Kalibr users commonly inflate them (x2 to x10) for
 //! real-world effects the model leaves out (vibration, temperature, scale errors); that choice
 //! is left to the user, and the file's header says so.
@@ -188,35 +190,78 @@ const IMU_YAML_HEADER: &str = "\
 # imu-dumper has not done so.
 ";
 
+/// Comments for the figures of `imu.yaml`, one per key at most, written on the lines above it
+/// as `# <key>: <note>`. `None`: no comment.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct NoiseNotes {
+    pub acc_noise_density: Option<String>,
+    pub acc_random_walk: Option<String>,
+    pub gyr_noise_density: Option<String>,
+    pub gyr_random_walk: Option<String>,
+}
+
 /// Kalibr's `imu.yaml` for `m`, in the layout of Kalibr's own example, with a header comment on
 /// units and discretisation. Does not validate (see [`NoiseModel::validate`]); a topic that is
 /// not a plain ROS name is single-quoted, so the file is always valid YAML.
 pub fn imu_yaml(m: &NoiseModel) -> String {
+    imu_yaml_with_notes(m, &NoiseNotes::default())
+}
+
+/// [`imu_yaml`] with `notes` above their figures. Each line of a note becomes a comment line of
+/// its own, so no note can end the comment early and turn into YAML.
+pub fn imu_yaml_with_notes(m: &NoiseModel, notes: &NoiseNotes) -> String {
     let mut s = String::from(IMU_YAML_HEADER);
     s.push('\n');
     s.push_str("#Accelerometers\n");
-    s.push_str(&format!(
-        "accelerometer_noise_density: {}\n",
-        yaml_float(m.acc_noise_density)
-    ));
-    s.push_str(&format!(
-        "accelerometer_random_walk: {}\n",
-        yaml_float(m.acc_random_walk)
-    ));
+    yaml_entry(
+        &mut s,
+        "accelerometer_noise_density",
+        m.acc_noise_density,
+        notes.acc_noise_density.as_deref(),
+    );
+    yaml_entry(
+        &mut s,
+        "accelerometer_random_walk",
+        m.acc_random_walk,
+        notes.acc_random_walk.as_deref(),
+    );
     s.push('\n');
     s.push_str("#Gyroscopes\n");
-    s.push_str(&format!(
-        "gyroscope_noise_density: {}\n",
-        yaml_float(m.gyr_noise_density)
-    ));
-    s.push_str(&format!(
-        "gyroscope_random_walk: {}\n",
-        yaml_float(m.gyr_random_walk)
-    ));
+    yaml_entry(
+        &mut s,
+        "gyroscope_noise_density",
+        m.gyr_noise_density,
+        notes.gyr_noise_density.as_deref(),
+    );
+    yaml_entry(
+        &mut s,
+        "gyroscope_random_walk",
+        m.gyr_random_walk,
+        notes.gyr_random_walk.as_deref(),
+    );
     s.push('\n');
     s.push_str(&format!("rostopic: {}\n", yaml_string(&m.rostopic)));
     s.push_str(&format!("update_rate: {}\n", yaml_float(m.update_rate_hz)));
     s
+}
+
+/// `key: value`, after the lines of `note` as comments. YAML 1.1 ends a comment at any of its
+/// line breaks (CR, LF, NEL, LS, PS), so the note is split at every one of them.
+fn yaml_entry(s: &mut String, key: &str, value: f64, note: Option<&str>) {
+    if let Some(note) = note {
+        let lines = note
+            .split(['\n', '\r', '\u{85}', '\u{2028}', '\u{2029}'])
+            .map(str::trim_end)
+            .filter(|l| !l.is_empty());
+        for (i, line) in lines.enumerate() {
+            if i == 0 {
+                s.push_str(&format!("# {key}: {line}\n"));
+            } else {
+                s.push_str(&format!("#   {line}\n"));
+            }
+        }
+    }
+    s.push_str(&format!("{key}: {}\n", yaml_float(value)));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -755,5 +800,42 @@ mod tests {
             .validate(),
             Err(KalibrError::EmptyTopic)
         );
+    }
+
+    #[test]
+    fn notes_are_comments_above_their_key_and_never_yaml() {
+        let m = NoiseModel {
+            acc_noise_density: 2.08e-3,
+            acc_random_walk: 1.139e-4,
+            gyr_noise_density: 1.24e-4,
+            gyr_random_walk: 1.98e-5,
+            update_rate_hz: 100.0,
+            rostopic: "/imu0".into(),
+        };
+        let plain = imu_yaml(&m);
+        assert_eq!(imu_yaml_with_notes(&m, &NoiseNotes::default()), plain);
+        let notes = NoiseNotes {
+            acc_random_walk: Some("largest of x, z; y shows no +1/2 slope".into()),
+            gyr_noise_density: Some("two\nlines\rgyroscope_random_walk: 1.0\u{2028}x: 2".into()),
+            ..NoiseNotes::default()
+        };
+        let text = imu_yaml_with_notes(&m, &notes);
+        assert!(text.contains(
+            "# accelerometer_random_walk: largest of x, z; y shows no +1/2 slope\n\
+             accelerometer_random_walk: 0.0001139\n"
+        ));
+        assert!(text.contains(
+            "# gyroscope_noise_density: two\n#   lines\n#   gyroscope_random_walk: 1.0\n#   x: 2\n\
+             gyroscope_noise_density: 0.000124\n"
+        ));
+        // Nothing but comments was added: the same YAML lines in the same order.
+        let yaml = |t: &str| -> Vec<String> {
+            t.lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(str::to_owned)
+                .collect()
+        };
+        assert_eq!(yaml(&text), yaml(&plain));
+        assert!(!text.contains('\r') && !text.contains('\u{2028}'));
     }
 }

@@ -217,6 +217,10 @@ pub fn adev_rel_sigma(n: usize, m: usize) -> f64 {
     1.0 / (2.0 * clusters).sqrt()
 }
 
+/// How far from -1/2 or +1/2 a point's local log-log slope may be for the fit to read white
+/// noise or a random walk off it.
+pub const SLOPE_TOLERANCE: f64 = 0.15;
+
 /// Cluster sizes per octave of the default curve: neighbouring points within an octave share
 /// most of their data, so this many count as one independent estimate.
 const POINTS_PER_OCTAVE: f64 = 3.0;
@@ -224,10 +228,11 @@ const POINTS_PER_OCTAVE: f64 = 3.0;
 /// Fit one axis (`axis` 0..3) of `curve`, computed from `n` samples at `tau0`.
 ///
 /// - The white-noise (`-1/2`) and random-walk (`+1/2`) regions are the points whose local
-///   log-log slope is within 0.15 of those values; a flat bias-instability floor between them is
-///   left out. `N` and `K` are then fitted jointly to `sigma^2 = N^2 / tau + K^2 tau / 3` over
-///   both regions by weighted least squares (weights from each point's statistical
-///   uncertainty), so the crossover, where both terms matter, does not bias either.
+///   log-log slope is within [`SLOPE_TOLERANCE`] of those values; a flat bias-instability
+///   floor between them is left out. `N` and `K` are then fitted jointly to
+///   `sigma^2 = N^2 / tau + K^2 tau / 3` over both regions by weighted least squares (weights
+///   from each point's statistical uncertainty), so the crossover, where both terms matter,
+///   does not bias either.
 /// - `K` is `None` when no point shows the `+1/2` slope (a recording too short for it).
 /// - `B`: the minimum of the curve over 0.664.
 /// - The relative uncertainties combine the points' own ones, weighted by the share of the
@@ -266,10 +271,10 @@ pub fn fit_axis(curve: &[AdevPoint], axis: usize, n: usize, tau0: f64) -> NoiseF
         Some((s1.ln() - s0.ln()) / (t1.ln() - t0.ln()))
     };
     let white_idx: Vec<usize> = (0..=i_min)
-        .filter(|&i| slope_at(i).is_some_and(|s| (s + 0.5).abs() <= 0.15))
+        .filter(|&i| slope_at(i).is_some_and(|s| (s + 0.5).abs() <= SLOPE_TOLERANCE))
         .collect();
     let rw_idx: Vec<usize> = (i_min..pts.len())
-        .filter(|&i| slope_at(i).is_some_and(|s| (s - 0.5).abs() <= 0.15))
+        .filter(|&i| slope_at(i).is_some_and(|s| (s - 0.5).abs() <= SLOPE_TOLERANCE))
         .collect();
     let used: Vec<usize> = white_idx.iter().chain(&rw_idx).copied().collect();
     // Weighted least squares of sigma^2 on [1/tau, tau/3]; sigma^2's relative error is twice

@@ -1,8 +1,10 @@
 //! Noise characterisation of a still recording: the overlapping Allan deviation of each axis,
 //! streamed in constant memory, and the figures read off it (white-noise density, bias random
-//! walk, bias instability), in SI units.
+//! walk, bias instability), in SI units. [`figures`] turns the three axes into the one figure
+//! per sensor that Kalibr takes.
 
 pub mod allan;
+pub mod figures;
 
 use std::path::Path;
 
@@ -12,6 +14,7 @@ use serde::Serialize;
 use crate::io::dumper::for_each_sample;
 use crate::io::FormatError;
 use allan::{cluster_sizes, fit_axis, AdevPoint, AllanAccumulator, NoiseFit};
+pub use figures::{longer_recording, random_walk_tau, Figure, LongerRecording, SensorFigure};
 
 /// Chunk size of the streamed reads.
 const CHUNK_BYTES: usize = 8 << 20;
@@ -130,13 +133,6 @@ pub fn analyze_file(
         fits,
         memory_bytes: acc.memory_bytes(),
     })
-}
-
-/// The largest of the three axes' figure (`None` when any axis has none): one number per sensor
-/// as Kalibr takes it, on the safe side.
-pub fn worst(fits: &[NoiseFit; 3], get: impl Fn(&NoiseFit) -> Option<f64>) -> Option<f64> {
-    let v: Option<Vec<f64>> = fits.iter().map(get).collect();
-    v.map(|v| v.into_iter().fold(f64::NEG_INFINITY, f64::max))
 }
 
 /// `T K` of a scale-only calibration (explicit datasheet scales).
