@@ -9,7 +9,9 @@
 //! 3. reduce each static interval to its still core with the gyroscope, fit the gyroscope bias
 //!    (and `G`) in closed form, then scale and misalignment from the rotations between poses
 //!    (`gyro`, `rotation`);
-//! 4. check coverage and plausibility (`quality`) and return the parameters with a [`Report`].
+//! 4. check coverage and plausibility (`quality`) and return the parameters with a [`Report`]
+//!    and its warnings, each with its kind, place and size (`warning`, which also summarises them
+//!    one line per kind for a terminal).
 //!
 //! A result is returned only when every check passed; otherwise a [`CalibError`] says what to
 //! change in the recording or the options.
