@@ -45,7 +45,7 @@ const STATS_STRIDE: usize = 32;
 /// Prefix sums of a 3-vector signal and of its squares, centred on a reference value, for means
 /// and variances over any interval in O(1).
 ///
-/// Only every [`STATS_STRIDE`]-th prefix sum is stored; the others are replayed from the values,
+/// Only every 32nd prefix sum is stored; the others are replayed from the values,
 /// adding the same terms in the same order, so every sum (and every mean and variance) is bit for
 /// bit what a table of all of them would give, in a thirty-second of the memory. [`Sliding`]
 /// follows windows that move forward one sample at a time with two additions a step.
