@@ -619,7 +619,7 @@ fn template_matches_unit() {
 // sysusers and udev
 // ---------------------------------------------------------------------------------------------
 
-/// `systemd-sysusers --root` on an empty root with the file installed where the README says:
+/// `systemd-sysusers --root` on an empty root with the file installed where docs/service.md says:
 /// the user and group exist afterwards, with the home the units' state directory uses, and the
 /// user is a member of dialout.
 #[test]
