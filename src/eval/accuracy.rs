@@ -4,7 +4,8 @@
 use nalgebra::Matrix3;
 use serde::Serialize;
 
-use super::{closed_loop_error_deg, triad_errors, BiasPolicy, TriadErrors};
+use super::closed_loop::{closed_loop_error_deg, BiasPolicy};
+use super::truth::{triad_errors, TriadErrors};
 use crate::calib::{self, CalibOptions};
 use crate::sim::{self, SensorSpec, SessionConfig, SessionKind};
 

@@ -10,15 +10,48 @@
 //!
 //! Pure: a calibration and a recording in, two numbers out.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 use super::madgwick::Madgwick;
-use super::BiasPolicy;
 use crate::calib::detect::{self, Interval};
 use crate::calib::model::{Calibration, TriadParams};
 use crate::calib::rotation;
 use crate::sample::Recording;
+
+/// How the gyroscope bias is taken when integrating a test recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum BiasPolicy {
+    /// The calibration's own bias.
+    Calibration,
+    /// Re-estimated from the test's initial still period (the bias changes at every power-on).
+    TestInitialStill,
+}
+
+/// Integrate the whole recording's calibrated gyroscope into the final orientation relative to
+/// the start; returns its rotation angle in degrees (the closed-loop error, since the recording
+/// ends in its starting orientation). `still_s` is the length of the initial still period used by
+/// [`BiasPolicy::TestInitialStill`].
+pub fn closed_loop_error_deg(
+    cal: &Calibration,
+    rec: &Recording,
+    policy: BiasPolicy,
+    still_s: f64,
+) -> f64 {
+    let opts = EvalOptions {
+        still_s,
+        ..EvalOptions::default()
+    };
+    score(cal, rec, policy, &opts).orientation_error_deg
+}
+
+/// Same-orientation check used by tests: the rotation between two attitude matrices, degrees.
+pub fn rotation_between_deg(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    let r = a.transpose() * b;
+    (((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0))
+        .acos()
+        .to_degrees()
+}
 
 /// Settings of the scoring.
 #[derive(Debug, Clone, Copy, Serialize)]

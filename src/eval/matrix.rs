@@ -9,8 +9,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::closed_loop::{score, Baseline, EvalOptions};
-use super::BiasPolicy;
+use super::closed_loop::{score, Baseline, BiasPolicy, EvalOptions};
 use crate::calib::model::Calibration;
 use crate::calib::{self, CalibOptions};
 use crate::sample::Recording;

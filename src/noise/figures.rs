@@ -14,7 +14,7 @@
 use serde::Serialize;
 
 use super::allan::{NoiseFit, SLOPE_TOLERANCE};
-use super::{NoiseOptions, TriadNoise};
+use super::analyze::{NoiseOptions, TriadNoise};
 
 /// The axis names, in the order of [`TriadNoise::fits`].
 pub const AXES: [&str; 3] = ["x", "y", "z"];

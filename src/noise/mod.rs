@@ -1,141 +1,16 @@
 //! Noise characterisation of a still recording: the overlapping Allan deviation of each axis,
 //! streamed in constant memory, and the figures read off it (white-noise density, bias random
-//! walk, bias instability), in SI units. [`figures`] turns the three axes into the one figure
-//! per sensor that Kalibr takes.
+//! walk, bias instability), in SI units.
+//!
+//! - [`allan`]: the streaming estimator and the fit of the figures on one axis's curve.
+//! - [`analyze`]: [`analyze_file`], one triad file through the estimator ([`TriadNoise`]).
+//! - [`figures`]: the three axes turned into the one figure per sensor that Kalibr takes.
+//!
+//! This file only declares the parts and re-exports their main items.
 
 pub mod allan;
+pub mod analyze;
 pub mod figures;
 
-use std::path::Path;
-
-use nalgebra::{Matrix3, Vector3};
-use serde::Serialize;
-
-use crate::io::dumper::for_each_sample;
-use crate::io::FormatError;
-use allan::{cluster_sizes, fit_axis, AdevPoint, AllanAccumulator, NoiseFit};
+pub use analyze::{analyze_file, isotropic, NoiseOptions, TriadNoise};
 pub use figures::{longer_recording, random_walk_tau, Figure, LongerRecording, SensorFigure};
-
-/// Chunk size of the streamed reads.
-const CHUNK_BYTES: usize = 8 << 20;
-/// The largest cluster considered: 11.6 days at 1 kHz.
-const MAX_CLUSTER: usize = 1_000_000_000;
-/// Sample periods whose median is the reference for gaps.
-const EARLY_PERIODS: usize = 101;
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
-}
-
-/// How the curve is sampled.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct NoiseOptions {
-    /// Cluster sizes per decade of tau.
-    pub per_decade: usize,
-    /// The longest tau as a fraction of the recording (1/9: at least 8 independent clusters).
-    pub max_tau_fraction: f64,
-    /// A cap on the longest tau (s).
-    pub max_tau_s: Option<f64>,
-}
-
-impl Default for NoiseOptions {
-    fn default() -> Self {
-        Self {
-            per_decade: 10,
-            max_tau_fraction: 1.0 / 9.0,
-            max_tau_s: None,
-        }
-    }
-}
-
-/// The Allan analysis of one triad file.
-#[derive(Debug, Clone, Serialize)]
-pub struct TriadNoise {
-    pub samples: usize,
-    pub duration_s: f64,
-    pub rate_hz: f64,
-    /// Gaps longer than 1.5 sample periods (the estimator assumes uniform sampling).
-    pub gaps: usize,
-    pub curve: Vec<AdevPoint>,
-    pub fits: [NoiseFit; 3],
-    /// Bytes the estimator held.
-    pub memory_bytes: usize,
-}
-
-/// Stream `path` once through the Allan deviation of `scale * raw`, never holding it.
-/// `scale` maps raw counts to SI (the calibration's `T K`; the bias is irrelevant here).
-pub fn analyze_file(
-    path: &Path,
-    scale: &Matrix3<f64>,
-    opts: &NoiseOptions,
-) -> Result<TriadNoise, FormatError> {
-    // One pass: the estimator does not need the sample period until the curve is labelled,
-    // and the sizes beyond the recording's reach cost a ring of at most 257 values each.
-    let mut acc = AllanAccumulator::new(cluster_sizes(MAX_CLUSTER, opts.per_decade));
-    let mut n = 0usize;
-    let mut first = f64::NAN;
-    let mut prev_t = f64::NAN;
-    // Gaps are judged against the median of the first periods (the mean is known only at the
-    // end).
-    let mut early: Vec<f64> = Vec::with_capacity(EARLY_PERIODS);
-    let mut reference: Option<f64> = None;
-    let mut gaps = 0usize;
-    for_each_sample(path, CHUNK_BYTES, |t, v| {
-        if n == 0 {
-            first = t;
-        } else {
-            let dt = t - prev_t;
-            match reference {
-                Some(r) => gaps += usize::from(dt > 1.5 * r),
-                None => {
-                    early.push(dt);
-                    if early.len() == EARLY_PERIODS {
-                        let r = median(&early);
-                        gaps += early.iter().filter(|d| **d > 1.5 * r).count();
-                        reference = Some(r);
-                    }
-                }
-            }
-        }
-        prev_t = t;
-        n += 1;
-        acc.push(&(scale * v));
-    })?;
-    if reference.is_none() && !early.is_empty() {
-        let r = median(&early);
-        gaps += early.iter().filter(|d| **d > 1.5 * r).count();
-    }
-    let duration = prev_t - first;
-    let tau0 = if n > 1 && duration > 0.0 {
-        duration / (n - 1) as f64
-    } else {
-        1.0
-    };
-    let mut tau_max = n as f64 * opts.max_tau_fraction * tau0;
-    if let Some(cap) = opts.max_tau_s {
-        tau_max = tau_max.min(cap);
-    }
-    // The shortest tau is always kept: one sample period.
-    let curve: Vec<AdevPoint> = acc
-        .curve(tau0)
-        .into_iter()
-        .filter(|p| p.tau_s <= tau_max.max(tau0) * (1.0 + 1e-9))
-        .collect();
-    let fits = [0, 1, 2].map(|a| fit_axis(&curve, a, n, tau0));
-    Ok(TriadNoise {
-        samples: n,
-        duration_s: duration,
-        rate_hz: 1.0 / tau0,
-        gaps,
-        curve,
-        fits,
-        memory_bytes: acc.memory_bytes(),
-    })
-}
-
-/// `T K` of a scale-only calibration (explicit datasheet scales).
-pub fn isotropic(scale: f64) -> Matrix3<f64> {
-    Matrix3::from_diagonal(&Vector3::repeat(scale))
-}

@@ -11,9 +11,8 @@
 
 use std::fmt::Write;
 
-use super::{
-    finite_min_max, format_tick, nice_ticks, usable_range, xml_escape, Axes, Rect, GRID_COLOUR,
-};
+use super::axes::{finite_min_max, format_tick, nice_ticks, usable_range, Axes, Rect};
+use super::svg::{xml_escape, GRID_COLOUR};
 
 /// Upper bound on the vertices of the drawn line (two per bucket when decimating).
 pub const MAX_DRAWN_POINTS: usize = 4000;

@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use super::xml_escape;
+use super::svg::xml_escape;
 
 const COLORS: [&str; 3] = ["#1f77b4", "#d62728", "#2ca02c"];
 

@@ -17,10 +17,12 @@
 
 use std::fmt::Write;
 
-use super::{
-    coord, format_sig, legend_layout, nice_ticks, quantile_sorted, scaled_tick_labels, svg_open,
-    text_width, truncate_to_width, with_multiplier, wrap_text, write_legend, xml_escape, Axes,
-    Rect, SeriesColours, GRID_COLOUR, LEGEND_TOP, MIN_WIDTH, NOTE_COLOUR, TEXT_COLOUR,
+use super::axes::{
+    format_sig, nice_ticks, quantile_sorted, scaled_tick_labels, with_multiplier, Axes, Rect,
+};
+use super::svg::{
+    coord, legend_layout, svg_open, text_width, truncate_to_width, wrap_text, write_legend,
+    xml_escape, SeriesColours, GRID_COLOUR, LEGEND_TOP, MIN_WIDTH, NOTE_COLOUR, TEXT_COLOUR,
 };
 
 /// Natural horizontal room per box.

@@ -13,9 +13,12 @@
 
 use std::fmt::Write;
 
-use super::{
-    coord, fixed_tick, format_sig, legend_layout, nice_ticks, quantile_sorted, scaled_tick_labels,
-    svg_open, text_width, truncate_to_width, with_multiplier, write_legend, xml_escape, Axes, Rect,
+use super::axes::{
+    fixed_tick, format_sig, nice_ticks, quantile_sorted, scaled_tick_labels, with_multiplier, Axes,
+    Rect,
+};
+use super::svg::{
+    coord, legend_layout, svg_open, text_width, truncate_to_width, write_legend, xml_escape,
     SeriesColours, GRID_COLOUR, LEGEND_TOP, MIN_WIDTH, NOTE_COLOUR, TEXT_COLOUR,
 };
 

@@ -44,8 +44,9 @@ use std::sync::Arc;
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
+use super::open::{open_port, SerialError};
 use super::ports::{identity_of, list_ports, DeviceIdentity};
-use super::{open_port, PortSettings, SerialError};
+use super::settings::PortSettings;
 use crate::heartbeat::Beat;
 
 /// Something the reader thread can read bytes from.

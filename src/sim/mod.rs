@@ -15,8 +15,14 @@
 //! - [`sensor`]: [`SensorSpec`] (error ranges, noise, range; presets
 //!   [`SensorSpec::mpu9250_like`] and [`SensorSpec::xsens_like`]), a drawn [`SensorUnit`] and its
 //!   exact [`Calibration`](crate::calib::model::Calibration), and the running [`Sensor`].
-//! - [`session`]: [`SessionConfig`], [`simulate`] and [`still_recording`]: sampling, jitter,
-//!   drops, and the [`SimOutput`] with the recording and its truth.
+//! - [`config`]: [`SessionConfig`] (with its [`Turn`]s), [`SessionKind`], their validation and
+//!   [`SimError`]; read by both the trajectory and the sampling, which depend on it and not on
+//!   each other.
+//! - [`session`]: [`simulate`] and [`still_recording`]: sampling, jitter, drops, and the
+//!   [`SimOutput`] with the recording and its truth.
+//! - [`stream`]: a simulated recording as the byte stream of a wire format, as a device sends it.
+//!
+//! This file only declares the parts and re-exports their main items.
 //!
 //! # Use
 //!
@@ -56,45 +62,13 @@
 //! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
 //!   field. Nothing here panics on user input.
 
+pub mod config;
 pub mod sensor;
 pub mod session;
 pub mod stream;
 pub mod trajectory;
 
+pub use config::{SessionConfig, SessionKind, SimError, Turn};
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
-pub use session::{
-    simulate, simulate_with_unit, still_recording, unit_of_seed, SessionConfig, SessionKind,
-    SimOutput, Turn,
-};
+pub use session::{simulate, simulate_with_unit, still_recording, unit_of_seed, SimOutput};
 pub use trajectory::{Segment, SegmentKind, Trajectory, TruthSample};
-
-/// Why a simulation could not be set up.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SimError {
-    /// A setting is out of its range or not finite.
-    #[error("invalid simulation setting `{name}` = {value}: expected {expected}")]
-    InvalidSetting {
-        name: String,
-        value: f64,
-        expected: &'static str,
-    },
-    /// The session would be too long to hold in memory.
-    #[error("the simulated session would have {samples:.0} samples; the limit is {limit}")]
-    TooManySamples { samples: f64, limit: usize },
-    /// A unit's response matrix cannot be inverted (only possible with a hand-made unit).
-    #[error("the simulated {triad}'s sensitive axes are degenerate: its response is singular")]
-    DegenerateSensor { triad: &'static str },
-}
-
-/// `Ok` when `ok` holds and `value` is finite, else an [`SimError::InvalidSetting`] for `name`.
-fn check(name: &str, value: f64, ok: bool, expected: &'static str) -> Result<(), SimError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(SimError::InvalidSetting {
-            name: name.to_string(),
-            value,
-            expected,
-        })
-    }
-}

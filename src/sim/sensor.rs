@@ -37,7 +37,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use super::{check, SimError};
+use super::config::{check, SimError};
 use crate::calib::model::{Calibration, TriadParams};
 
 /// Standard gravity, used only to express datasheet values given in g (not the simulated local

@@ -28,7 +28,7 @@ use nalgebra::{Matrix3, Quaternion, Unit, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::UnitSphere;
 
-use super::session::SessionConfig;
+use super::config::SessionConfig;
 
 /// What the IMU is doing during a span of time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -653,7 +653,7 @@ pub fn scatter_matrix(dirs: &[Vector3<f64>]) -> Matrix3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::session::SessionConfig;
+    use crate::sim::config::SessionConfig;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

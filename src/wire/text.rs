@@ -25,7 +25,7 @@ use std::fmt;
 use std::io::Write as _;
 use std::str::FromStr;
 
-use super::{DecodeStats, Decoder, WireConfigError, WireSample};
+use super::decode::{DecodeStats, Decoder, WireSample};
 
 /// The most bytes a line may hold before its `\n` (a trailing `\r` counts).
 ///
@@ -36,6 +36,74 @@ pub const MAX_LINE_BYTES: usize = 256;
 /// The most columns a line within [`MAX_LINE_BYTES`] can carry: one-byte fields, one separator
 /// between each. A spec with more could never match a line.
 const MAX_COLUMNS: usize = MAX_LINE_BYTES.div_ceil(2);
+
+/// A wire format option that cannot work, with what to write instead.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum WireConfigError {
+    /// The column spec has no names at all.
+    #[error("empty column spec: name the columns in order, e.g. `t,ax,ay,az,gx,gy,gz`")]
+    EmptyColumns,
+    /// Two commas in a row, or a leading/trailing comma.
+    #[error(
+        "empty column name at position {position} in `{spec}`: \
+         use `_` for a column to ignore"
+    )]
+    EmptyColumnName {
+        /// 1-based position of the empty name.
+        position: usize,
+        /// The spec as given.
+        spec: String,
+    },
+    /// A name that is not a column.
+    #[error(
+        "unknown column `{name}` at position {position} in `{spec}`: \
+         expected t, ax, ay, az, gx, gy, gz, temp or _"
+    )]
+    UnknownColumn {
+        /// The name as given.
+        name: String,
+        /// 1-based position of the name.
+        position: usize,
+        /// The spec as given.
+        spec: String,
+    },
+    /// A column other than `_` named twice.
+    #[error("column `{name}` appears more than once in `{spec}`: each column may appear once")]
+    DuplicateColumn {
+        /// The repeated column.
+        name: &'static str,
+        /// The spec as given.
+        spec: String,
+    },
+    /// Some of ax..gz are missing.
+    #[error(
+        "column spec `{spec}` lacks {missing}: ax, ay, az, gx, gy and gz must each appear once"
+    )]
+    MissingColumns {
+        /// The missing names, comma separated.
+        missing: String,
+        /// The spec as given.
+        spec: String,
+    },
+    /// More columns than a line within the length bound can hold.
+    #[error(
+        "column spec `{spec}` has {count} columns, more than the {max} that fit in a \
+         {line_bytes}-byte line"
+    )]
+    TooManyColumns {
+        /// Columns in the spec.
+        count: usize,
+        /// The most a line can carry.
+        max: usize,
+        /// The line length bound.
+        line_bytes: usize,
+        /// The spec as given.
+        spec: String,
+    },
+    /// A time unit other than s, ms or us.
+    #[error("unknown time unit `{0}`: expected s, ms or us")]
+    UnknownTimeUnit(String),
+}
 
 /// The unit of the `t` column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -38,7 +38,7 @@
 //! with no `0x51` waiting, or a `0x51` replacing one that was still waiting, counts one
 //! [`DecodeStats::incomplete_pairs`].
 
-use super::{DecodeStats, Decoder, WireSample};
+use super::decode::{DecodeStats, Decoder, WireSample};
 
 /// Bytes in a frame.
 pub const FRAME_LEN: usize = 11;

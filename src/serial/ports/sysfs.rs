@@ -1,6 +1,5 @@
-//! The serial ports of this machine, for `imu-dumper ports`, without libudev.
-//!
-//! On Linux the list comes from sysfs and `/dev/serial/by-id/` directly:
+//! Listing the serial ports of a Linux machine from sysfs and `/dev/serial/by-id/`, without
+//! libudev.
 //!
 //! - every `/sys/class/tty/NAME` with a `device` link is a real device (virtual consoles and
 //!   ptys have none), except 8250 placeholders whose `type` is 0 (`ttyS1`..`ttyS31` on most PCs,
@@ -13,190 +12,18 @@
 //!   whether it is a PCI card, a SoC UART (`platform`, `amba`) or a legacy port (`pnp`);
 //! - the stable name is the `/dev/serial/by-id/` symlink that points at `NAME`.
 //!
-//! `serialport::available_ports()` is not used on Linux: built without libudev it reads the same
-//! sysfs, panics when `/sys/class/tty` is missing, and lists the 8250 placeholders. Elsewhere
-//! (macOS, Windows) it is the source.
-//!
-//! [`list_ports_in`] takes the roots as parameters, so tests run it against a fake tree.
+//! Invariants: never fails and never panics on what it finds (what cannot be read is left out);
+//! lists only ports whose `/dev` node exists; [`list_ports_in`] takes the roots as parameters,
+//! so the tests run it against a fake tree.
 
 use std::collections::HashMap;
 use std::ffi::{OsStr, OsString};
-use std::fmt;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-/// What kind of hardware is behind a port.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum PortKind {
-    /// A USB adapter or a USB CDC-ACM device (`ttyUSB*`, `ttyACM*`).
-    Usb,
-    /// A PCI or PCIe serial card.
-    Pci,
-    /// A UART of the system on chip (`ttyAMA*`, `ttyS*` on a Raspberry Pi, `ttyTHS*`).
-    Platform,
-    /// A legacy PC port (`ttyS0` on a motherboard header).
-    Pnp,
-    /// A Bluetooth serial link (`rfcomm*`).
-    Bluetooth,
-    /// Anything else.
-    Other,
-}
+use super::info::{sort_ports, PortInfo, PortKind};
 
-impl fmt::Display for PortKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Self::Usb => "usb",
-            Self::Pci => "pci",
-            Self::Platform => "platform",
-            Self::Pnp => "pnp",
-            Self::Bluetooth => "bluetooth",
-            Self::Other => "other",
-        })
-    }
-}
-
-/// One serial port and what is known about it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PortInfo {
-    /// Device node, e.g. `/dev/ttyUSB0`.
-    pub path: PathBuf,
-    /// The `/dev/serial/by-id/` name pointing at it (USB only): stable across replugs and
-    /// renumbering, so the one to record with.
-    pub by_id: Option<PathBuf>,
-    /// Hardware kind.
-    pub kind: PortKind,
-    /// USB vendor id.
-    pub vid: Option<u16>,
-    /// USB product id.
-    pub pid: Option<u16>,
-    /// USB manufacturer string.
-    pub manufacturer: Option<String>,
-    /// USB product string.
-    pub product: Option<String>,
-    /// USB serial number string (not every adapter has one).
-    pub serial_number: Option<String>,
-}
-
-impl PortInfo {
-    /// A port with nothing known but its path.
-    fn bare(path: PathBuf, kind: PortKind) -> Self {
-        Self {
-            path,
-            by_id: None,
-            kind,
-            vid: None,
-            pid: None,
-            manufacturer: None,
-            product: None,
-            serial_number: None,
-        }
-    }
-
-    /// The path to record with: the by-id name when there is one, else the device node.
-    pub fn stable_path(&self) -> &Path {
-        self.by_id.as_deref().unwrap_or(&self.path)
-    }
-}
-
-/// One line `path  kind vid:pid  manufacturer  product  serial S`, then the by-id name
-/// indented on a second line when there is one:
-///
-/// ```text
-/// /dev/ttyUSB0  usb 10c4:ea60  Silicon Labs  CP2102 USB to UART Bridge Controller  serial 0001
-///     by-id: /dev/serial/by-id/usb-Silicon_Labs_CP2102_USB_to_UART_Bridge_Controller_0001-if00-port0
-/// ```
-impl fmt::Display for PortInfo {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}  {}", self.path.display(), self.kind)?;
-        if let (Some(vid), Some(pid)) = (self.vid, self.pid) {
-            write!(f, " {vid:04x}:{pid:04x}")?;
-        }
-        for text in [&self.manufacturer, &self.product].into_iter().flatten() {
-            write!(f, "  {text}")?;
-        }
-        if let Some(serial) = &self.serial_number {
-            write!(f, "  serial {serial}")?;
-        }
-        if let Some(by_id) = &self.by_id {
-            write!(f, "\n    by-id: {}", by_id.display())?;
-        }
-        Ok(())
-    }
-}
-
-/// What tells one USB serial device from another behind the same path: vendor and product ids
-/// and, when the adapter has one, its serial number.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DeviceIdentity {
-    pub vid: Option<u16>,
-    pub pid: Option<u16>,
-    pub serial_number: Option<String>,
-}
-
-impl DeviceIdentity {
-    /// Whether `other` may be this device: everything both know agrees. A path whose device
-    /// reports nothing (a pty, a built-in UART) is never taken for another device.
-    pub fn same_as(&self, other: &DeviceIdentity) -> bool {
-        let agree = |a: &Option<u16>, b: &Option<u16>| a.is_none() || b.is_none() || a == b;
-        let serial = match (&self.serial_number, &other.serial_number) {
-            (Some(a), Some(b)) => a == b,
-            _ => true,
-        };
-        agree(&self.vid, &other.vid) && agree(&self.pid, &other.pid) && serial
-    }
-}
-
-impl std::fmt::Display for DeviceIdentity {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match (self.vid, self.pid) {
-            (Some(v), Some(p)) => write!(f, "USB {v:04x}:{p:04x}")?,
-            _ => write!(f, "USB ?:?")?,
-        }
-        if let Some(sn) = &self.serial_number {
-            write!(f, " serial {sn}")?;
-        }
-        Ok(())
-    }
-}
-
-/// The identity of the device at `path` (a device node or a symlink to one, such as a by-id
-/// name or a udev alias) among `ports`; `None` when the path is not a listed USB port.
-pub fn identity_of(ports: &[PortInfo], path: &Path) -> Option<DeviceIdentity> {
-    let canon = fs::canonicalize(path).ok()?;
-    let p = ports
-        .iter()
-        .find(|p| fs::canonicalize(&p.path).map_or(p.path == canon, |c| c == canon))?;
-    (p.kind == PortKind::Usb).then(|| DeviceIdentity {
-        vid: p.vid,
-        pid: p.pid,
-        serial_number: p.serial_number.clone(),
-    })
-}
-
-/// The serial ports of this machine, sorted by path (`ttyUSB2` before `ttyUSB10`). Never fails:
-/// what cannot be read is left out.
-pub fn list_ports() -> Vec<PortInfo> {
-    #[cfg(target_os = "linux")]
-    {
-        list_ports_in(
-            Path::new("/sys"),
-            Path::new("/dev"),
-            Path::new("/dev/serial/by-id"),
-        )
-    }
-    #[cfg(not(target_os = "linux"))]
-    {
-        let mut ports: Vec<PortInfo> = serialport::available_ports()
-            .unwrap_or_default()
-            .into_iter()
-            .map(from_serialport)
-            .collect();
-        sort_ports(&mut ports);
-        ports
-    }
-}
-
-/// [`list_ports`] on Linux, with the sysfs root (`/sys`), the device root (`/dev`) and the
+/// [`list_ports`](super::list_ports) on Linux, with the sysfs root (`/sys`), the device root (`/dev`) and the
 /// by-id folder (`/dev/serial/by-id`) as parameters.
 pub fn list_ports_in(sys_root: &Path, dev_root: &Path, by_id_dir: &Path) -> Vec<PortInfo> {
     let by_id = by_id_names(by_id_dir);
@@ -317,43 +144,9 @@ fn by_id_names(by_id_dir: &Path) -> HashMap<OsString, PathBuf> {
     names
 }
 
-/// Sorts by file name prefix, then the number at its end, then the whole path.
-fn sort_ports(ports: &mut [PortInfo]) {
-    ports.sort_by_cached_key(|p| {
-        let name = p
-            .path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let prefix = name
-            .trim_end_matches(|c: char| c.is_ascii_digit())
-            .to_owned();
-        let number: u64 = name[prefix.len()..].parse().unwrap_or(0);
-        (prefix, number, p.path.clone())
-    });
-}
-
-/// A port as `serialport` describes it (the source outside Linux).
-#[cfg_attr(target_os = "linux", allow(dead_code))]
-fn from_serialport(port: serialport::SerialPortInfo) -> PortInfo {
-    let path = PathBuf::from(port.port_name);
-    match port.port_type {
-        serialport::SerialPortType::UsbPort(usb) => PortInfo {
-            vid: Some(usb.vid),
-            pid: Some(usb.pid),
-            manufacturer: usb.manufacturer,
-            product: usb.product,
-            serial_number: usb.serial_number,
-            ..PortInfo::bare(path, PortKind::Usb)
-        },
-        serialport::SerialPortType::PciPort => PortInfo::bare(path, PortKind::Pci),
-        serialport::SerialPortType::BluetoothPort => PortInfo::bare(path, PortKind::Bluetooth),
-        serialport::SerialPortType::Unknown => PortInfo::bare(path, PortKind::Other),
-    }
-}
-
 #[cfg(all(test, unix))]
 mod tests {
+    use super::super::info::DeviceIdentity;
     use super::*;
     use std::io;
     use std::os::unix::fs::symlink;
@@ -679,36 +472,5 @@ mod tests {
         assert_eq!(ports.len(), 8);
         assert!(ports.iter().all(|p| p.by_id.is_none()));
         Ok(())
-    }
-
-    #[test]
-    fn the_real_machine_lists_without_panicking() {
-        // Whatever this machine has (often nothing): it returns, and lists only existing nodes.
-        for port in list_ports() {
-            assert!(fs::metadata(&port.path).is_ok(), "{port}");
-        }
-    }
-
-    #[test]
-    fn serialport_descriptions_convert() {
-        let usb = from_serialport(serialport::SerialPortInfo {
-            port_name: "/dev/cu.usbserial-0001".to_owned(),
-            port_type: serialport::SerialPortType::UsbPort(serialport::UsbPortInfo {
-                vid: 0x10c4,
-                pid: 0xea60,
-                serial_number: Some("0001".to_owned()),
-                manufacturer: Some("Silicon Labs".to_owned()),
-                product: None,
-            }),
-        });
-        assert_eq!(usb.kind, PortKind::Usb);
-        assert_eq!((usb.vid, usb.pid), (Some(0x10c4), Some(0xea60)));
-        assert_eq!(usb.serial_number.as_deref(), Some("0001"));
-        let bt = from_serialport(serialport::SerialPortInfo {
-            port_name: "COM7".to_owned(),
-            port_type: serialport::SerialPortType::BluetoothPort,
-        });
-        assert_eq!(bt.kind, PortKind::Bluetooth);
-        assert_eq!(bt.to_string(), "COM7  bluetooth");
     }
 }

@@ -1,0 +1,26 @@
+//! The IMUCalibDumper sample files: one file for the accelerometer, one for the gyroscope, one
+//! sample a line, columns `timestamp_s x y z`.
+//!
+//! - Reading (`reading`): [`read_triad_file`], [`parse_triad`] and [`read_pair`] parse a file
+//!   block by block, in parallel, into a [`TriadFile`] that maps every sample back to its source
+//!   line; [`for_each_sample`] streams the samples without keeping them. Anything that is not
+//!   four finite numbers is a [`FormatError::Parse`](crate::io::FormatError::Parse) naming the
+//!   line and the field: nothing is skipped silently.
+//! - Pairing (`pairing`): [`pair`], [`pair_owned`] and [`read_recording`] match the two files by
+//!   timestamp into a [`Recording`](crate::sample::Recording), reporting what was dropped in a
+//!   [`PairReport`].
+//! - Writing (`writing`): [`write_triad`], [`format_line`] and [`write_recording_files`] write
+//!   the layout (`\t<t>\t<x>\t<y>\t<z>\n`, 6-decimal timestamps, values that read back bit for
+//!   bit) with hand-made number formatting; [`written_timestamp`] is what a reader gets back.
+//!
+//! Dependencies go one way: pairing uses reading; writing uses neither (its tests read back what
+//! it wrote). This file only declares the parts and re-exports their public items, so every
+//! `imu_dumper::io::dumper::X` path names the item wherever it lives.
+
+mod pairing;
+mod reading;
+mod writing;
+
+pub use pairing::{pair, pair_owned, read_recording, PairReport};
+pub use reading::{for_each_sample, parse_triad, read_pair, read_triad_file, TriadFile};
+pub use writing::{format_line, write_recording_files, write_triad, written_timestamp};

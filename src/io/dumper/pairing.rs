@@ -1,0 +1,343 @@
+//! Pairing the two files of a recording into one [`Recording`].
+//!
+//! [`pair`] checks that timestamps never decrease, drops exact duplicates (keeping the first) and
+//! matches accelerometer and gyroscope samples by timestamp within a tolerance of
+//! `max(1e-3 * median period, 1 us)`. A matched sample takes the accelerometer's timestamp, so
+//! the [`Recording`]'s `t_s` increases strictly and is exactly as in the files (not shifted to
+//! zero: the calibrator owns the time origin). [`pair_owned`] and [`read_recording`] do the same
+//! without copying the samples, so only the `Recording` stays in memory.
+//!
+//! Invariants: a match never writes ahead of the samples still to be read (the in-place
+//! compaction of [`pair_owned`] relies on it), and [`pair`] and [`pair_owned`] give the same
+//! recording and report (tested).
+
+use std::path::Path;
+
+use super::reading::{check_order, read_pair, TriadFile};
+use crate::io::FormatError;
+use crate::sample::Recording;
+
+/// What [`pair`] did besides matching.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PairReport {
+    /// Samples in the [`Recording`].
+    pub matched: usize,
+    /// Accelerometer samples (after dropping duplicates) without a gyroscope sample.
+    pub acc_only: usize,
+    /// Gyroscope samples (after dropping duplicates) without an accelerometer sample.
+    pub gyr_only: usize,
+    /// Accelerometer samples dropped because their timestamp equals the previous one.
+    pub duplicates_acc: usize,
+    /// Gyroscope samples dropped because their timestamp equals the previous one.
+    pub duplicates_gyr: usize,
+    /// Timestamps at most this far apart were matched, in seconds:
+    /// `max(1e-3 * median period, 1e-6)`.
+    pub tolerance_s: f64,
+}
+
+impl PairReport {
+    /// True when every sample of both files made it into the recording.
+    pub fn is_clean(&self) -> bool {
+        self.acc_only == 0
+            && self.gyr_only == 0
+            && self.duplicates_acc == 0
+            && self.duplicates_gyr == 0
+    }
+}
+
+/// Match the samples of an accelerometer file and a gyroscope file by timestamp.
+///
+/// Errors: an empty file, a decreasing timestamp (naming file, line and both values), or no
+/// matching timestamp at all. Duplicates and unmatched samples are dropped, counted in the
+/// report, and logged. [`pair_owned`] does the same without copying the samples.
+pub fn pair(acc: &TriadFile, gyr: &TriadFile) -> Result<(Recording, PairReport), FormatError> {
+    let pre = prepare(acc, gyr)?;
+    let n = acc.len().min(gyr.len());
+    let mut t_s = acc.t_s.clone();
+    let (mut acc_raw, mut gyr_raw) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let counts = merge_in_place(&mut t_s, &gyr.t_s, pre.tolerance_s, |_, i, j| {
+        acc_raw.push(acc.xyz[i]);
+        gyr_raw.push(gyr.xyz[j]);
+    });
+    let rec = Recording {
+        t_s,
+        acc_raw,
+        gyr_raw,
+    };
+    finish(rec, counts, pre, acc, gyr)
+}
+
+/// [`pair`], consuming the files: the matched samples are compacted in place and the columns
+/// become the [`Recording`], so no second copy of the data is ever alive.
+pub fn pair_owned(
+    mut acc: TriadFile,
+    mut gyr: TriadFile,
+) -> Result<(Recording, PairReport), FormatError> {
+    let pre = prepare(&acc, &gyr)?;
+    // Writes go to index `w`, never ahead of the reads at `i` and `j` (w <= i, w <= j).
+    let counts = merge_in_place(&mut acc.t_s, &gyr.t_s, pre.tolerance_s, |w, i, j| {
+        acc.xyz[w] = acc.xyz[i];
+        gyr.xyz[w] = gyr.xyz[j];
+    });
+    acc.xyz.truncate(counts.matched);
+    gyr.xyz.truncate(counts.matched);
+    let rec = Recording {
+        t_s: std::mem::take(&mut acc.t_s),
+        acc_raw: std::mem::take(&mut acc.xyz),
+        gyr_raw: std::mem::take(&mut gyr.xyz),
+    };
+    finish(rec, counts, pre, &acc, &gyr)
+}
+
+/// Read both files and pair them, keeping only the [`Recording`]: the calibrator's entry point.
+pub fn read_recording(acc: &Path, gyr: &Path) -> Result<(Recording, PairReport), FormatError> {
+    let (a, g) = read_pair(acc, gyr)?;
+    pair_owned(a, g)
+}
+
+/// What [`pair`] knows before matching.
+struct Prepared {
+    duplicates_acc: usize,
+    duplicates_gyr: usize,
+    tolerance_s: f64,
+    /// First and last timestamps of each file, for the no-match message.
+    acc_span: (f64, f64),
+    gyr_span: (f64, f64),
+}
+
+fn prepare(acc: &TriadFile, gyr: &TriadFile) -> Result<Prepared, FormatError> {
+    let mut spans = [(0.0, 0.0); 2];
+    for (f, span) in [acc, gyr].into_iter().zip(&mut spans) {
+        match (f.t_s.first(), f.t_s.last()) {
+            (Some(&a), Some(&b)) if f.t_s.len() == f.xyz.len() => *span = (a, b),
+            _ => {
+                return Err(FormatError::Empty {
+                    path: f.path.clone(),
+                })
+            }
+        }
+    }
+    let duplicates_acc = check_order(acc)?;
+    let duplicates_gyr = check_order(gyr)?;
+    let period = median_period(&acc.t_s)
+        .or_else(|| median_period(&gyr.t_s))
+        .unwrap_or(0.0);
+    Ok(Prepared {
+        duplicates_acc,
+        duplicates_gyr,
+        tolerance_s: (1e-3 * period).max(1e-6),
+        acc_span: spans[0],
+        gyr_span: spans[1],
+    })
+}
+
+struct MergeCounts {
+    matched: usize,
+    acc_only: usize,
+    gyr_only: usize,
+}
+
+/// Walk both sorted timestamp columns, skipping duplicates. For the `w`-th match of `ta[i]` with
+/// `tg[j]`, `ta[w] = ta[i]` (the accelerometer's timestamp is kept) and `on_match(w, i, j)` moves
+/// the values; `ta` is truncated to the matches.
+fn merge_in_place(
+    ta: &mut Vec<f64>,
+    tg: &[f64],
+    tolerance_s: f64,
+    mut on_match: impl FnMut(usize, usize, usize),
+) -> MergeCounts {
+    let (mut acc_only, mut gyr_only) = (0, 0);
+    let (mut i, mut j, mut w) = (0, 0, 0);
+    while i < ta.len() && j < tg.len() {
+        if (ta[i] - tg[j]).abs() <= tolerance_s {
+            let next_i = next_distinct(ta, i);
+            ta[w] = ta[i];
+            on_match(w, i, j);
+            w += 1;
+            i = next_i;
+            j = next_distinct(tg, j);
+        } else if ta[i] < tg[j] {
+            acc_only += 1;
+            i = next_distinct(ta, i);
+        } else {
+            gyr_only += 1;
+            j = next_distinct(tg, j);
+        }
+    }
+    acc_only += distinct_from(ta, i);
+    gyr_only += distinct_from(tg, j);
+    ta.truncate(w);
+    MergeCounts {
+        matched: w,
+        acc_only,
+        gyr_only,
+    }
+}
+
+fn finish(
+    rec: Recording,
+    counts: MergeCounts,
+    pre: Prepared,
+    acc: &TriadFile,
+    gyr: &TriadFile,
+) -> Result<(Recording, PairReport), FormatError> {
+    if rec.is_empty() {
+        return Err(FormatError::NoMatchedSamples {
+            acc: acc.path.clone(),
+            gyr: gyr.path.clone(),
+            tolerance_s: pre.tolerance_s,
+            acc_first_s: pre.acc_span.0,
+            acc_last_s: pre.acc_span.1,
+            gyr_first_s: pre.gyr_span.0,
+            gyr_last_s: pre.gyr_span.1,
+        });
+    }
+    if counts.acc_only + counts.gyr_only > 0 {
+        tracing::warn!(
+            acc = %acc.path.display(),
+            gyr = %gyr.path.display(),
+            acc_only = counts.acc_only,
+            gyr_only = counts.gyr_only,
+            matched = counts.matched,
+            "samples without a partner in the other file were dropped"
+        );
+    }
+    let report = PairReport {
+        matched: counts.matched,
+        acc_only: counts.acc_only,
+        gyr_only: counts.gyr_only,
+        duplicates_acc: pre.duplicates_acc,
+        duplicates_gyr: pre.duplicates_gyr,
+        tolerance_s: pre.tolerance_s,
+    };
+    Ok((rec, report))
+}
+
+/// Median of the positive timestamp steps, on at most ~64k of them (enough for a tolerance).
+fn median_period(t: &[f64]) -> Option<f64> {
+    let stride = (t.len() / 65_536).max(1);
+    let mut steps: Vec<f64> = t
+        .windows(2)
+        .step_by(stride)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
+    if steps.is_empty() {
+        return None;
+    }
+    let mid = steps.len() / 2;
+    let (_, m, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
+}
+
+/// Index of the next sample whose timestamp differs from `t[i]` (skipping duplicates).
+#[inline]
+fn next_distinct(t: &[f64], i: usize) -> usize {
+    let mut k = i + 1;
+    while k < t.len() && t[k] == t[i] {
+        k += 1;
+    }
+    k
+}
+
+/// Distinct timestamps in `t[i..]` (already known to be sorted).
+fn distinct_from(t: &[f64], i: usize) -> usize {
+    match t.get(i..) {
+        Some(rest) if !rest.is_empty() => 1 + rest.windows(2).filter(|w| w[1] != w[0]).count(),
+        _ => 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::dumper::parse_triad;
+    use nalgebra::Vector3;
+    use std::path::PathBuf;
+
+    fn parse_str(s: &str) -> Result<TriadFile, FormatError> {
+        parse_triad(s.as_bytes(), Path::new("test.txt"))
+    }
+
+    fn triad(name: &str, t: &[f64]) -> TriadFile {
+        let xyz = t.iter().map(|&t| Vector3::new(t, -t, 1.0)).collect();
+        TriadFile::from_samples(PathBuf::from(name), t.to_vec(), xyz).unwrap()
+    }
+
+    #[test]
+    fn pairs_identical_timestamps() {
+        let t: Vec<f64> = (0..100).map(|i| 0.03 + i as f64 * 0.01).collect();
+        let (rec, rep) = pair(&triad("a", &t), &triad("g", &t)).unwrap();
+        assert_eq!(rec.t_s, t, "timestamps must not be shifted");
+        assert_eq!(rep.matched, 100);
+        assert!(rep.is_clean());
+    }
+
+    #[test]
+    fn drops_duplicates_and_unmatched_samples() {
+        let a = triad("a", &[0.0, 0.01, 0.01, 0.02, 0.03, 0.05, 0.06]);
+        // gyro misses 0.02, has an extra 0.04, a jittered 0.05 and a duplicate 0.06
+        let g = triad(
+            "g",
+            &[0.0, 0.01, 0.03, 0.04, 0.050_000_005, 0.06, 0.06, 0.07],
+        );
+        let (rec, rep) = pair(&a, &g).unwrap();
+        assert_eq!(rec.t_s, vec![0.0, 0.01, 0.03, 0.05, 0.06]);
+        assert_eq!(rec.acc_raw[1].x, 0.01);
+        assert_eq!(
+            rec.gyr_raw[3].x, 0.050_000_005,
+            "gyro value paired, acc timestamp kept"
+        );
+        assert_eq!(
+            rep,
+            PairReport {
+                matched: 5,
+                acc_only: 1,
+                gyr_only: 2,
+                duplicates_acc: 1,
+                duplicates_gyr: 1,
+                tolerance_s: 1e-5,
+            }
+        );
+        assert!(rec.t_s.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn pair_owned_gives_what_pair_gives() {
+        let a = triad("a", &[0.0, 0.01, 0.01, 0.02, 0.03, 0.05, 0.06, 0.08]);
+        let g = triad(
+            "g",
+            &[0.0, 0.01, 0.03, 0.04, 0.050_000_005, 0.06, 0.06, 0.07],
+        );
+        let by_ref = pair(&a, &g).unwrap();
+        assert_eq!(pair_owned(a.clone(), g.clone()).unwrap(), by_ref);
+        // and the reverse roles, where the gyroscope has the extra samples
+        assert_eq!(
+            pair_owned(g.clone(), a.clone()).unwrap(),
+            pair(&g, &a).unwrap()
+        );
+    }
+
+    #[test]
+    fn unsorted_timestamp_names_file_line_and_values() {
+        let text = "0.0 1 2 3\n\n0.02 1 2 3\n0.01 1 2 3\n";
+        let a = parse_str(text).unwrap();
+        let e = pair(&a, &a).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "test.txt:4: timestamp 0.01 s is earlier than 0.02 s on line 3; timestamps must not decrease"
+        );
+    }
+
+    #[test]
+    fn no_match_is_an_error() {
+        let a = triad("a", &[0.0, 0.01]);
+        let g = triad("g", &[100.0, 100.01]);
+        assert!(matches!(
+            pair(&a, &g),
+            Err(FormatError::NoMatchedSamples { .. })
+        ));
+        let e = triad("e", &[]);
+        assert!(matches!(pair(&e, &g), Err(FormatError::Empty { .. })));
+    }
+}

@@ -1,0 +1,329 @@
+//! Where a journal lives and the recorder's side of it, [`JournalWriter`]: create, append,
+//! sync, commit.
+//!
+//! # Where
+//!
+//! `<acc file name>.journal` in the accelerometer file's folder ([`journal_path`]): recording to
+//! `run1/acc.txt` journals to `run1/acc.txt.journal`. One journal per recording; a journal that
+//! is present when a recording starts belongs to a recording that did not finish.
+//!
+//! # Invariants
+//!
+//! - A journal never exists with a partial header: it is written to a temporary file, synced,
+//!   then linked into place.
+//! - The file holds the header and whole records only: a failed write is cut back to the last
+//!   whole record and its records stay buffered for the next write.
+//! - The writer holds an exclusive lock on its journal for as long as it lives (the kernel drops
+//!   it with the process, kill -9 included).
+
+use std::fs::{self, File};
+use std::io::{self, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use super::error::{io_err, JournalError};
+use super::record::{
+    encode_header, encode_record, JournalHeader, FORMAT_VERSION, MAX_PROVENANCE_BYTES, RECORD_BYTES,
+};
+use crate::io::durable::{
+    self, create_dir_all_durable, fsync_dir, parent_dir, write_session_files, DurableError, Step,
+};
+use crate::sample::Sample;
+
+/// Records the writer buffers before handing them to the kernel (16 KiB).
+pub const FLUSH_RECORDS: usize = 256;
+/// Sample time after which the oldest unsynced sample is synced, seconds.
+pub const SYNC_INTERVAL_S: f64 = 1.0;
+
+/// The journal of the recording whose accelerometer file is `acc_path`:
+/// `<acc file name>.journal` in the same folder.
+pub fn journal_path(acc_path: &Path) -> PathBuf {
+    let mut name = acc_path.file_name().unwrap_or_default().to_os_string();
+    name.push(".journal");
+    parent_dir(acc_path).join(name)
+}
+
+/// The journal of the recording whose accelerometer file is `acc_path`, if there is one.
+pub fn find_journal(acc_path: &Path) -> Option<PathBuf> {
+    let p = journal_path(acc_path);
+    durable::exists(&p).then_some(p)
+}
+
+/// Counters of a [`JournalWriter`], for tests, the status line and the closing report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct JournalStats {
+    /// Samples appended.
+    pub records: u64,
+    /// Samples handed to the kernel (survive a kill -9).
+    pub written_records: u64,
+    /// Samples fdatasync'ed (survive a power cut).
+    pub synced_records: u64,
+    /// fdatasync calls made.
+    pub syncs: u64,
+}
+
+/// The recorder's side of the journal: create it when recording starts, [`append`] every
+/// sample, call [`sync_if_due`] after each, and [`commit`] at a clean stop.
+///
+/// Holds an exclusive lock on the journal while it lives, so [`recover`] refuses to touch the
+/// journal of a running recorder (the lock goes with the process, kill -9 included).
+///
+/// [`append`]: JournalWriter::append
+/// [`sync_if_due`]: JournalWriter::sync_if_due
+/// [`commit`]: JournalWriter::commit
+/// [`recover`]: super::recover
+#[derive(Debug)]
+pub struct JournalWriter {
+    /// The journal, open for writing, locked.
+    file: File,
+    /// Its path, for messages and removal.
+    path: PathBuf,
+    /// The targets as the caller gave them (for [`JournalWriter::commit`]).
+    acc_path: PathBuf,
+    gyr_path: PathBuf,
+    /// Encoded records not yet handed to the kernel.
+    buf: Vec<u8>,
+    /// Bytes of the file known to be written (header plus whole records); writes start here.
+    file_len: u64,
+    /// Hand `buf` to the kernel once it holds this many bytes (raised after a failed write, so
+    /// a full disk is not retried on every sample).
+    flush_at: usize,
+    /// Sample time of the oldest sample not yet synced; `None` when everything is synced.
+    oldest_unsynced_s: Option<f64>,
+    stats: JournalStats,
+    /// Set by `finish_and_remove`: nothing left to flush on drop.
+    finished: bool,
+}
+
+impl JournalWriter {
+    /// Create the journal of a recording to `acc_path` and `gyr_path` ([`journal_path`]),
+    /// creating the folder if needed. The header records both target paths (made absolute),
+    /// the wall time now and `provenance`. The journal is durable (synced, folder synced) when
+    /// this returns.
+    ///
+    /// Fails with [`JournalError::Exists`] when a journal is already there.
+    pub fn create(
+        acc_path: &Path,
+        gyr_path: &Path,
+        provenance: &str,
+    ) -> Result<Self, JournalError> {
+        if provenance.len() > MAX_PROVENANCE_BYTES {
+            return Err(JournalError::ProvenanceTooLong {
+                len: provenance.len(),
+            });
+        }
+        let path = journal_path(acc_path);
+        if durable::exists(&path) {
+            return Err(JournalError::Exists { path });
+        }
+        let dir = parent_dir(&path);
+        create_dir_all_durable(&dir)?;
+        let header = JournalHeader {
+            format_version: FORMAT_VERSION,
+            acc_path: std::path::absolute(acc_path).map_err(io_err(Step::Open, acc_path))?,
+            gyr_path: std::path::absolute(gyr_path).map_err(io_err(Step::Open, gyr_path))?,
+            start_unix_ns: unix_now_ns(),
+            provenance: provenance.to_owned(),
+        };
+        let bytes = encode_header(&header);
+
+        let (tmp, mut file) = durable::create_temp(&path)?;
+        let made = (|| -> Result<(), JournalError> {
+            lock(&file, &tmp)?;
+            file.write_all(&bytes).map_err(io_err(Step::Write, &tmp))?;
+            file.sync_all().map_err(io_err(Step::Sync, &tmp))?;
+            durable::place_no_clobber(&tmp, &path).map_err(|e| match e {
+                DurableError::Exists { path } => JournalError::Exists { path },
+                e => e.into(),
+            })
+        })();
+        if let Err(e) = made {
+            let _ = fs::remove_file(&tmp);
+            return Err(e);
+        }
+        fsync_dir(&dir)?;
+        Ok(Self {
+            file,
+            path,
+            acc_path: acc_path.to_path_buf(),
+            gyr_path: gyr_path.to_path_buf(),
+            buf: Vec::with_capacity(FLUSH_RECORDS * RECORD_BYTES),
+            file_len: bytes.len() as u64,
+            flush_at: FLUSH_RECORDS * RECORD_BYTES,
+            oldest_unsynced_s: None,
+            stats: JournalStats::default(),
+            finished: false,
+        })
+    }
+
+    /// The journal's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn stats(&self) -> JournalStats {
+        self.stats
+    }
+
+    /// Append one sample (buffered; handed to the kernel every [`FLUSH_RECORDS`] samples).
+    ///
+    /// A NaN or infinite value is refused ([`JournalError::NotFinite`]) because the final files
+    /// could not hold it. A failed write is reported here; the samples stay buffered and are
+    /// written with the next successful write.
+    pub fn append(&mut self, s: &Sample) -> Result<(), JournalError> {
+        let finite = s.t_s.is_finite()
+            && s.acc_raw.iter().all(|v| v.is_finite())
+            && s.gyr_raw.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(JournalError::NotFinite {
+                index: self.stats.records,
+                t_s: s.t_s,
+            });
+        }
+        self.buf
+            .extend_from_slice(&encode_record(self.stats.records, s));
+        self.stats.records += 1;
+        self.oldest_unsynced_s.get_or_insert(s.t_s);
+        if self.buf.len() >= self.flush_at {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// fdatasync when the oldest unsynced sample is at least [`SYNC_INTERVAL_S`] of sample time
+    /// older than `sample_time_s` (normally the time of the sample just appended). Returns
+    /// whether it synced. A time that went backwards or is NaN syncs too (when in doubt, sync).
+    pub fn sync_if_due(&mut self, sample_time_s: f64) -> Result<bool, JournalError> {
+        let Some(oldest) = self.oldest_unsynced_s else {
+            return Ok(false);
+        };
+        // The nanosecond of slack keeps a time that is a sum of periods
+        // (2.001 - 1.001 = 0.9999999999999998) from waiting one sample longer.
+        let elapsed_s = sample_time_s - oldest;
+        let due = match elapsed_s.partial_cmp(&(SYNC_INTERVAL_S - 1e-9)) {
+            Some(std::cmp::Ordering::Less) => elapsed_s < 0.0,
+            _ => true, // due, or NaN
+        };
+        if due {
+            self.sync_now()?;
+        }
+        Ok(due)
+    }
+
+    /// Hand everything to the kernel and fdatasync: every sample appended so far survives a
+    /// power cut once this returns. Blocks for the storage's flush latency (a few ms on an
+    /// SSD, up to hundreds on an SD card).
+    pub fn sync_now(&mut self) -> Result<(), JournalError> {
+        self.flush()?;
+        self.file
+            .sync_data()
+            .map_err(io_err(Step::Sync, &self.path))?;
+        self.stats.syncs += 1;
+        self.stats.synced_records = self.stats.written_records;
+        self.oldest_unsynced_s = None;
+        Ok(())
+    }
+
+    /// Write the buffer at the end of the known-good part of the file. On failure, cut off
+    /// whatever part of it reached the file (so records stay aligned) and keep the buffer.
+    fn flush(&mut self) -> Result<(), JournalError> {
+        if self.buf.is_empty() {
+            return Ok(());
+        }
+        let res = self
+            .file
+            .seek(SeekFrom::Start(self.file_len))
+            .and_then(|_| self.file.write_all(&self.buf));
+        match res {
+            Ok(()) => {
+                self.file_len += self.buf.len() as u64;
+                self.stats.written_records += (self.buf.len() / RECORD_BYTES) as u64;
+                self.buf.clear();
+                self.flush_at = FLUSH_RECORDS * RECORD_BYTES;
+                Ok(())
+            }
+            Err(e) => {
+                let _ = self.file.set_len(self.file_len);
+                self.flush_at = self.buf.len() + FLUSH_RECORDS * RECORD_BYTES;
+                Err(io_err(Step::Write, &self.path)(e))
+            }
+        }
+    }
+
+    /// Delete the journal and fsync its folder. Call only once the final files are durable
+    /// (after [`write_session_files`] succeeded); [`JournalWriter::commit`] does both in order.
+    pub fn finish_and_remove(mut self) -> Result<(), JournalError> {
+        self.finished = true;
+        fs::remove_file(&self.path).map_err(io_err(Step::Remove, &self.path))?;
+        fsync_dir(&parent_dir(&self.path))?;
+        Ok(())
+    }
+
+    /// The clean stop, in its fixed order: sync the journal (so that it holds every sample should
+    /// the next step fail), write the final files durably from `samples` (the recorder's own
+    /// copy, which must be what was appended), then remove the journal.
+    ///
+    /// On error the journal stays, complete, for [`recover`](super::recover).
+    pub fn commit(mut self, samples: &[Sample], overwrite: bool) -> Result<(), JournalError> {
+        self.sync_now()?;
+        if samples.len() as u64 != self.stats.records {
+            tracing::warn!(
+                journal = %self.path.display(),
+                appended = self.stats.records,
+                writing = samples.len(),
+                "the files get other samples than the journal holds: a recovery would differ"
+            );
+        }
+        write_session_files(&self.acc_path, &self.gyr_path, samples, overwrite)?;
+        self.finish_and_remove()
+    }
+}
+
+impl Drop for JournalWriter {
+    /// Hand buffered records to the kernel (a panic that unwinds then loses nothing). Errors are
+    /// ignored here: the reader checks every record anyway.
+    fn drop(&mut self) {
+        if !self.finished {
+            let _ = self.flush();
+        }
+    }
+}
+
+fn unix_now_ns() -> i64 {
+    match SystemTime::now().duration_since(UNIX_EPOCH) {
+        Ok(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+        Err(e) => -i64::try_from(e.duration().as_nanos()).unwrap_or(i64::MAX),
+    }
+}
+
+/// Take the journal's exclusive lock; a file system without locks is tolerated.
+pub(super) fn lock(file: &File, path: &Path) -> Result<(), JournalError> {
+    match file.try_lock() {
+        Ok(()) => Ok(()),
+        Err(fs::TryLockError::WouldBlock) => Err(JournalError::InUse {
+            path: path.to_path_buf(),
+        }),
+        Err(fs::TryLockError::Error(e)) if e.kind() == io::ErrorKind::Unsupported => {
+            tracing::warn!(journal = %path.display(), "no file locks here: not locking the journal");
+            Ok(())
+        }
+        Err(fs::TryLockError::Error(e)) => Err(io_err(Step::Lock, path)(e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn journal_path_is_beside_the_acc_file() {
+        assert_eq!(
+            journal_path(Path::new("run1/acc.txt")),
+            PathBuf::from("run1/acc.txt.journal")
+        );
+        assert_eq!(
+            journal_path(Path::new("acc")),
+            PathBuf::from("./acc.journal")
+        );
+    }
+}
