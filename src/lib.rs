@@ -10,10 +10,14 @@
 //! - [`plot`]: SVG output.
 //! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
 //! - [`serial`]: port settings, the dedicated reader thread (reconnects), port listing.
-//! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
-//! - [`session`]: the pose tracker, a pure state machine driven by sample timestamps.
-//! - [`prompt`]: the terminal display of the tracker (in-place redraw, plain log fallback).
-//! - [`record`]: the live recorder: reader thread, journal, lossless stop, calibration hand-off.
+//! - [`recorder`]: the live recorder and its parts:
+//!   - [`recorder::timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host
+//!     time.
+//!   - [`recorder::poses`]: the pose tracker, a pure state machine driven by sample timestamps.
+//!   - [`recorder::display`]: the terminal display of the tracker (in-place redraw, plain log
+//!     fallback).
+//!   - [`recorder::pipeline`]: the recorder itself: reader thread, journal, lossless stop,
+//!     calibration hand-off.
 //! - [`shutdown`]: the stop token a signal handler counts into.
 //! - [`sim`]: a physically modelled simulated IMU with known truth, for tests, the demo and the
 //!   benchmarks.
@@ -29,12 +33,9 @@ pub mod heartbeat;
 pub mod io;
 pub mod noise;
 pub mod plot;
-pub mod prompt;
-pub mod record;
+pub mod recorder;
 pub mod sample;
 pub mod serial;
-pub mod session;
 pub mod shutdown;
 pub mod sim;
-pub mod timebase;
 pub mod wire;

@@ -12,16 +12,16 @@ use imu_dumper::daemon::notify::{self, Beats, Service};
 use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
-use imu_dumper::prompt;
-use imu_dumper::record::{self, Progress, RecordOptions, RecordOutcome};
-use imu_dumper::serial::reader::{ByteSource, SerialSource};
-use imu_dumper::serial::{ports::list_ports, PortSettings};
-use imu_dumper::session::{Session, SessionConfig};
-use imu_dumper::shutdown::Shutdown;
-use imu_dumper::sim::stream::{self, Damage, StreamFormat};
-use imu_dumper::timebase::{
+use imu_dumper::recorder::display as prompt;
+use imu_dumper::recorder::poses::{Session, SessionConfig};
+use imu_dumper::recorder::timebase::{
     self, Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
 };
+use imu_dumper::recorder::{self as record, Progress, RecordOptions, RecordOutcome};
+use imu_dumper::serial::reader::{ByteSource, SerialSource};
+use imu_dumper::serial::{ports::list_ports, PortSettings};
+use imu_dumper::shutdown::Shutdown;
+use imu_dumper::sim::stream::{self, Damage, StreamFormat};
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use imu_dumper::wire::witmotion::WitmotionConfig;
 use imu_dumper::wire::WireFormat;

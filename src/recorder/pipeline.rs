@@ -25,10 +25,10 @@ use crate::daemon::notify::Beats;
 use crate::io::durable::{self, DurableError};
 use crate::io::journal::{JournalError, JournalWriter};
 use crate::io::outputs::{self, OutputError, OutputPlan};
+use crate::recorder::timebase::{Stamped, Stamper};
 use crate::sample::{Recording, Sample};
 use crate::serial::reader::{spawn_reader_beating, ByteSource, ReaderEvent, ReaderExit};
 use crate::shutdown::Shutdown;
-use crate::timebase::{Stamped, Stamper};
 use crate::wire::{self, DecodeStats, WireFormat};
 
 /// Everything a recording needs besides its byte source.

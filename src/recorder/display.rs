@@ -28,7 +28,7 @@ use std::io::{self, IsTerminal, Write};
 use std::time::{Duration, Instant};
 
 use crate::calib::quality::WARN_ROTATION_DEG;
-use crate::session::{Event, Phase, Status, Step};
+use crate::recorder::poses::{Event, Phase, Status, Step};
 
 /// Shortest time between two redraws of the live lines.
 pub const REDRAW_INTERVAL: Duration = Duration::from_millis(100);
@@ -119,7 +119,7 @@ fn fit(line: &str, columns: usize) -> &str {
 /// A status display on any writer: redrawn in place on a terminal, log lines otherwise.
 ///
 /// ```
-/// use imu_dumper::prompt::Display;
+/// use imu_dumper::recorder::display::Display;
 /// let mut out = Vec::new();
 /// {
 ///     let mut d = Display::new(&mut out, false);
@@ -325,7 +325,7 @@ impl<W: Write> Drop for Display<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::session::{AngleSource, Coverage, Pose, Rotation, Warning};
+    use crate::recorder::poses::{AngleSource, Coverage, Pose, Rotation, Warning};
     use std::cell::RefCell;
     use std::rc::Rc;
 

@@ -1,0 +1,22 @@
+//! The live recorder and the parts it is built from: sample timestamps, the pose tracker, the
+//! terminal display, and the pipeline that ties them to the serial port and the files.
+//!
+//! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
+//! - [`poses`]: the pose tracker, a pure state machine driven by sample timestamps.
+//! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
+//! - [`pipeline`]: the recorder itself ([`record`]): reader thread, journal, lossless stop,
+//!   calibration hand-off.
+//!
+//! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
+//! none of them knows it. Inside, [`pipeline`] uses [`timebase`], and [`display`] uses
+//! [`poses`]; [`timebase`] and [`poses`] are pure (no port, no clock, no terminal) and use
+//! nothing of each other, so each is tested and replayed on its own. The binary drives the
+//! tracker and the display from the pipeline's [`Progress`] messages. This file only declares
+//! and re-exports.
+
+pub mod display;
+pub mod pipeline;
+pub mod poses;
+pub mod timebase;
+
+pub use pipeline::{record, Progress, RecordError, RecordOptions, RecordOutcome};
