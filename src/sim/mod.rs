@@ -17,6 +17,8 @@
 //!   exact [`Calibration`](crate::calib::model::Calibration), and the running [`Sensor`].
 //! - [`session`]: [`SessionConfig`], [`simulate`] and [`still_recording`]: sampling, jitter,
 //!   drops, and the [`SimOutput`] with the recording and its truth.
+//! - [`choice`]: [`SimChoice`] and [`simulated_session`], the sessions the binary's `simulate`
+//!   and `demo` offer (an MPU-9250-like unit with scaled or replaced noise and errors).
 //!
 //! # Use
 //!
@@ -56,11 +58,13 @@
 //! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
 //!   field. Nothing here panics on user input.
 
+pub mod choice;
 pub mod sensor;
 pub mod session;
 pub mod stream;
 pub mod trajectory;
 
+pub use choice::{simulated_session, SimChoice};
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
 pub use session::{
     simulate, simulate_with_unit, still_recording, unit_of_seed, SessionConfig, SessionKind,

@@ -5,6 +5,9 @@
 //! (`<3>` error, `<4>` warning, `<6>` info, `<7>` debug), which journald strips and stores, so
 //! `journalctl -p warning -u imu-dumper` works; there are no timestamps or colours of our own,
 //! since the journal adds its own time and shows the priority.
+//!
+//! It also owns [`peak_rss_kb`], the process's peak memory that the timing lines of
+//! `calibrate --timing` and `noise` report.
 
 use std::fmt;
 use std::io::IsTerminal;
@@ -80,6 +83,13 @@ pub fn init(level: &str) {
             .without_time()
             .init();
     }
+}
+
+/// This process's peak resident set (`VmHWM`), from procfs on Linux.
+pub fn peak_rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 #[cfg(test)]

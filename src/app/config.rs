@@ -35,7 +35,8 @@ use serde::Deserialize;
 use imu_dumper::serial::{DataBits, FlowControl, Parity, StopBits};
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 
-use crate::cli::{CheckConfigArgs, Cli, FormatArg, RecordArgs, RecoverPolicy};
+use super::args::{CheckConfigArgs, Cli, FormatArg, RecordArgs, RecoverPolicy};
+use super::errors::ConfigError;
 
 /// The file `record` and `check-config` read when neither `--config` nor `IMU_DUMPER_CONFIG`
 /// names one (and it exists).
@@ -89,43 +90,6 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("calibration", "legacy_spans", "legacy_spans"),
     ("log", "level", "log_level"),
 ];
-
-/// A configuration that cannot be used; `commands::exit_code` maps it to exit code 3.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    /// The file cannot be read (an explicitly named file that does not exist included).
-    #[error("cannot read the configuration file {}: {error}", path.display())]
-    Read {
-        path: PathBuf,
-        error: std::io::Error,
-    },
-    /// Not TOML, an unknown key, a wrong type or a value that does not parse.
-    #[error("configuration file {}{}: {message}", path.display(), at(*position))]
-    Parse {
-        path: PathBuf,
-        /// 1-based line and column, when toml knows where.
-        position: Option<(usize, usize)>,
-        message: String,
-    },
-    /// The merged settings are inconsistent or out of range.
-    #[error("invalid settings ({}): {message}", origin(file.as_deref()))]
-    Invalid {
-        /// The file merged in, if any.
-        file: Option<PathBuf>,
-        message: String,
-    },
-}
-
-fn at(position: Option<(usize, usize)>) -> String {
-    position.map_or(String::new(), |(l, c)| format!(", line {l}, column {c}"))
-}
-
-fn origin(file: Option<&Path>) -> String {
-    match file {
-        Some(p) => format!("command line, then {}, then built-in defaults", p.display()),
-        None => "command line, then built-in defaults".to_owned(),
-    }
-}
 
 // ---- schema -----------------------------------------------------------------------------
 
@@ -709,7 +673,7 @@ legacy_spans = true
 level = "debug"
 "#;
 
-    const SHIPPED: &str = include_str!("../config/imu-dumper.toml");
+    const SHIPPED: &str = include_str!("../../config/imu-dumper.toml");
 
     fn matches(argv: &[&str]) -> ArgMatches {
         let full = ["imu-dumper", "record"].iter().chain(argv);

@@ -14,13 +14,13 @@ use nalgebra::Matrix3;
 
 use imu_dumper::io::kalibr::{imu_yaml_with_notes, NoiseModel, NoiseNotes};
 use imu_dumper::io::params;
-use imu_dumper::noise::{
-    self, longer_recording, Figure, LongerRecording, NoiseOptions, SensorFigure, TriadNoise,
-};
+use imu_dumper::noise::figures::{KalibrRefused, MissingFigure};
+use imu_dumper::noise::{self, longer_recording, Figure, NoiseOptions, SensorFigure, TriadNoise};
 use imu_dumper::plot::{allan_svg, AllanPanel};
 
-use crate::cli::NoiseArgs;
-use crate::commands::InvalidOption;
+use super::args::NoiseArgs;
+use super::errors::InvalidOption;
+use super::logging::peak_rss_kb;
 
 fn scales(a: &NoiseArgs) -> Result<(Matrix3<f64>, Matrix3<f64>)> {
     if let [acc, gyr] = a.params.as_slice() {
@@ -168,97 +168,6 @@ fn kalibr_entries<'a>(acc: &'a TriadNoise, gyr: &'a TriadNoise) -> [KalibrEntry<
     ]
 }
 
-/// A figure of imu.yaml that no axis of a sensor shows.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MissingFigure {
-    WhiteNoise {
-        sensor: &'static str,
-    },
-    RandomWalk {
-        sensor: &'static str,
-        /// The estimate of the recording that would show it (`None`: the curve gives none).
-        longer: Option<LongerRecording>,
-    },
-}
-
-/// `s` seconds as a recording length, rounded up: the estimate is a lower bound.
-fn length(s: f64) -> String {
-    if s >= 3600.0 {
-        format!("{:.1} h", (s / 360.0).ceil() / 10.0)
-    } else if s >= 60.0 {
-        format!("{:.0} min", (s / 60.0).ceil())
-    } else {
-        format!("{:.0} s", s.ceil())
-    }
-}
-
-fn seconds(s: f64) -> String {
-    if s >= 10.0 {
-        format!("{s:.0}")
-    } else {
-        format!("{s:.3}")
-    }
-}
-
-impl std::fmt::Display for MissingFigure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::WhiteNoise { sensor } => write!(
-                f,
-                "{sensor} white noise could not be read off the curve (no axis shows the -1/2 \
-                 slope): it shows at the shortest averaging times, where a longer recording \
-                 changes little (--plot shows what the curve does there)"
-            ),
-            Self::RandomWalk { sensor, longer } => {
-                write!(
-                    f,
-                    "{sensor} random walk could not be read off the curve (no axis shows the +1/2 \
-                     slope): "
-                )?;
-                let Some(l) = longer else {
-                    return write!(f, "record longer");
-                };
-                let tau = seconds(l.tau_s);
-                let reach = format!("1/{:.0}", l.duration_s / l.tau_s);
-                match (l.more_s > 0.0, l.max_tau_cap_s) {
-                    (true, cap) => {
-                        write!(
-                            f,
-                            "record at least about {} more (an estimate from the curve: it would \
-                             need tau up to {tau} s, and the curve runs to {reach} of the \
-                             recording)",
-                            length(l.more_s)
-                        )?;
-                        match cap {
-                            Some(cap) => write!(
-                                f,
-                                ", and raise --max-tau to at least {tau} s (it stops the curve at \
-                                 {} s)",
-                                seconds(cap)
-                            ),
-                            None => Ok(()),
-                        }
-                    }
-                    (false, Some(cap)) => write!(
-                        f,
-                        "raise --max-tau to at least {tau} s (it stops the curve at {} s, and the \
-                         recording is long enough to reach that, by an estimate from the curve)",
-                        seconds(cap)
-                    ),
-                    // The recording already reaches the estimate and nothing caps the curve:
-                    // the estimate has nothing to add.
-                    (false, None) => write!(f, "record longer"),
-                }
-            }
-        }
-    }
-}
-
-/// imu.yaml refused: the figures no axis of a sensor shows.
-#[derive(Debug, thiserror::Error)]
-#[error("imu.yaml not written: {}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
-pub struct KalibrRefused(Vec<MissingFigure>);
-
 fn panel(title: &str, unit: &str, r: &TriadNoise) -> AllanPanel {
     AllanPanel {
         title: title.to_owned(),
@@ -291,7 +200,7 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         acc.memory_bytes,
         gyr.memory_bytes,
-        crate::commands::peak_rss_kb().map_or("unknown".to_owned(), |kb| format!("{kb} kB"))
+        peak_rss_kb().map_or("unknown".to_owned(), |kb| format!("{kb} kB"))
     );
     print!("{}", table("accelerometer", "m/s^2", &acc));
     print!("{}", table("gyroscope", "rad/s", &gyr));
@@ -367,87 +276,4 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn walk(tau_s: f64, more_s: f64, max_tau_cap_s: Option<f64>) -> MissingFigure {
-        MissingFigure::RandomWalk {
-            sensor: "accelerometer",
-            longer: Some(LongerRecording {
-                tau_s,
-                duration_s: 9.0 * tau_s,
-                more_s,
-                max_tau_cap_s,
-            }),
-        }
-    }
-
-    #[test]
-    fn the_refusal_says_how_much_longer_rounded_up() {
-        let m = walk(1400.0, 9000.0, None).to_string();
-        assert!(
-            m.ends_with(
-                "no axis shows the +1/2 slope): record at least about 2.5 h more (an estimate \
-                 from the curve: it would need tau up to 1400 s, and the curve runs to 1/9 of the \
-                 recording)"
-            ),
-            "{m}"
-        );
-        // 2.46 h is "at least about 2.5 h", 20.1 min "21 min": the estimate is a lower bound.
-        assert!(walk(1400.0, 8856.0, None)
-            .to_string()
-            .contains("about 2.5 h more"));
-        assert!(walk(200.0, 1206.0, None)
-            .to_string()
-            .contains("about 21 min more"));
-        let m = walk(200.0, 1206.0, Some(60.0)).to_string();
-        assert!(
-            m.ends_with(
-                "recording), and raise --max-tau to at least 200 s (it stops the curve at 60 s)"
-            ),
-            "{m}"
-        );
-    }
-
-    #[test]
-    fn a_cap_on_tau_alone_asks_to_raise_it() {
-        let m = walk(60.0, 0.0, Some(20.0)).to_string();
-        assert!(
-            m.ends_with(
-                "no axis shows the +1/2 slope): raise --max-tau to at least 60 s (it stops the \
-                 curve at 20 s, and the recording is long enough to reach that, by an estimate \
-                 from the curve)"
-            ),
-            "{m}"
-        );
-        // No ";": that separates the figures of one refusal.
-        assert!(!m.contains(';'), "{m}");
-    }
-
-    #[test]
-    fn refusals_of_several_figures_are_listed_in_one_message() {
-        let e = KalibrRefused(vec![
-            MissingFigure::WhiteNoise {
-                sensor: "gyroscope",
-            },
-            MissingFigure::RandomWalk {
-                sensor: "gyroscope",
-                longer: None,
-            },
-        ]);
-        let m = e.to_string();
-        assert!(
-            m.starts_with("imu.yaml not written: gyroscope white noise"),
-            "{m}"
-        );
-        assert!(m.ends_with("; gyroscope random walk could not be read off the curve (no axis shows the +1/2 slope): record longer"), "{m}");
-        assert_eq!(
-            m.matches("; ").count(),
-            1,
-            "one separator between figures: {m}"
-        );
-    }
 }

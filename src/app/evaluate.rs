@@ -18,8 +18,8 @@ use imu_dumper::io::{dumper, input, params};
 use imu_dumper::plot::{self, BoxGroup, BoxSeries, HistPanel};
 use imu_dumper::sample::Recording;
 
-use crate::cli::EvaluateArgs;
-use crate::commands::InvalidOption;
+use super::args::EvaluateArgs;
+use super::errors::InvalidOption;
 
 /// Short, unique names for a list of acc files: the parent folders when every file has the same
 /// name (`trial03/acc.txt` -> `trial03`), else the file stems (of the name without `.gz`) when

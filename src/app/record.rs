@@ -1,4 +1,5 @@
-//! The live commands: `record`, `recover`, `ports`, `simulate --port/--pty` and `demo`.
+//! The live commands: `record`, `recover`, `ports` and `demo` (a simulated IMU on a
+//! pseudo-terminal, recorded and calibrated as `record` would).
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -18,20 +19,17 @@ use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::session::{Session, SessionConfig};
 use imu_dumper::shutdown::Shutdown;
-use imu_dumper::sim::stream::{self, Damage, StreamFormat};
-use imu_dumper::timebase::{
-    self, Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
-};
-use imu_dumper::wire::text::{TextConfig, TimeUnit};
-use imu_dumper::wire::witmotion::WitmotionConfig;
-use imu_dumper::wire::WireFormat;
+use imu_dumper::sim::stream::{self, Damage};
+use imu_dumper::sim::{simulated_session, SimChoice};
+use imu_dumper::timebase;
 
-use crate::cli::{
-    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimulateArgs, WireArgs,
+use super::args::{
+    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, WireArgs,
 };
-use crate::commands::{
-    print_summary, print_warnings, simulated_session, simulated_session_of, SimChoice,
-};
+use super::errors::{CalibFailed, DeviceMissing};
+use super::stream::pace;
+use super::summary::{print_summary, print_warnings};
+use super::wire::{stream_format, wire_format};
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
@@ -39,28 +37,6 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
         .enable_all()
         .build()
         .context("starting the async runtime")
-}
-
-fn wire_format(w: &WireArgs) -> Result<(WireFormat, Stamper)> {
-    match w.format {
-        FormatArg::Witmotion => Ok((
-            WireFormat::Witmotion(WitmotionConfig::default()),
-            Stamper::new(Clock::Host(HostClock::new(HostClockConfig::default()))),
-        )),
-        FormatArg::Text => {
-            let unit: TimeUnit = w
-                .time_unit
-                .parse()
-                .map_err(|e| anyhow::anyhow!("--time-unit: {e}"))?;
-            let cfg = TextConfig::parse(&w.columns, unit).context("--columns")?;
-            let clock = if cfg.has_time() {
-                Clock::Device(DeviceClock::new(DeviceClockConfig::for_unit(unit)))
-            } else {
-                Clock::Host(HostClock::new(HostClockConfig::default()))
-            };
-            Ok((WireFormat::Text(cfg), Stamper::new(clock)))
-        }
-    }
 }
 
 fn port_settings(p: &PortArgs) -> Result<PortSettings> {
@@ -200,11 +176,6 @@ fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<()> {
     }
 }
 
-/// A failed calibration after a kept recording (exit code 4).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct CalibFailed(pub String);
-
 /// Progress through the pose tracker and the terminal timer (or plain lines without a
 /// terminal), mirrored to the service manager's status; with `auto_stop`, a finished session
 /// stops the recording as Ctrl-C would.
@@ -271,15 +242,6 @@ fn tracker_progress(
         }
         Progress::Calibrating => service.stopping("calibrating"),
     }
-}
-
-/// The device did not appear within the wait (exit code 5: not worth restarting for).
-#[derive(Debug, thiserror::Error)]
-#[error("{path}: no device after {waited_s:.0} s ({last})")]
-pub struct DeviceMissing {
-    pub path: String,
-    pub waited_s: f64,
-    pub last: String,
 }
 
 /// Open the port, waiting up to `wait` for it to appear (polled every half second); `None` when
@@ -573,88 +535,10 @@ pub fn ports() -> Result<()> {
     Ok(())
 }
 
-fn stream_format(w: &WireArgs) -> Result<StreamFormat> {
-    Ok(match wire_format(w)?.0 {
-        WireFormat::Text(c) => StreamFormat::Text(c),
-        WireFormat::Witmotion(_) => StreamFormat::Witmotion,
-    })
-}
-
-/// Write `chunks` to `w`, paced at `speed` times their send times; stops early on `stop`.
-fn pace(
-    w: &mut dyn Write,
-    s: &stream::Stream,
-    speed: f64,
-    stop: &dyn Fn() -> bool,
-) -> std::io::Result<()> {
-    let start = Instant::now();
-    for c in &s.chunks {
-        if stop() {
-            break;
-        }
-        let due = Duration::from_secs_f64((c.send_s / speed.max(1e-3)).max(0.0));
-        if let Some(wait) = due.checked_sub(start.elapsed()) {
-            std::thread::sleep(wait);
-        }
-        write_fully(w, &c.bytes)?;
-    }
-    w.flush()
-}
-
-/// A pty or port write may time out while the reader is behind: retry until written.
-fn write_fully(w: &mut dyn Write, mut data: &[u8]) -> std::io::Result<()> {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !data.is_empty() {
-        match w.write(data) {
-            Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
-            Ok(n) => data = &data[n..],
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                        | std::io::ErrorKind::WouldBlock
-                ) && Instant::now() < deadline =>
-            {
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(())
-}
-
-pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
-    let out = simulated_session_of(a)?;
-    let fmt = stream_format(&a.wire)?;
-    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
-    let stop = || shutdown.count() > 0;
-    if a.pty {
-        let (mut master, slave) =
-            serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
-        let name = slave.name().unwrap_or_default();
-        println!("{name}");
-        let _ = std::io::stdout().flush();
-        pace(&mut master, &s, a.speed, &stop).context("writing to the pseudo-terminal")?;
-        // Keep the pty open a moment so the reader drains it before the slave closes.
-        std::thread::sleep(Duration::from_millis(500));
-        drop(slave);
-    } else if let Some(port) = &a.port {
-        let mut p = imu_dumper::serial::open_port(&PortSettings::new(port))?;
-        pace(&mut p, &s, a.speed, &stop)
-            .with_context(|| format!("writing to {}", port.display()))?;
-    }
-    tracing::info!(
-        "streamed {} samples ({} bytes)",
-        out.recording.len(),
-        s.total_bytes()
-    );
-    Ok(())
-}
-
 pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let rate = 200.0;
-    let out = simulated_session(&SimChoice::calibration(rate, a.seed))?;
+    let out = simulated_session(&SimChoice::calibration(rate, a.seed))
+        .context("setting up the simulation")?;
     let wire = WireArgs {
         format: a.format,
         columns: "t,ax,ay,az,gx,gy,gz".into(),

@@ -1,0 +1,115 @@
+//! The `calibrate` and `apply` commands: calibrate a recording and write the parameter files,
+//! the report and the optional ini, plot and Kalibr-form intrinsics; apply a calibration to a
+//! recording. Context on every error (anyhow at the edge of the program).
+
+use std::fs;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+use imu_dumper::calib;
+use imu_dumper::io::outputs::{self, OutputPlan};
+use imu_dumper::io::{dumper, params};
+
+use super::args::{ApplyArgs, CalibrateArgs};
+use super::logging::peak_rss_kb;
+use super::summary::{print_summary, print_warnings};
+
+/// `calibrate`: read and pair the two files, calibrate, write every output atomically, print
+/// where they went.
+pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
+    let t_start = Instant::now();
+    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    if !pairing.is_clean() {
+        tracing::warn!("{}", pairing_summary(&pairing));
+    }
+    let t_read = t_start.elapsed();
+    let opts = a.calib.to_options();
+    if a.calib.alpha.is_some() || a.calib.use_acc_g.is_some() {
+        tracing::info!("alpha and use_acc_G are accepted for imu_tk2 compatibility and unused");
+    }
+    let outcome = calib::calibrate(&rec, &opts).with_context(|| {
+        format!(
+            "calibrating {} and {}",
+            a.acc_file.display(),
+            a.gyr_file.display()
+        )
+    })?;
+    let t_calib = t_start.elapsed();
+    let r = &outcome.report;
+
+    let mut plan = OutputPlan::beside(&a.acc_file, &a.gyr_file, &a.suffix, a.out_dir.as_deref());
+    plan.ini = a.ini.clone();
+    plan.ini_g_line = a.ini_g_line;
+    plan.plot = a.plot.clone();
+    plan.intrinsics_yaml = a.intrinsics_yaml.clone();
+    let title = format!("{}: calibrated accelerometer norm", a.acc_file.display());
+    let files = outputs::render(&plan, &outcome, &rec, opts.g_mag, &title)?;
+    if let Some(dir) = &a.out_dir {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    outputs::write_all_atomic(&files)?;
+    let (acc_out, gyr_out, json_out) = (plan.acc_params, plan.gyr_params, plan.report);
+    let t_done = t_start.elapsed();
+
+    print_warnings(&outcome);
+    if a.verbose {
+        print_summary(r);
+    }
+    println!("accelerometer parameters: {}", acc_out.display());
+    println!("gyroscope parameters:     {}", gyr_out.display());
+    println!("report:                   {}", json_out.display());
+    if let Some(p) = &a.intrinsics_yaml {
+        println!("Kalibr-form intrinsics:   {}", p.display());
+    }
+    if a.timing {
+        eprintln!(
+            "timing: read and pair {:.1} ms, calibrate {:.1} ms, write {:.1} ms, total {:.1} ms, peak RSS {}",
+            ms(t_read),
+            ms(t_calib - t_read),
+            ms(t_done - t_calib),
+            ms(t_done),
+            peak_rss_kb().map_or("unknown".to_string(), |kb| format!("{kb} kB"))
+        );
+    }
+    Ok(())
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// `apply`: the calibrated samples of a recording, in SI units, as a new acc/gyr pair.
+pub fn apply(a: &ApplyArgs) -> Result<()> {
+    let [acc_p, gyr_p] = a.params.as_slice() else {
+        anyhow::bail!("--params takes two files: ACC_PARAMS GYR_PARAMS");
+    };
+    let cal = params::load_calibration(acc_p, gyr_p)?;
+    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    if !pairing.is_clean() {
+        tracing::warn!("{}", pairing_summary(&pairing));
+    }
+    let (acc_cal, gyr_cal) = calib::apply_recording(&cal, &rec);
+    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
+    let acc_out = PathBuf::from(format!("{prefix}acc"));
+    let gyr_out = PathBuf::from(format!("{prefix}gyr"));
+    if let Some(dir) = acc_out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut acc_buf = Vec::new();
+    dumper::write_triad(&mut acc_buf, &rec.t_s, &acc_cal).context("formatting")?;
+    let mut gyr_buf = Vec::new();
+    dumper::write_triad(&mut gyr_buf, &rec.t_s, &gyr_cal).context("formatting")?;
+    outputs::write_all_atomic(&[(acc_out.clone(), acc_buf), (gyr_out.clone(), gyr_buf)])?;
+    println!("calibrated accelerometer [m/s^2]: {}", acc_out.display());
+    println!("calibrated gyroscope [rad/s]:     {}", gyr_out.display());
+    Ok(())
+}
+
+fn pairing_summary(p: &dumper::PairReport) -> String {
+    format!(
+        "{} samples matched by timestamp; dropped {} accelerometer-only and {} gyroscope-only samples, {} and {} duplicate timestamps",
+        p.matched, p.acc_only, p.gyr_only, p.duplicates_acc, p.duplicates_gyr
+    )
+}

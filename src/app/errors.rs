@@ -1,0 +1,81 @@
+//! The exit codes and the binary's own error types that choose one.
+//!
+//! These live apart from the commands that raise them so that `exit_code` (in the dispatcher)
+//! and every command can name them without the commands importing one another. The library's
+//! errors that choose an exit code (`CalibError`, `FormatError`, `KalibrRefused`) stay in the
+//! library.
+
+use std::path::{Path, PathBuf};
+
+/// Exit codes, documented in the README.
+pub mod exit {
+    /// Anything else (I/O errors, internal errors).
+    pub const FAILURE: u8 = 1;
+    /// Bad input: a malformed or inconsistent data or parameter file.
+    pub const BAD_INPUT: u8 = 3;
+    /// The data cannot support a calibration (too few poses, poor coverage, solver failure,
+    /// implausible result), or a figure of Kalibr's imu.yaml (`noise --kalibr`).
+    pub const NOT_POSSIBLE: u8 = 4;
+    /// The serial device did not appear within the wait (`--wait-device`): a service should not
+    /// be restarted for it.
+    pub const DEVICE_MISSING: u8 = 5;
+    /// Cancelled by a signal.
+    pub const CANCELLED: u8 = 130;
+}
+
+/// An option value that cannot be used (exit code 3, like other bad input).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidOption(pub String);
+
+/// A failed calibration after a kept recording (exit code 4).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct CalibFailed(pub String);
+
+/// The device did not appear within the wait (exit code 5: not worth restarting for).
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: no device after {waited_s:.0} s ({last})")]
+pub struct DeviceMissing {
+    pub path: String,
+    pub waited_s: f64,
+    pub last: String,
+}
+
+/// A configuration of `record` that cannot be used (exit code 3); the `config` module raises
+/// it.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read (an explicitly named file that does not exist included).
+    #[error("cannot read the configuration file {}: {error}", path.display())]
+    Read {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// Not TOML, an unknown key, a wrong type or a value that does not parse.
+    #[error("configuration file {}{}: {message}", path.display(), at(*position))]
+    Parse {
+        path: PathBuf,
+        /// 1-based line and column, when toml knows where.
+        position: Option<(usize, usize)>,
+        message: String,
+    },
+    /// The merged settings are inconsistent or out of range.
+    #[error("invalid settings ({}): {message}", origin(file.as_deref()))]
+    Invalid {
+        /// The file merged in, if any.
+        file: Option<PathBuf>,
+        message: String,
+    },
+}
+
+fn at(position: Option<(usize, usize)>) -> String {
+    position.map_or(String::new(), |(l, c)| format!(", line {l}, column {c}"))
+}
+
+fn origin(file: Option<&Path>) -> String {
+    match file {
+        Some(p) => format!("command line, then {}, then built-in defaults", p.display()),
+        None => "command line, then built-in defaults".to_owned(),
+    }
+}

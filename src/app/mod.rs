@@ -1,0 +1,91 @@
+//! The binary's commands: one module per command or family, the helpers they share, and the
+//! dispatch from the parsed command line to them.
+//!
+//! # Layout
+//!
+//! - [`args`]: the clap definitions of every command and option.
+//! - Commands: [`calibrate`] (`calibrate`, `apply`), [`simulate`] (files, or a stream to a port
+//!   or pty), [`record`] (`record`, `recover`, `ports`, `demo`), [`evaluate`], [`noise`],
+//!   [`config`] (record's configuration file and `check-config`).
+//! - Helpers: [`errors`] (exit codes and the errors that choose them), [`summary`] (what a
+//!   calibration prints), [`wire`] (the wire options as decoder, clock or stream encoding),
+//!   [`stream`] (paced writes of a simulated stream), [`logging`].
+//!
+//! A command module imports only `args` and helpers, never another command, and no module here
+//! imports this one: what they share lives in a helper, so there is no circle of imports.
+
+pub mod args;
+pub mod calibrate;
+pub mod config;
+pub mod errors;
+pub mod evaluate;
+pub mod logging;
+pub mod noise;
+pub mod record;
+pub mod simulate;
+pub mod stream;
+pub mod summary;
+pub mod wire;
+
+use anyhow::Result;
+
+use imu_dumper::calib::CalibError;
+use imu_dumper::io::FormatError;
+use imu_dumper::noise::figures::KalibrRefused;
+use imu_dumper::shutdown::Shutdown;
+
+use args::{Cli, Command};
+use errors::{exit, CalibFailed, ConfigError, DeviceMissing, InvalidOption};
+
+/// Run the command `cli` names; `shutdown` counts the stop requests of the signal handler.
+pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
+    match cli.command {
+        Command::Calibrate(a) => calibrate::calibrate(&a),
+        Command::Apply(a) => calibrate::apply(&a),
+        Command::Simulate(a) => match (&a.port, a.pty) {
+            (None, false) => simulate::simulate(&a),
+            _ => simulate::simulate_stream(&a, shutdown),
+        },
+        Command::Record(a) => record::record(&a, shutdown),
+        Command::Recover(a) => record::recover(&a),
+        Command::Ports => record::ports(),
+        Command::Demo(a) => record::demo(&a, shutdown),
+        Command::Evaluate(a) => evaluate::evaluate(&a),
+        Command::Noise(a) => noise::noise(&a),
+        Command::CheckConfig(a) => config::check_config(&a),
+    }
+}
+
+/// Map an error chain to the documented exit codes.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if cause.downcast_ref::<ConfigError>().is_some() {
+            return exit::BAD_INPUT;
+        }
+        if cause.downcast_ref::<InvalidOption>().is_some() {
+            return exit::BAD_INPUT;
+        }
+        if cause.downcast_ref::<DeviceMissing>().is_some() {
+            return exit::DEVICE_MISSING;
+        }
+        if cause.downcast_ref::<CalibFailed>().is_some()
+            || cause.downcast_ref::<KalibrRefused>().is_some()
+        {
+            return exit::NOT_POSSIBLE;
+        }
+        if let Some(c) = cause.downcast_ref::<CalibError>() {
+            return match c {
+                CalibError::Cancelled => exit::CANCELLED,
+                CalibError::InvalidOptions(_) => exit::BAD_INPUT,
+                _ => exit::NOT_POSSIBLE,
+            };
+        }
+        if let Some(f) = cause.downcast_ref::<FormatError>() {
+            return match f {
+                FormatError::Io { .. } | FormatError::Write { .. } => exit::FAILURE,
+                _ => exit::BAD_INPUT,
+            };
+        }
+    }
+    exit::FAILURE
+}

@@ -1,0 +1,100 @@
+//! The `simulate` command: a simulated session (calibration, closed-loop test or still) written
+//! to acc/gyr files, or streamed in a wire format to a serial port or a new pseudo-terminal
+//! (`--port` / `--pty`), paced at `--speed`.
+
+use std::fs;
+use std::io::Write;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use serialport::SerialPort;
+
+use imu_dumper::io::outputs::with_suffix;
+use imu_dumper::io::{dumper, params};
+use imu_dumper::serial::PortSettings;
+use imu_dumper::shutdown::Shutdown;
+use imu_dumper::sim::stream::{self, Damage};
+use imu_dumper::sim::{self, SessionKind, SimChoice};
+
+use super::args::{SessionArg, SimulateArgs};
+use super::stream::pace;
+use super::wire::stream_format;
+
+pub fn simulate(a: &SimulateArgs) -> Result<()> {
+    let out = simulated_session_of(a)?;
+    let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
+        anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
+    };
+    for p in [acc_file, gyr_file] {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
+    dumper::write_recording_files(acc_file, gyr_file, &out.recording)?;
+    if a.truth {
+        params::save_calibration(
+            &with_suffix(acc_file, "truth"),
+            &with_suffix(gyr_file, "truth"),
+            &out.truth,
+        )?;
+    }
+    println!(
+        "simulated {} samples ({:.1} s at {} Hz): {} and {}",
+        out.recording.len(),
+        out.recording.duration_s(),
+        a.rate,
+        acc_file.display(),
+        gyr_file.display()
+    );
+    Ok(())
+}
+
+/// The session `simulate` describes.
+pub fn simulated_session_of(a: &SimulateArgs) -> Result<sim::SimOutput> {
+    let session = match a.session {
+        SessionArg::Calibration => SessionKind::Calibration,
+        SessionArg::Test => SessionKind::ClosedLoopTest,
+        SessionArg::Still => SessionKind::Still,
+    };
+    sim::simulated_session(&SimChoice {
+        session,
+        rate: a.rate,
+        seed: a.seed,
+        poses: a.poses,
+        noise_scale: a.noise_scale,
+        error_scale: a.error_scale,
+        unit_seed: a.unit_seed,
+        duration_s: a.duration,
+        noise_density: [a.acc_noise_density, a.gyr_noise_density],
+        random_walk: [a.acc_random_walk, a.gyr_random_walk],
+    })
+    .context("setting up the simulation")
+}
+
+pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
+    let out = simulated_session_of(a)?;
+    let fmt = stream_format(&a.wire)?;
+    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
+    let stop = || shutdown.count() > 0;
+    if a.pty {
+        let (mut master, slave) =
+            serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+        let name = slave.name().unwrap_or_default();
+        println!("{name}");
+        let _ = std::io::stdout().flush();
+        pace(&mut master, &s, a.speed, &stop).context("writing to the pseudo-terminal")?;
+        // Keep the pty open a moment so the reader drains it before the slave closes.
+        std::thread::sleep(Duration::from_millis(500));
+        drop(slave);
+    } else if let Some(port) = &a.port {
+        let mut p = imu_dumper::serial::open_port(&PortSettings::new(port))?;
+        pace(&mut p, &s, a.speed, &stop)
+            .with_context(|| format!("writing to {}", port.display()))?;
+    }
+    tracing::info!(
+        "streamed {} samples ({} bytes)",
+        out.recording.len(),
+        s.total_bytes()
+    );
+    Ok(())
+}
