@@ -2,25 +2,43 @@
 //!
 //! # Layout
 //!
-//! - [`sample`]: sample types shared by every stage (units in the names).
-//! - [`calib`]: the calibration engine, pure and synchronous: static detection, accelerometer and
-//!   gyroscope stages, the Levenberg-Marquardt solver, quality checks and the JSON report.
-//! - [`io`]: file formats: the IMUCalibDumper acc/gyr files, IMU-TK parameter files, the
-//!   event-driven ini.
+//! Shared by every layer:
+//! - [`sample`]: sample types (units in the names).
+//! - [`shutdown`]: the stop token the signal handler counts into.
+//! - [`heartbeat`]: liveness beats of the reader thread and the pipeline, read by the watchdog.
+//!
+//! The numerics, pure and synchronous (no I/O, no async):
+//! - [`calib`]: the calibration engine: static detection, accelerometer and gyroscope stages,
+//!   the Levenberg-Marquardt solver, quality checks, warnings and the JSON report.
+//! - [`noise`]: streamed overlapping Allan deviation and the noise figures read off it.
+//! - [`eval`]: accuracy against a truth, closed-loop scoring, the experiment matrix.
+//! - [`sim`]: a physically modelled simulated IMU with known truth, for tests, the demo and the
+//!   benchmarks, and its wire byte streams.
+//!
+//! Files and devices:
+//! - [`io`]: file formats: the IMUCalibDumper acc/gyr files (plain or gzip: reading, pairing,
+//!   writing), IMU-TK parameter files and the event-driven ini, the calibration outputs, the
+//!   crash journal, durable session files, Kalibr YAML.
 //! - [`plot`]: SVG output.
 //! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
-//! - [`serial`]: port settings, the dedicated reader thread (reconnects), port listing.
+//! - [`serial`]: port settings and opening, the dedicated reader thread (reconnects), port
+//!   listing from sysfs.
+//!
+//! On top:
+//! - [`daemon`]: the systemd notify protocol and watchdog supervisor, session folders and the
+//!   `latest` link.
 //! - [`recorder`]: the live recorder and its parts:
+//!   - [`recorder::pipeline`]: reader thread -> decoder -> journal -> files -> calibration
+//!     hand-off, and the stop order;
 //!   - [`recorder::timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host
-//!     time.
-//!   - [`recorder::poses`]: the pose tracker, a pure state machine driven by sample timestamps.
+//!     time, and the rate check;
+//!   - [`recorder::poses`]: the pose tracker, a pure state machine driven by sample timestamps;
 //!   - [`recorder::display`]: the terminal display of the tracker (in-place redraw, plain log
 //!     fallback).
-//!   - [`recorder::pipeline`]: the recorder itself: reader thread, journal, lossless stop,
-//!     calibration hand-off.
-//! - [`shutdown`]: the stop token a signal handler counts into.
-//! - [`sim`]: a physically modelled simulated IMU with known truth, for tests, the demo and the
-//!   benchmarks.
+//!
+//! Lower layers never import higher ones: nothing below `recorder` and `daemon` knows of them,
+//! and `calib` knows nothing of `io`. No two files import each other. The binary's side (one
+//! file per command) is in `src/app/`, outside the library.
 //!
 //! Data flows one way: serial port -> reader thread -> decoder -> timestamps -> journal and
 //! recording -> acc/gyr files -> calibration -> parameter files; each stage owns its output and

@@ -23,7 +23,7 @@ use serde_json::Value;
 const BIN: &str = env!("CARGO_BIN_EXE_imu-dumper");
 /// The default `g_mag` (imu_tk2's).
 const G_DEFAULT: f64 = 9.805622;
-/// Exit codes documented in `src/main.rs`.
+/// Exit codes documented in `src/app/errors.rs`.
 const EXIT_USAGE: i32 = 2;
 const EXIT_BAD_INPUT: i32 = 3;
 const EXIT_NOT_POSSIBLE: i32 = 4;

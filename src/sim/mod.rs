@@ -20,6 +20,8 @@
 //!   each other.
 //! - [`session`]: [`simulate`] and [`still_recording`]: sampling, jitter, drops, and the
 //!   [`SimOutput`] with the recording and its truth.
+//! - [`choice`]: [`SimChoice`] and [`simulated_session`], the sessions the binary's `simulate`
+//!   and `demo` offer (an MPU-9250-like unit with scaled or replaced noise and errors).
 //! - [`stream`]: a simulated recording as the byte stream of a wire format, as a device sends it.
 //!
 //! This file only declares the parts and re-exports their main items.
@@ -62,12 +64,14 @@
 //! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
 //!   field. Nothing here panics on user input.
 
+pub mod choice;
 pub mod config;
 pub mod sensor;
 pub mod session;
 pub mod stream;
 pub mod trajectory;
 
+pub use choice::{simulated_session, SimChoice};
 pub use config::{SessionConfig, SessionKind, SimError, Turn};
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
 pub use session::{simulate, simulate_with_unit, still_recording, unit_of_seed, SimOutput};
