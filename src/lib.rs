@@ -30,6 +30,8 @@
 //! - [`recorder`]: the live recorder and its parts:
 //!   - [`recorder::pipeline`]: reader thread -> decoder -> journal -> files -> calibration
 //!     hand-off, and the stop order;
+//!   - [`recorder::saving`]: the stop's write when the storage fails: retries, the fallback
+//!     folder, the count of what was lost;
 //!   - [`recorder::timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host
 //!     time, and the rate check;
 //!   - [`recorder::poses`]: the pose tracker, a pure state machine driven by sample timestamps;

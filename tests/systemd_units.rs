@@ -421,6 +421,24 @@ fn timespan_s(v: &str) -> f64 {
     total
 }
 
+/// The shipped configuration, `config/imu-dumper.toml`.
+fn shipped_config() -> toml::Table {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/imu-dumper.toml");
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.parse()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// `output.fallback_dir` of the shipped configuration: the folder the service's fallback needs.
+fn fallback_dir() -> String {
+    shipped_config()
+        .get("output")
+        .and_then(|o| o.get("fallback_dir"))
+        .and_then(|v| v.as_str())
+        .expect("the shipped config sets output.fallback_dir")
+        .to_owned()
+}
+
 /// `port.wait_device` of the shipped configuration, `config/imu-dumper.toml`, or the documented
 /// 600 s where the file has no such key yet.
 fn wait_device() -> f64 {
@@ -487,7 +505,9 @@ fn check_settings(unit: &Unit) {
     // Restart restartable failures only.
     unit.expect("Restart", "on-failure");
     let prevent = unit.words("Service", "RestartPreventExitStatus");
-    for code in ["2", "3", "4", "5"] {
+    // 7: the recording went to the fallback folder (move it first); 8: samples were lost
+    // (fix the storage first). A restart would only start the next session on the same fault.
+    for code in ["2", "3", "4", "5", "7", "8"] {
         assert!(
             prevent.iter().any(|c| c == code),
             "{name}: exit {code} must not restart: {prevent:?}"
@@ -515,6 +535,19 @@ fn check_settings(unit: &Unit) {
     );
     unit.expect("StateDirectoryMode", "0750");
     unit.expect("UMask", "0027");
+    // ProtectSystem=strict: the fallback folder must be writable, and must outlive the unit (a
+    // RuntimeDirectory= is removed at stop, /dev/shm emptied by RemoveIPC=).
+    let fallback = fallback_dir();
+    assert!(
+        unit.words("Service", "ReadWritePaths")
+            .iter()
+            .any(|p| p.trim_start_matches('-') == fallback),
+        "{name}: ReadWritePaths= must contain the fallback folder {fallback}"
+    );
+    assert!(
+        !fallback.starts_with("/dev/shm") && unit.service("RuntimeDirectory").is_none(),
+        "{name}: the fallback must outlive the unit"
+    );
 
     // Devices: never PrivateDevices (no /dev/ttyUSB* then), a closed device policy that lets
     // the serial drivers through read-write.
@@ -663,6 +696,61 @@ fn sysusers_creates_user_and_dialout_membership() {
     assert!(
         dialout[3].split(',').any(|m| m == "imu-dumper"),
         "imu-dumper is a member of dialout: {dialout:?}"
+    );
+}
+
+/// The tmpfiles.d file creates the shipped config's fallback folder for the service's user:
+/// `systemd-sysusers` then `systemd-tmpfiles --create` on a scratch root.
+#[test]
+fn tmpfiles_creates_the_fallback_folder_for_the_service_user() {
+    let root = tempfile::tempdir().expect("temp dir");
+    let sysusers = root.path().join("usr/lib/sysusers.d");
+    let tmpfiles = root.path().join("usr/lib/tmpfiles.d");
+    fs::create_dir_all(&sysusers).unwrap();
+    fs::create_dir_all(&tmpfiles).unwrap();
+    fs::create_dir_all(root.path().join("etc")).unwrap();
+    fs::write(
+        sysusers.join("imu-dumper.conf"),
+        read("imu-dumper.sysusers"),
+    )
+    .unwrap();
+    fs::write(
+        tmpfiles.join("imu-dumper.conf"),
+        read("imu-dumper.tmpfiles"),
+    )
+    .unwrap();
+    let out = run_tool(
+        "systemd-sysusers",
+        [OsStr::new("--root"), root.path().as_os_str()],
+    );
+    assert!(out.status.success(), "systemd-sysusers: {}", text(&out));
+    let out = run_tool(
+        "systemd-tmpfiles",
+        [
+            OsStr::new("--create"),
+            OsStr::new("--root"),
+            root.path().as_os_str(),
+        ],
+    );
+    assert!(out.status.success(), "systemd-tmpfiles: {}", text(&out));
+
+    let fallback = fallback_dir();
+    let dir = root.path().join(fallback.trim_start_matches('/'));
+    let meta = fs::metadata(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    assert!(meta.is_dir());
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    assert_eq!(meta.permissions().mode() & 0o7777, 0o750);
+    let passwd = fs::read_to_string(root.path().join("etc/passwd")).unwrap();
+    let uid: u32 = passwd
+        .lines()
+        .find(|l| l.starts_with("imu-dumper:"))
+        .and_then(|l| l.split(':').nth(2))
+        .and_then(|u| u.parse().ok())
+        .expect("imu-dumper uid");
+    assert_eq!(meta.uid(), uid, "owned by the service user");
+    assert!(
+        fallback.starts_with("/run/"),
+        "a RAM file system, not the disk that filled up: {fallback}"
     );
 }
 

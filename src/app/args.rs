@@ -150,6 +150,16 @@ pub struct RecordArgs {
     /// Replace existing acc/gyr files.
     #[arg(long, num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub overwrite: bool,
+    /// When the files cannot be written at the stop (a full disk, a read-only or failing file
+    /// system, a lost permission), keep every sample in memory and retry for this long [s]
+    /// before writing them into --fallback-dir (a second Ctrl-C does that at once).
+    #[arg(long = "write-retry-timeout", default_value_t = 600.0)]
+    pub write_retry_timeout: f64,
+    /// Where the recording goes when its files cannot be written (a new folder per session).
+    /// Best on another file system than the recording's. Default: the temporary folder
+    /// ($TMPDIR, else /tmp) /imu-dumper-fallback.
+    #[arg(long = "fallback-dir")]
+    pub fallback_dir: Option<PathBuf>,
     /// What to do with a crash journal of an earlier recording to the same files (with
     /// --sessions-dir: of earlier sessions in that folder).
     #[arg(long, value_enum, default_value_t = RecoverPolicy::Ask)]

@@ -65,6 +65,8 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("output", "acc_file", "acc_file"),
     ("output", "gyr_file", "gyr_file"),
     ("output", "overwrite", "overwrite"),
+    ("output", "write_retry_timeout", "write_retry_timeout"),
+    ("output", "fallback_dir", "fallback_dir"),
     ("output", "suffix", "suffix"),
     ("output", "plot", "plot"),
     ("output", "ini", "ini"),
@@ -149,6 +151,8 @@ struct OutputKeys {
     acc_file: Option<PathBuf>,
     gyr_file: Option<PathBuf>,
     overwrite: Option<bool>,
+    write_retry_timeout: Option<f64>,
+    fallback_dir: Option<PathBuf>,
     suffix: Option<String>,
     plot: Option<PathBuf>,
     ini: Option<PathBuf>,
@@ -369,6 +373,8 @@ fn merge(a: &mut RecordArgs, f: ConfigFile, m: &ArgMatches) {
         "no_calibrate" => a.no_calibrate, s.calibrate.map(|v| !v);
 
         "overwrite" => a.overwrite, o.overwrite;
+        "write_retry_timeout" => a.write_retry_timeout, o.write_retry_timeout;
+        "fallback_dir" => a.fallback_dir, o.fallback_dir;
         "suffix" => a.suffix, o.suffix;
         "plot" => a.plot, o.plot;
         "ini" => a.ini, o.ini;
@@ -440,6 +446,11 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
             false,
         ),
         (a.warmup, "session.warmup (--warmup)", false),
+        (
+            a.write_retry_timeout,
+            "output.write_retry_timeout (--write-retry-timeout)",
+            false,
+        ),
         (a.t_wait, "session.t_wait (--t-wait)", true),
     ] {
         let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
@@ -563,6 +574,8 @@ fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
         "acc_file" => return path(&a.acc_file),
         "gyr_file" => return path(&a.gyr_file),
         "overwrite" => a.overwrite.to_string(),
+        "write_retry_timeout" => float(a.write_retry_timeout),
+        "fallback_dir" => return path(&a.fallback_dir),
         "suffix" => text(&a.suffix),
         "plot" => return path(&a.plot),
         "ini" => return path(&a.ini),
@@ -647,6 +660,8 @@ sessions_dir = "sessions"
 acc_file = "a.txt"
 gyr_file = "g.txt"
 overwrite = true
+write_retry_timeout = 30.0
+fallback_dir = "/var/tmp/fb"
 suffix = "cal"
 plot = "norm.svg"
 ini = "calib.ini"
@@ -848,6 +863,10 @@ level = "debug"
         assert!(a.auto_stop);
         assert_eq!(a.recover, RecoverPolicy::Auto);
         assert_eq!(a.plot.as_deref(), Some(Path::new("acc_norm.svg")));
+        assert_eq!(
+            a.fallback_dir.as_deref(),
+            Some(Path::new("/run/imu-dumper-fallback"))
+        );
         let (file, builtin) = (table(&render(&a)), table(&render(&defaults())));
         let service = [
             ("port", "path"),
@@ -855,6 +874,7 @@ level = "debug"
             ("session", "auto_stop"),
             ("session", "recover"),
             ("output", "plot"),
+            ("output", "fallback_dir"),
         ];
         for (sec, key, _) in KEYS {
             if !service.contains(&(*sec, *key)) {

@@ -19,6 +19,13 @@ pub mod exit {
     /// The serial device did not appear within the wait (`--wait-device`): a service should not
     /// be restarted for it.
     pub const DEVICE_MISSING: u8 = 5;
+    /// The recording could not be written where it was asked to go (a storage fault that did
+    /// not clear in time, or a second stop request while retrying): every sample is in the
+    /// fallback folder instead. Not worth a restart: the files want moving first.
+    pub const WRITTEN_TO_FALLBACK: u8 = 7;
+    /// Not even the fallback folder could be written: samples are lost (the message says how
+    /// many, and what the journal still holds).
+    pub const SAMPLES_LOST: u8 = 8;
     /// Cancelled by a signal.
     pub const CANCELLED: u8 = 130;
 }

@@ -32,6 +32,7 @@ use anyhow::Result;
 use imu_dumper::calib::CalibError;
 use imu_dumper::io::FormatError;
 use imu_dumper::noise::figures::KalibrRefused;
+use imu_dumper::recorder::{RecordError, SaveError};
 use imu_dumper::shutdown::Shutdown;
 
 use args::{Cli, Command};
@@ -72,6 +73,13 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.downcast_ref::<KalibrRefused>().is_some()
         {
             return exit::NOT_POSSIBLE;
+        }
+        if let Some(RecordError::Save(e)) = cause.downcast_ref::<RecordError>() {
+            match e.as_ref() {
+                SaveError::Fallback { .. } => return exit::WRITTEN_TO_FALLBACK,
+                SaveError::Lost { .. } => return exit::SAMPLES_LOST,
+                SaveError::Refused(_) | SaveError::Task(_) => {}
+            }
         }
         if let Some(c) = cause.downcast_ref::<CalibError>() {
             return match c {

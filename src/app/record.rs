@@ -14,7 +14,9 @@ use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
 use imu_dumper::recorder::poses::{Session, SessionConfig};
-use imu_dumper::recorder::{self, display, timebase, Progress, RecordOptions, RecordOutcome};
+use imu_dumper::recorder::{
+    self, display, timebase, Progress, RecordOptions, RecordOutcome, SavePolicy,
+};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::shutdown::Shutdown;
@@ -105,6 +107,10 @@ fn log_progress() -> impl FnMut(&Progress) {
             "the device stayed unplugged for {:.0} s: ending the session",
             after.as_secs_f64()
         ),
+        // The recorder logs these itself.
+        Progress::JournalDown { .. }
+        | Progress::JournalRestored { .. }
+        | Progress::WriteTrouble(_) => {}
         Progress::FirstSample | Progress::Stopping | Progress::Calibrating => {}
     }
 }
@@ -187,6 +193,13 @@ fn tracker_progress(
     let mut display = display::Display::stdout();
     let mut stopping = false;
     let mut rate_warned = false;
+    // A lasting fault shown on the terminal and prefixed to `STATUS=` until it clears.
+    let mut alert: Option<String> = None;
+    let mut trouble_said: Option<String> = None;
+    let status_line = |alert: &Option<String>, summary: String| match alert {
+        Some(a) => format!("{a} | {summary}"),
+        None => summary,
+    };
     move |p| match p {
         Progress::FirstSample => {
             tracing::info!("receiving samples");
@@ -213,7 +226,7 @@ fn tracker_progress(
                 }
             }
             display.update(&st, Instant::now());
-            service.status(&st.summary());
+            service.status(&status_line(&alert, st.summary()));
             if auto_stop && st.should_stop && !stopping {
                 stopping = true;
                 display.message("enough poses with good coverage: stopping");
@@ -239,6 +252,31 @@ fn tracker_progress(
             service.stopping("stopping: writing the recording");
         }
         Progress::Calibrating => service.stopping("calibrating"),
+        Progress::JournalDown { reason, .. } => {
+            let a = format!("CRASH PROTECTION OFF, journal: {reason}");
+            display.set_alert(Some(&a));
+            display.update(&session.status(), Instant::now());
+            alert = Some(a);
+            service.status_now(&status_line(&alert, session.status().summary()));
+        }
+        Progress::JournalRestored { .. } => {
+            alert = None;
+            display.set_alert(None);
+            display.message("journal written again: crash protection is back");
+            service.status_now(&session.status().summary());
+        }
+        Progress::WriteTrouble(t) => {
+            // Each new problem once on the terminal (the log repeats it); every try in STATUS=.
+            if trouble_said.as_deref() != Some(t.problem.as_str()) {
+                display.message(&t.to_string());
+                trouble_said = Some(t.problem.clone());
+            }
+            service.stopping(&format!(
+                "cannot write the recording: {}; retrying, fallback in {:.0} s",
+                t.problem,
+                t.fallback_in.as_secs_f64()
+            ));
+        }
     }
 }
 
@@ -283,6 +321,19 @@ async fn open_when_present(
             _ = shutdown.requested(1) => return Ok(None),
             _ = tokio::time::sleep(Duration::from_millis(500)) => {}
         }
+    }
+}
+
+/// What the stop does when the files cannot be written (`--write-retry-timeout`,
+/// `--fallback-dir`).
+fn save_policy(a: &RecordArgs) -> SavePolicy {
+    SavePolicy {
+        // Validated finite and >= 0 with the configuration.
+        retry_timeout: Duration::from_secs_f64(a.write_retry_timeout.max(0.0)),
+        fallback_dir: a
+            .fallback_dir
+            .clone()
+            .unwrap_or_else(|| std::env::temp_dir().join("imu-dumper-fallback")),
     }
 }
 
@@ -473,6 +524,7 @@ async fn record_session(
         unplugged_timeout: (a.port.unplugged_timeout > 0.0)
             .then(|| Duration::from_secs_f64(a.port.unplugged_timeout)),
         beats,
+        save: save_policy(a),
     };
     let calib_opts = a.calib.to_options();
     let mut scfg = SessionConfig::from_calib_options(&calib_opts);
@@ -570,6 +622,10 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         beats: Beats::default(),
         provenance: serde_json::json!({"device": slave_path.display().to_string(), "simulated": true, "seed": a.seed, "date_utc": utc_now(), "tool_version": env!("CARGO_PKG_VERSION")}),
         overwrite: true,
+        save: SavePolicy {
+            retry_timeout: Duration::from_secs(600),
+            fallback_dir: std::env::temp_dir().join("imu-dumper-fallback"),
+        },
     };
     let source = SerialSource::open(PortSettings::new(&slave_path))?;
     let speed = a.speed;

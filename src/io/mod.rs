@@ -4,6 +4,8 @@
 //! - [`dumper`]: the IMUCalibDumper accelerometer/gyroscope text files (`timestamp_s x y z`, one
 //!   sample a line), read in parallel and paired by timestamp into a [`crate::sample::Recording`].
 //! - [`input`]: opening those files, plain or gzip (by their magic bytes), in line-aligned blocks.
+//! - [`space`]: what a failed write means (full, quota, read-only, failing, permission, removed),
+//!   where, and the room needed against what is free.
 //! - [`params`]: the IMU-TK parameter files (`T`, `K`, bias, optionally `G`) and the robotology
 //!   event-driven ini.
 //!
@@ -17,6 +19,7 @@ pub mod journal;
 pub mod kalibr;
 pub mod outputs;
 pub mod params;
+pub mod space;
 
 use std::fmt;
 use std::path::PathBuf;

@@ -144,6 +144,9 @@ pub struct Display<W: Write> {
     pending: Option<Vec<String>>,
     /// Plain mode: the phase last logged.
     logged_phase: Option<Phase>,
+    /// A fault that lasts (crash protection off, ...): a third live line on a terminal until
+    /// cleared. Plain mode has the log for it.
+    alert: Option<String>,
     finished: bool,
 }
 
@@ -168,8 +171,17 @@ impl<W: Write> Display<W> {
             shown: Vec::new(),
             pending: None,
             logged_phase: None,
+            alert: None,
             finished: false,
         }
+    }
+
+    /// Show `alert` below the live lines until it is cleared with `None` (a terminal only; the
+    /// next redraw shows the change).
+    pub fn set_alert(&mut self, alert: Option<&str>) {
+        self.alert = alert.map(str::to_owned);
+        // The next update redraws at once (its lines differ from those shown).
+        self.last_draw = None;
     }
 
     /// The terminal's width, when known.
@@ -208,6 +220,7 @@ impl<W: Write> Display<W> {
         }
         let lines: Vec<String> = terminal_lines(status)
             .iter()
+            .chain(self.alert.as_ref())
             .map(|l| fit(l, self.columns).to_string())
             .collect();
         let due = self.last_draw.is_none_or(|t| {

@@ -6,9 +6,11 @@
 //! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
 //! - [`pipeline`]: the recorder itself ([`record`]): reader thread, journal, lossless stop,
 //!   calibration hand-off.
+//! - [`saving`]: the stop's write when the storage fails: retries, the fallback folder, and the
+//!   count of what was lost when nothing works.
 //!
 //! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
-//! none of them knows it. Inside, [`pipeline`] uses [`timebase`], and [`display`] uses
+//! none of them knows it. Inside, [`pipeline`] uses [`timebase`] and [`saving`], and [`display`] uses
 //! [`poses`]; [`timebase`] and [`poses`] are pure (no port, no clock, no terminal) and use
 //! nothing of each other, so each is tested and replayed on its own. The binary drives the
 //! tracker and the display from the pipeline's [`Progress`] messages. This file only declares
@@ -17,6 +19,8 @@
 pub mod display;
 pub mod pipeline;
 pub mod poses;
+pub mod saving;
 pub mod timebase;
 
 pub use pipeline::{record, Progress, RecordError, RecordOptions, RecordOutcome};
+pub use saving::{SaveError, SavePolicy, WriteTrouble};

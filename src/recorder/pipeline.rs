@@ -8,9 +8,14 @@
 //!   side, so a slow terminal never makes the kernel's tty buffer overflow.
 //! - The async side only watches: it gets copies of the samples over an unbounded channel for
 //!   the progress display, and the stop request.
-//! - Stop order: stop the reader, join it, stamp what is still waiting, then sync the journal,
-//!   write both files (temporary, sync, rename, folder sync), remove the journal. A second stop
-//!   request during that waits; after it, it cancels the calibration.
+//! - A journal write that fails never stops the recording: crash protection is off (said on the
+//!   status line, in `STATUS=` and in the log, again every minute) while every sample stays in
+//!   memory, and the journal is retried with back-off, catching up from that copy in bounded
+//!   steps (so the reader thread is never held up for long) once the storage works again.
+//! - Stop order: stop the reader, join it, stamp what is still waiting, then catch the journal
+//!   up, write both files (temporary, sync, rename, folder sync), remove the journal. A storage
+//!   fault there keeps the samples and retries, then writes them to the fallback folder
+//!   ([`super::saving`]). A second stop request after the files cancels the calibration.
 //! - The calibration runs on a blocking thread, on the values exactly as written to the files.
 
 use std::path::PathBuf;
@@ -25,6 +30,7 @@ use crate::daemon::notify::Beats;
 use crate::io::durable::{self, DurableError};
 use crate::io::journal::{JournalError, JournalWriter};
 use crate::io::outputs::{self, OutputError, OutputPlan};
+use crate::recorder::saving::{self, DiskStore, SaveError, SavePolicy, WriteTrouble};
 use crate::recorder::timebase::{Stamped, Stamper};
 use crate::sample::{Recording, Sample};
 use crate::serial::reader::{spawn_reader_beating, ByteSource, ReaderEvent, ReaderExit};
@@ -51,6 +57,8 @@ pub struct RecordOptions {
     pub unplugged_timeout: Option<Duration>,
     /// Stamped by the reader thread and by the async loop, for a watchdog supervisor.
     pub beats: Beats,
+    /// What the stop does when the files cannot be written.
+    pub save: SavePolicy,
 }
 
 /// What the progress side is told.
@@ -68,6 +76,19 @@ pub enum Progress {
     Stopping,
     /// The files are durable; the calibration runs.
     Calibrating,
+    /// The journal cannot be written: crash protection is off, the recording goes on in memory.
+    /// Sent when it starts and again every minute while it lasts. `reason` is the system's
+    /// word for it ("No space left on device (os error 28)"), `detail` the whole chain.
+    JournalDown {
+        reason: String,
+        detail: String,
+    },
+    /// The journal works again: it holds every sample, crash protection is back.
+    JournalRestored {
+        caught_up: u64,
+    },
+    /// The stop cannot write the files yet: what is wrong, and when it tries again.
+    WriteTrouble(WriteTrouble),
 }
 
 /// How a recording ended.
@@ -96,6 +117,55 @@ pub enum RecordError {
     Exists(PathBuf),
     #[error("no sample was recorded (is the wire format right? {decode:?})")]
     Nothing { decode: DecodeStats },
+    /// Boxed: it carries paths and messages, and every other result would pay for its size.
+    #[error(transparent)]
+    Save(Box<SaveError>),
+}
+
+impl From<SaveError> for RecordError {
+    fn from(e: SaveError) -> Self {
+        RecordError::Save(Box::new(e))
+    }
+}
+
+/// `e` and its sources, `: `-separated, as `{:#}` prints an anyhow chain.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}
+
+/// The innermost source of `e`: usually the operating system's reason.
+fn root_cause(e: &dyn std::error::Error) -> String {
+    let mut last: &dyn std::error::Error = e;
+    while let Some(c) = last.source() {
+        last = c;
+    }
+    last.to_string()
+}
+
+/// First wait before the journal is tried again after a failed write.
+const JOURNAL_RETRY_FIRST: Duration = Duration::from_secs(1);
+/// Longest wait between two tries of the journal.
+const JOURNAL_RETRY_MAX: Duration = Duration::from_secs(10);
+/// A journal that stays down is reported again after this long.
+const JOURNAL_WARN_EVERY: Duration = Duration::from_secs(60);
+/// Records a catch-up writes while holding the pipeline (4 MB): the reader thread waits for the
+/// lock meanwhile, so it must stay short; at 16 MB/s of storage, about a quarter second.
+const CATCH_UP_PER_TRY: usize = 65_536;
+
+/// A journal that failed: since when, why, and when to try again.
+struct JournalDown {
+    since: Instant,
+    error: String,
+    next_try: Instant,
+    delay: Duration,
+    warned: Instant,
 }
 
 /// State owned by the reader thread's sink; the async side takes it after the thread ended.
@@ -103,7 +173,8 @@ struct Pipeline {
     decoder: Box<dyn wire::Decoder>,
     stamper: Stamper,
     journal: Option<JournalWriter>,
-    journal_error: Option<JournalError>,
+    /// Set while the journal cannot be written; samples are then appended only by catch-ups.
+    journal_down: Option<JournalDown>,
     samples: Vec<Sample>,
     temp: Option<(f64, f64)>,
     decoded: Vec<wire::WireSample>,
@@ -121,14 +192,102 @@ impl Pipeline {
     /// Sample time does not advance without samples: sync what is buffered when the stream
     /// stalls or the device goes away, so a crash then loses nothing.
     fn sync_journal(&mut self) {
-        if let Some(j) = self.journal.as_mut() {
-            if let Err(e) = j.sync_now() {
-                tracing::error!("journal: {e}; continuing without crash protection");
-                self.journal_error = Some(e);
-                self.journal = None;
+        if self.journal_down.is_none() {
+            if let Some(Err(e)) = self.journal.as_mut().map(JournalWriter::sync_now) {
+                self.journal_failed(e);
             }
         }
         self.synced_since_stall = true;
+    }
+
+    /// A journal write failed: keep the writer (it forgets what did not reach the file), go on
+    /// in memory, and say so now and every [`JOURNAL_WARN_EVERY`] while it lasts.
+    fn journal_failed(&mut self, e: JournalError) {
+        let now = Instant::now();
+        let held = self.journal.as_mut().map_or(0, |j| {
+            j.drop_unwritten();
+            j.stats().written_records
+        });
+        let error = error_chain(&e);
+        let reason = root_cause(&e);
+        match self.journal_down.as_mut() {
+            None => {
+                tracing::warn!(
+                    "journal: {error}: crash protection is off until it can be written again \
+                     (retrying); every sample is kept in memory and written at the stop"
+                );
+                let _ = self.tx.send(Progress::JournalDown {
+                    reason,
+                    detail: error.clone(),
+                });
+                self.journal_down = Some(JournalDown {
+                    since: now,
+                    error,
+                    next_try: now + JOURNAL_RETRY_FIRST,
+                    delay: JOURNAL_RETRY_FIRST,
+                    warned: now,
+                });
+            }
+            Some(d) => {
+                d.delay = (d.delay * 2).min(JOURNAL_RETRY_MAX);
+                d.next_try = now + d.delay;
+                d.error = error;
+                if now.duration_since(d.warned) >= JOURNAL_WARN_EVERY {
+                    d.warned = now;
+                    let behind = (self.samples.len() as u64).saturating_sub(held);
+                    tracing::warn!(
+                        "journal still failing after {:.0} s ({}): crash protection is off; \
+                         {behind} samples are only in memory",
+                        now.duration_since(d.since).as_secs_f64(),
+                        d.error
+                    );
+                    let _ = self.tx.send(Progress::JournalDown {
+                        reason,
+                        detail: d.error.clone(),
+                    });
+                }
+            }
+        }
+    }
+
+    /// Whether a retry of the failed journal is due (and, if so, none is due again until this
+    /// one ran).
+    fn journal_retry_due(&mut self) -> bool {
+        match self.journal_down.as_mut() {
+            Some(d) if Instant::now() >= d.next_try => {
+                d.next_try = Instant::now() + Duration::from_secs(3600);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// One bounded step of catching the journal up from the samples in memory.
+    fn retry_journal(&mut self) {
+        let Some(j) = self.journal.as_mut() else {
+            return;
+        };
+        let before = j.stats().written_records;
+        match j.catch_up(&self.samples, CATCH_UP_PER_TRY) {
+            Ok(true) => {
+                let caught_up = j.stats().written_records.saturating_sub(before);
+                if let Some(d) = self.journal_down.take() {
+                    tracing::info!(
+                        "journal: written again after {:.0} s; it holds every sample, crash \
+                         protection is back",
+                        d.since.elapsed().as_secs_f64()
+                    );
+                }
+                let _ = self.tx.send(Progress::JournalRestored { caught_up });
+            }
+            // More to write: the next tick goes on.
+            Ok(false) => {
+                if let Some(d) = self.journal_down.as_mut() {
+                    d.next_try = Instant::now();
+                }
+            }
+            Err(e) => self.journal_failed(e),
+        }
     }
 
     fn take_stamped(&mut self) {
@@ -136,7 +295,9 @@ impl Pipeline {
             return;
         }
         let mut batch = Vec::with_capacity(self.stamped.len());
-        for st in self.stamped.drain(..) {
+        // Taken out (and handed back empty, keeping its room) so a failure can borrow `self`.
+        let mut stamped = std::mem::take(&mut self.stamped);
+        for st in stamped.drain(..) {
             let s = st.to_sample();
             if let Some(t) = st.sample.temperature_c {
                 self.temp = Some(match self.temp {
@@ -144,18 +305,23 @@ impl Pipeline {
                     None => (t, t),
                 });
             }
-            if let Some(j) = self.journal.as_mut() {
-                let r = j.append(&s).and_then(|()| j.sync_if_due(s.t_s).map(|_| ()));
-                if let Err(e) = r {
-                    // Keep recording in memory: the final files are still written at the stop.
-                    tracing::error!("journal: {e}; continuing without crash protection");
-                    self.journal_error = Some(e);
-                    self.journal = None;
+            // While the journal is down, catch-ups append from `samples` instead.
+            if self.journal_down.is_none() {
+                let r = self
+                    .journal
+                    .as_mut()
+                    .map(|j| j.append(&s).and_then(|()| j.sync_if_due(s.t_s).map(|_| ())));
+                if let Some(Err(e)) = r {
+                    self.samples.push(s);
+                    batch.push(s);
+                    self.journal_failed(e);
+                    continue;
                 }
             }
             self.samples.push(s);
             batch.push(s);
         }
+        self.stamped = stamped;
         self.last_sample_at = Instant::now();
         self.synced_since_stall = false;
         // The progress side may be gone at shutdown; the samples are kept here regardless.
@@ -223,7 +389,7 @@ pub async fn record(
         decoder: wire::decoder(&opts.format),
         stamper: opts.stamper.clone(),
         journal: Some(journal),
-        journal_error: None,
+        journal_down: None,
         samples: Vec::new(),
         temp: None,
         decoded: Vec::new(),
@@ -295,20 +461,33 @@ pub async fn record(
                 p.stamper.advance(now, &mut stamped);
                 p.stamped = stamped;
                 p.take_stamped();
-                if !p.synced_since_stall && p.last_sample_at.elapsed() >= Duration::from_secs(1) {
-                    // An fsync may take milliseconds: off the async workers.
+                let sync = !p.synced_since_stall
+                    && p.last_sample_at.elapsed() >= Duration::from_secs(1);
+                if sync {
                     p.synced_since_stall = true;
+                }
+                let retry = p.journal_retry_due();
+                if sync || retry {
+                    // An fsync may take milliseconds, a catch-up more: off the async workers.
                     drop(p);
                     let pl = Arc::clone(&pipeline);
                     tokio::task::spawn_blocking(move || {
-                        pl.lock().unwrap_or_else(PoisonError::into_inner).sync_journal();
+                        let mut p = pl.lock().unwrap_or_else(PoisonError::into_inner);
+                        if retry {
+                            p.retry_journal();
+                        }
+                        if sync {
+                            p.sync_journal();
+                        }
                     });
                 }
             }
         }
     }
 
-    // The stop: nothing below is interrupted by further requests.
+    // The stop: nothing below is interrupted by further requests, but for a storage fault,
+    // where one more request means "write it to the fallback folder now".
+    let stop_requests = shutdown.count();
     on_progress(&Progress::Stopping);
     stop.store(true, Ordering::SeqCst);
     let joined = tokio::task::spawn_blocking(move || reader.join())
@@ -320,7 +499,7 @@ pub async fn record(
     while let Ok(m) = rx.try_recv() {
         on_progress(&m);
     }
-    let (samples, journal, decode, temp, disconnects) = {
+    let (samples, journal, journal_working, decode, temp, disconnects) = {
         let mut p = pipeline.lock().unwrap_or_else(PoisonError::into_inner);
         let mut stamped = std::mem::take(&mut p.stamped);
         p.stamper.flush(&mut stamped);
@@ -329,6 +508,7 @@ pub async fn record(
         (
             std::mem::take(&mut p.samples),
             p.journal.take(),
+            p.journal_down.is_none(),
             p.decoder.stats().clone(),
             p.temp,
             p.disconnects,
@@ -344,18 +524,17 @@ pub async fn record(
         }
         return Err(RecordError::Nothing { decode });
     }
-    let acc = opts.acc_file.clone();
-    let gyr = opts.gyr_file.clone();
-    let overwrite = opts.overwrite;
-    let samples = tokio::task::spawn_blocking(move || -> Result<Vec<Sample>, RecordError> {
-        match journal {
-            Some(j) => j.commit(&samples, overwrite)?,
-            None => durable::write_session_files(&acc, &gyr, &samples, overwrite)?,
-        }
-        Ok(samples)
+    let store = DiskStore::new(
+        opts.acc_file.clone(),
+        opts.gyr_file.clone(),
+        opts.overwrite,
+        journal,
+        journal_working,
+    );
+    let samples = saving::save(store, samples, &opts.save, &shutdown, stop_requests, |t| {
+        on_progress(&Progress::WriteTrouble(t.clone()))
     })
-    .await
-    .map_err(|e| RecordError::Reader(e.to_string()))??;
+    .await?;
     tracing::info!(
         "recorded {} samples to {} and {}",
         samples.len(),

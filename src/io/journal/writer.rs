@@ -250,6 +250,42 @@ impl JournalWriter {
         }
     }
 
+    /// Forget the records that a failed write left buffered: the journal then holds (and counts)
+    /// only what reached the file. The recorder keeps every sample in memory, so nothing is lost
+    /// here: [`JournalWriter::catch_up`] writes the missing ones from that copy once the storage
+    /// works again, instead of the buffer growing with the whole session.
+    pub fn drop_unwritten(&mut self) {
+        self.buf.clear();
+        self.stats.records = self.stats.written_records;
+        self.flush_at = FLUSH_RECORDS * RECORD_BYTES;
+    }
+
+    /// Append `samples[records..]` (the part of the recorder's copy the journal does not hold
+    /// yet), at most `max` of them, then sync once everything is in. Returns whether the journal
+    /// now holds all of `samples`. `samples` must start with what was appended so far.
+    ///
+    /// On error the unwritten part is dropped again ([`JournalWriter::drop_unwritten`]), so a
+    /// later call starts from what the file really holds.
+    pub fn catch_up(&mut self, samples: &[Sample], max: usize) -> Result<bool, JournalError> {
+        let from = usize::try_from(self.stats.records).unwrap_or(usize::MAX);
+        let to = from.saturating_add(max).min(samples.len());
+        let res = (|| {
+            for s in samples.get(from..to).unwrap_or(&[]) {
+                self.append(s)?;
+            }
+            if to == samples.len() {
+                self.sync_now()?;
+            } else {
+                self.flush()?;
+            }
+            Ok(to == samples.len())
+        })();
+        if res.is_err() {
+            self.drop_unwritten();
+        }
+        res
+    }
+
     /// Delete the journal and fsync its folder. Call only once the final files are durable
     /// (after [`write_session_files`] succeeded); [`JournalWriter::commit`] does both in order.
     pub fn finish_and_remove(mut self) -> Result<(), JournalError> {
@@ -314,6 +350,43 @@ pub(super) fn lock(file: &File, path: &Path) -> Result<(), JournalError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::journal::read_journal;
+    use nalgebra::Vector3;
+
+    fn samples(n: usize) -> Vec<Sample> {
+        (0..n)
+            .map(|i| Sample {
+                t_s: i as f64 * 0.001,
+                acc_raw: Vector3::new(i as f64, 2.0, 3.0),
+                gyr_raw: Vector3::new(4.0, 5.0, -(i as f64)),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_journal_that_lost_its_buffer_catches_up_from_the_samples_in_memory() {
+        let dir = tempfile::tempdir().unwrap();
+        let (acc, gyr) = (dir.path().join("acc.txt"), dir.path().join("gyr.txt"));
+        let all = samples(1000);
+        let mut j = JournalWriter::create(&acc, &gyr, "{}").unwrap();
+        for s in &all[..600] {
+            j.append(s).unwrap();
+        }
+        // As after a failed write: what did not reach the file is forgotten, not buffered.
+        let written = j.stats().written_records;
+        assert!(written > 0 && written < 600, "{written}");
+        j.drop_unwritten();
+        assert_eq!(j.stats().records, written);
+        // Bounded steps, then the rest; only a complete journal is synced.
+        assert!(!j.catch_up(&all, 100).unwrap());
+        assert_eq!(j.stats().records, written + 100);
+        assert!(j.catch_up(&all, usize::MAX).unwrap());
+        assert_eq!(j.stats().synced_records, 1000);
+        assert!(j.catch_up(&all, usize::MAX).unwrap(), "nothing left to do");
+        let back = read_journal(j.path()).unwrap();
+        assert_eq!(back.samples, all, "every sample once, in order");
+        assert!(back.damage.is_none());
+    }
 
     #[test]
     fn journal_path_is_beside_the_acc_file() {
