@@ -8,6 +8,7 @@
 
 use std::fs;
 use std::io::{BufRead, BufReader};
+use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
@@ -85,6 +86,10 @@ struct Recorder {
 
 impl Recorder {
     fn start(acc: &Path, gyr: &Path, extra: &[&str]) -> Self {
+        Self::start_with_env(acc, gyr, extra, &[])
+    }
+
+    fn start_with_env(acc: &Path, gyr: &Path, extra: &[&str], env: &[(&str, &Path)]) -> Self {
         let (master, slave) = pty();
         let name = slave.name().expect("slave name");
         let mut child = Command::new(BIN)
@@ -98,6 +103,7 @@ impl Recorder {
             .args(extra)
             .env("NO_COLOR", "1")
             .env("IMU_DUMPER_CONFIG", "/dev/null")
+            .envs(env.iter().copied())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -203,14 +209,50 @@ fn a_full_disk_waits_at_the_stop_and_freeing_it_writes_every_sample() {
     // Room for about 16,000 journal records: the journal fails a third of the way in.
     let filler = fs_.fill_leaving(1024);
     let (acc, gyr) = (fs_.mnt.join("s/acc.txt"), fs_.mnt.join("s/gyr.txt"));
-    let mut r = Recorder::start(&acc, &gyr, &[]);
+    // As a service: the test is the service manager.
+    let sock_dir = tempfile::tempdir().expect("socket dir");
+    let sock = sock_dir.path().join("notify.sock");
+    let manager = UnixDatagram::bind(&sock).expect("notify socket");
+    manager
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .expect("timeout");
+    let mut r = Recorder::start_with_env(&acc, &gyr, &[], &[("NOTIFY_SOCKET", &sock)]);
     r.feed(&s);
     r.wait_for("crash protection is off");
     signal(&r.child, "-INT");
     r.wait_for("cannot write the recording: no space left on the file system of");
     let err = r.stderr();
     assert!(err.contains("the files need "), "{err}");
+    // Held full for two and a half stop-timeout extensions: the shutdown keeps being extended
+    // while it waits, and the status says why.
+    let mut got: Vec<(Instant, String)> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(12);
+    let mut buf = vec![0u8; 4096];
+    while Instant::now() < until {
+        if let Ok(n) = manager.recv(&mut buf) {
+            let now = Instant::now();
+            for l in String::from_utf8_lossy(&buf[..n]).lines() {
+                got.push((now, l.to_owned()));
+            }
+        }
+    }
     assert!(r.child.try_wait().expect("wait").is_none(), "it waits");
+    let status = got
+        .iter()
+        .filter(|(_, l)| l.starts_with("STATUS=cannot write the recording: no space left"))
+        .count();
+    assert!(
+        status >= 2,
+        "STATUS= names the problem at every try: {got:?}"
+    );
+    let extends = got
+        .iter()
+        .filter(|(_, l)| l.starts_with("EXTEND_TIMEOUT_USEC="))
+        .count();
+    assert!(
+        extends >= 2,
+        "the stop timeout keeps being extended: {got:?}"
+    );
     fs::remove_file(&filler).expect("free the space");
     assert_eq!(r.exit_code(), Some(0), "{}", r.stderr());
 
