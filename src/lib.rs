@@ -22,7 +22,7 @@
 //! - [`plot`]: SVG output.
 //! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
 //! - [`serial`]: port settings and opening, the dedicated reader thread (reconnects), port
-//!   listing from sysfs.
+//!   listing from sysfs, the per-device session lock (UUCP lock files in `/run/lock`).
 //!
 //! On top:
 //! - [`daemon`]: the systemd notify protocol and watchdog supervisor, session folders and the

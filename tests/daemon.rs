@@ -143,6 +143,13 @@ fn spawn_service(port: &Path, state: &Path, notify: &Path, extra: &[&str]) -> Ch
         .arg("--port")
         .arg(port)
         .args(["--time-unit", "us"])
+        // The port lock in the test's own folder (next to the state directory), not /run/lock.
+        .arg("--lock-dir")
+        .arg(
+            state
+                .parent()
+                .expect("the state directory is in the test's folder"),
+        )
         .args(extra)
         .env("IMU_DUMPER_CONFIG", "/dev/null")
         .env("STATE_DIRECTORY", state)

@@ -25,6 +25,10 @@ fn spawn_record(slave: &str, dir: &Path, extra: &[&str]) -> Child {
         .arg("--gyr-file")
         .arg(dir.join("gyr.txt"))
         .args(["--recover", "never"])
+        // The port lock in the test's own folder: pty numbers are reused between parallel tests
+        // (the replug test keeps the lock of a pty that is gone), and /run/lock is shared.
+        .arg("--lock-dir")
+        .arg(dir)
         .args(extra)
         .env("NO_COLOR", "1")
         .env("IMU_DUMPER_CONFIG", "/dev/null")

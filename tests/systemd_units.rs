@@ -1,7 +1,8 @@
 //! The files in `systemd/`: the service unit and its template pass `systemd-analyze verify`
 //! without a warning, stay at or below an exposure of 3.0 in `systemd-analyze security`, and
 //! carry the settings the service depends on (notify protocol, SIGTERM on watchdog, serial
-//! device access, a readable state directory, no network). The sysusers file is applied to a
+//! device access, a readable state directory, a writable lock folder for the port lock, no
+//! network, exit 6 "port busy" restarted). The sysusers file is applied to a
 //! scratch root with `systemd-sysusers`, and the udev rule is checked for the names the units
 //! rely on.
 //!
@@ -441,6 +442,21 @@ fn wait_device() -> f64 {
         .unwrap_or(SHIPPED_WAIT_DEVICE_S)
 }
 
+/// `port.lock_dir` of the shipped configuration, or the built-in default when the file leaves
+/// it unset: the folder the service must be able to write its port lock into.
+fn lock_dir() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/imu-dumper.toml");
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let doc: toml::Table = text
+        .parse()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    doc.get("port")
+        .and_then(|p| p.get("lock_dir"))
+        .and_then(|v| v.as_str())
+        .unwrap_or(imu_dumper::serial::lock::DEFAULT_LOCK_DIR)
+        .to_owned()
+}
+
 fn check_settings(unit: &Unit) {
     let name = &unit.name;
 
@@ -496,6 +512,25 @@ fn check_settings(unit: &Unit) {
     assert!(
         !prevent.iter().any(|c| c == "1"),
         "{name}: exit 1 must restart"
+    );
+    // Exit 6, port busy: the other recorder or serial monitor may end, so a later attempt is
+    // worth it; the unit says so where a reader of the restart policy looks.
+    assert!(
+        !prevent.iter().any(|c| c == "6"),
+        "{name}: exit 6 (port busy) must restart: {prevent:?}"
+    );
+    // The comments as one text, so that the wrapping of the lines does not matter.
+    let comments = read(name)
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix('#'))
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(
+        comments.contains("Exit 6 (port busy")
+            && comments
+                .contains("restarted on purpose and must stay out of RestartPreventExitStatus="),
+        "{name}: a comment must state that exit 6 (port busy) is restarted on purpose"
     );
     assert!(unit.get("Unit", "StartLimitIntervalSec").is_some());
     assert!(unit.get("Unit", "StartLimitBurst").is_some());
@@ -553,6 +588,14 @@ fn check_settings(unit: &Unit) {
     unit.expect("RestrictAddressFamilies", "AF_UNIX");
     unit.expect("PrivateNetwork", "yes");
     unit.expect("ProtectSystem", "strict");
+    // ProtectSystem=strict makes /run read-only: the port lock's folder must be writable.
+    let lock_dir = lock_dir();
+    let rw = unit.words("Service", "ReadWritePaths");
+    assert!(
+        rw.iter()
+            .any(|p| p.trim_start_matches(['-', '+']) == lock_dir),
+        "{name}: ReadWritePaths= must contain the lock folder {lock_dir}: {rw:?}"
+    );
     unit.expect("NoNewPrivileges", "yes");
     assert_eq!(
         unit.all("Service", "CapabilityBoundingSet"),

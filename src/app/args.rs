@@ -113,6 +113,11 @@ pub struct PortArgs {
     /// written and calibrated (0: wait for it forever).
     #[arg(long = "unplugged-timeout", default_value_t = 300.0)]
     pub unplugged_timeout: f64,
+    /// Folder of the UUCP lock files (LCK..ttyUSB0) that keep a second recorder, and serial
+    /// tools such as minicom, picocom and screen, off the device while it is recorded (a busy
+    /// device: exit 6). Default: /run/lock (/var/lock where /run/lock does not exist).
+    #[arg(long = "lock-dir", value_name = "DIR")]
+    pub lock_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -214,6 +219,10 @@ pub struct DemoArgs {
     /// Wire format used between the simulated IMU and the recorder.
     #[arg(long, value_enum, default_value_t = FormatArg::Text)]
     pub format: FormatArg,
+    /// Folder of the UUCP lock file of the demo's pseudo-terminal, as for `record`. Default:
+    /// /run/lock (/var/lock where /run/lock does not exist).
+    #[arg(long = "lock-dir", value_name = "DIR")]
+    pub lock_dir: Option<PathBuf>,
 }
 
 /// Parse imu_tk2-style booleans.

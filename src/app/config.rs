@@ -52,6 +52,7 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("port", "flow", "flow"),
     ("port", "wait_device", "wait_device"),
     ("port", "unplugged_timeout", "unplugged_timeout"),
+    ("port", "lock_dir", "lock_dir"),
     ("wire", "format", "format"),
     ("wire", "columns", "columns"),
     ("wire", "time_unit", "time_unit"),
@@ -121,6 +122,7 @@ struct PortKeys {
     flow: Option<Checked<FlowControl>>,
     wait_device: Option<f64>,
     unplugged_timeout: Option<f64>,
+    lock_dir: Option<PathBuf>,
 }
 
 #[derive(Default, Deserialize)]
@@ -356,6 +358,7 @@ fn merge(a: &mut RecordArgs, f: ConfigFile, m: &ArgMatches) {
         "flow" => a.port.flow, p.flow;
         "wait_device" => a.port.wait_device, p.wait_device;
         "unplugged_timeout" => a.port.unplugged_timeout, p.unplugged_timeout;
+        "lock_dir" => a.port.lock_dir, p.lock_dir;
 
         "format" => a.wire.format, w.format;
         "columns" => a.wire.columns, w.columns;
@@ -447,6 +450,12 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
             let want = if positive { "> 0" } else { ">= 0" };
             return Err(format!("{key} must be a number of seconds {want}, got {v}"));
         }
+    }
+    if p.lock_dir
+        .as_ref()
+        .is_some_and(|d| d.as_os_str().is_empty())
+    {
+        return Err("port.lock_dir (--lock-dir) must name a folder, not be empty".to_owned());
     }
     if a.acc_file.is_some() != a.gyr_file.is_some() {
         return Err(
@@ -550,6 +559,7 @@ fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
         "flow" => text(&p.flow),
         "wait_device" => float(p.wait_device),
         "unplugged_timeout" => float(p.unplugged_timeout),
+        "lock_dir" => return path(&p.lock_dir),
         "format" => return choice(a.wire.format.to_possible_value()),
         "columns" => text(&a.wire.columns),
         "time_unit" => text(&a.wire.time_unit),
@@ -628,6 +638,7 @@ stop_bits = 2
 flow = "hardware"
 wait_device = 12.5
 unplugged_timeout = 60.0
+lock_dir = "/tmp/imu-locks"
 
 [wire]
 format = "witmotion"
@@ -795,6 +806,7 @@ level = "debug"
         let r = render(&defaults());
         for key in [
             "path",
+            "lock_dir",
             "sessions_dir",
             "acc_file",
             "gyr_file",

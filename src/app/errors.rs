@@ -7,6 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
+use imu_dumper::serial::lock::{Holder, LockError};
+
 /// Exit codes, documented in docs/options-and-formats.md.
 pub mod exit {
     /// Anything else (I/O errors, internal errors).
@@ -19,6 +21,9 @@ pub mod exit {
     /// The serial device did not appear within the wait (`--wait-device`): a service should not
     /// be restarted for it.
     pub const DEVICE_MISSING: u8 = 5;
+    /// The serial device is locked by another live process (another recorder, the service, a
+    /// serial monitor): worth a later restart, since the other one may end.
+    pub const PORT_BUSY: u8 = 6;
     /// Cancelled by a signal.
     pub const CANCELLED: u8 = 130;
 }
@@ -40,6 +45,77 @@ pub struct DeviceMissing {
     pub path: String,
     pub waited_s: f64,
     pub last: String,
+}
+
+/// The device is locked by another live process (exit code 6): the library's
+/// [`LockError::Busy`], and what to do about it.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{error}. Not recording: two readers of one port each get part of its bytes, which would \
+     corrupt both recordings. {}",
+    advice(.error)
+)]
+pub struct PortBusy {
+    /// Always a [`LockError::Busy`] (see [`PortBusy::from_lock`]).
+    pub error: LockError,
+}
+
+impl PortBusy {
+    /// `Ok(PortBusy)` for a busy port, the error unchanged otherwise.
+    pub fn from_lock(error: LockError) -> Result<PortBusy, LockError> {
+        match error {
+            LockError::Busy { .. } => Ok(PortBusy { error }),
+            other => Err(other),
+        }
+    }
+}
+
+/// A session's lock error as an `anyhow` error: [`PortBusy`] (exit 6) when busy.
+pub fn lock_failed(error: LockError) -> anyhow::Error {
+    match PortBusy::from_lock(error) {
+        Ok(busy) => busy.into(),
+        Err(other) => other.into(),
+    }
+}
+
+/// What to do, as far as the holder is known.
+fn advice(error: &LockError) -> String {
+    const AGAIN: &str = "then start again";
+    let holder = match error {
+        LockError::Busy { holder, .. } => holder.as_deref(),
+        _ => None,
+    };
+    match holder {
+        Some(Holder {
+            unit: Some(unit), ..
+        }) => format!(
+            "It is the system service {unit}: `sudo systemctl stop {unit}` (or let its session \
+             end), {AGAIN}."
+        ),
+        Some(Holder {
+            pid,
+            program: Some(program),
+            ..
+        }) if program == "imu-dumper" => format!(
+            "It is another imu-dumper recording: stop it (Ctrl-C where it runs, or `kill {pid}`), \
+             {AGAIN}."
+        ),
+        Some(Holder {
+            pid,
+            program: Some(program),
+            ..
+        }) => format!("Quit {program} (PID {pid}), which has the port, {AGAIN}."),
+        Some(Holder { pid, .. }) => format!(
+            "Stop PID {pid} first: the service (`sudo systemctl stop imu-dumper`, or \
+             imu-dumper@NAME for an instance), another `imu-dumper record`, or a serial monitor \
+             (minicom, picocom, screen); {AGAIN}."
+        ),
+        None => format!(
+            "Stop the other program first: the service (`sudo systemctl stop imu-dumper`), \
+             another `imu-dumper record`, or a serial monitor (minicom, picocom, screen); \
+             {AGAIN}. A lock file left by a process that has ended is taken over by itself."
+        ),
+    }
 }
 
 /// A configuration of `record` that cannot be used (exit code 3); the `config` module raises

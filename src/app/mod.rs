@@ -35,7 +35,7 @@ use imu_dumper::noise::figures::KalibrRefused;
 use imu_dumper::shutdown::Shutdown;
 
 use args::{Cli, Command};
-use errors::{exit, CalibFailed, ConfigError, DeviceMissing, InvalidOption};
+use errors::{exit, CalibFailed, ConfigError, DeviceMissing, InvalidOption, PortBusy};
 
 /// Run the command `cli` names; `shutdown` counts the stop requests of the signal handler.
 pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
@@ -67,6 +67,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         }
         if cause.downcast_ref::<DeviceMissing>().is_some() {
             return exit::DEVICE_MISSING;
+        }
+        if cause.downcast_ref::<PortBusy>().is_some() {
+            return exit::PORT_BUSY;
         }
         if cause.downcast_ref::<CalibFailed>().is_some()
             || cause.downcast_ref::<KalibrRefused>().is_some()

@@ -15,8 +15,9 @@ use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
 use imu_dumper::recorder::poses::{Session, SessionConfig};
 use imu_dumper::recorder::{self, display, timebase, Progress, RecordOptions, RecordOutcome};
+use imu_dumper::serial::lock::{default_lock_dir, LockError, PortLock};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
-use imu_dumper::serial::{ports::list_ports, PortSettings};
+use imu_dumper::serial::{ports::list_ports, PortSettings, SerialError};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage};
 use imu_dumper::sim::{simulated_session, SimChoice};
@@ -24,7 +25,7 @@ use imu_dumper::sim::{simulated_session, SimChoice};
 use super::args::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, WireArgs,
 };
-use super::errors::{CalibFailed, DeviceMissing};
+use super::errors::{lock_failed, CalibFailed, DeviceMissing};
 use super::stream::pace;
 use super::summary::{print_summary, print_warnings};
 use super::wire::{stream_format, wire_format};
@@ -242,22 +243,112 @@ fn tracker_progress(
     }
 }
 
-/// Open the port, waiting up to `wait` for it to appear (polled every half second); `None` when
-/// a stop was requested first.
+/// Make `held` the lock of the device `port` resolves to now: kept when it already is that
+/// device's, else released and the new device locked (until the port first opens, the lock
+/// follows the path: the real device is known only once the path resolves). `Ok(Err(message))`:
+/// the path does not resolve, the device is not there (yet); `held` is kept then.
+fn relock(
+    port: &Path,
+    dir: &Path,
+    held: &mut Option<PortLock>,
+) -> Result<Result<(), String>, LockError> {
+    let device = match std::fs::canonicalize(port) {
+        Ok(d) => d,
+        // Said as the open would say it, so the wait reads the same either way.
+        Err(e) => {
+            let port = port.to_path_buf();
+            return Ok(Err(match e.kind() {
+                std::io::ErrorKind::NotFound => SerialError::NotFound { port }.to_string(),
+                std::io::ErrorKind::PermissionDenied => {
+                    SerialError::PermissionDenied { port }.to_string()
+                }
+                _ => LockError::Unresolved { port, source: e }.to_string(),
+            }));
+        }
+    };
+    if held.as_ref().is_some_and(|l| l.device() == device) {
+        return Ok(Ok(()));
+    }
+    if let Some(old) = held.take() {
+        tracing::debug!(
+            "{} now resolves to {}: moving the lock",
+            port.display(),
+            device.display()
+        );
+        old.release()?;
+    }
+    let lock = PortLock::acquire_device(port, &device, dir)?;
+    match lock.took_over() {
+        Some(why) => tracing::warn!(
+            "took over the stale lock file {} ({why})",
+            lock.lock_file().display()
+        ),
+        None => tracing::debug!(
+            "locked {} ({})",
+            device.display(),
+            lock.lock_file().display()
+        ),
+    }
+    *held = Some(lock);
+    Ok(Ok(()))
+}
+
+/// [`relock`] on a blocking thread: `Ok(Err(message))` when the path does not resolve yet; a
+/// busy device is [`PortBusy`](super::errors::PortBusy) (exit 6).
+async fn relock_async(
+    port: &Path,
+    dir: &Path,
+    lock: &mut Option<PortLock>,
+) -> Result<Result<(), String>> {
+    let (port, dir, mut held) = (port.to_path_buf(), dir.to_path_buf(), lock.take());
+    let (held, r) = blocking(move || {
+        let r = relock(&port, &dir, &mut held);
+        (held, r)
+    })
+    .await?;
+    *lock = held;
+    r.map_err(lock_failed)
+}
+
+/// Release the session's port lock (if it holds one), saying so when that fails.
+fn release_lock(lock: Option<PortLock>) {
+    if let Some(l) = lock {
+        let file = l.lock_file().to_path_buf();
+        match l.release() {
+            Ok(()) => tracing::debug!("released {}", file.display()),
+            Err(e) => tracing::warn!("releasing the port lock: {e}"),
+        }
+    }
+}
+
+/// Lock the device and open the port, waiting up to `wait` for it to appear (polled every half
+/// second); `None` when a stop was requested first. The device is locked in `lock_dir` before
+/// every open, into `lock`, which the session keeps (reopens after a replug included); a device
+/// another process holds is an error at once ([`PortBusy`](super::errors::PortBusy), exit 6),
+/// never waited for.
 async fn open_when_present(
     settings: &PortSettings,
     wait: Duration,
     shutdown: &Shutdown,
     service: &Service,
+    lock_dir: &Path,
+    lock: &mut Option<PortLock>,
 ) -> Result<Option<SerialSource>> {
     let start = Instant::now();
     let mut said: Option<String> = None;
     loop {
-        let s = settings.clone();
-        match blocking(move || SerialSource::open(s)).await? {
+        let attempt = match relock_async(&settings.path, lock_dir, lock).await? {
+            Err(not_there) => Err(not_there),
+            Ok(()) => {
+                let s = settings.clone();
+                blocking(move || SerialSource::open(s))
+                    .await?
+                    .map_err(|e| e.to_string())
+            }
+        };
+        match attempt {
             Ok(s) => return Ok(Some(s)),
-            Err(e) => {
-                let msg = e.to_string();
+            Err(msg) => {
                 if start.elapsed() >= wait {
                     return Err(DeviceMissing {
                         path: settings.path.display().to_string(),
@@ -371,15 +462,19 @@ fn record_with(
 
 pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
     let service = Service::from_env();
+    let lock_dir = a.port.lock_dir.clone().unwrap_or_else(default_lock_dir);
     let rt = runtime()?;
-    rt.block_on(async {
+    // The session's port lock: taken by record_session, released here once the runtime is done
+    // with it (on every way out of the session, errors included).
+    let mut lock: Option<PortLock> = None;
+    let r = rt.block_on(async {
         let beats = Beats::default();
         let supervisor = tokio::spawn(
             service
                 .clone()
                 .supervise(beats.clone(), notify::watchdog_interval()),
         );
-        let r = record_session(a, shutdown, &service, beats).await;
+        let r = record_session(a, shutdown, &service, beats, &lock_dir, &mut lock).await;
         let last = match &r {
             Ok(Some(line)) => line.clone(),
             Ok(None) => "stopped before the device appeared".to_owned(),
@@ -388,7 +483,9 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
         service.status_now(&last);
         supervisor.abort();
         r.map(|_| ())
-    })
+    });
+    release_lock(lock);
+    r
 }
 
 /// One session; the final status line on success.
@@ -397,6 +494,8 @@ async fn record_session(
     shutdown: Shutdown,
     service: &Service,
     beats: Beats,
+    lock_dir: &Path,
+    lock: &mut Option<PortLock>,
 ) -> Result<Option<String>> {
     let settings = port_settings(&a.port)?;
     let (format, stamper) = wire_format(&a.wire)?;
@@ -408,6 +507,12 @@ async fn record_session(
             )
         })?),
     };
+    // A device that is there already is locked first: a second recorder then stops before it
+    // touches any file (it would look at the first one's live journal as an interrupted
+    // session's). One that is not there yet is locked when it appears (below).
+    if let Err(not_there) = relock_async(&settings.path, lock_dir, lock).await? {
+        tracing::debug!("not locked yet: {not_there}");
+    }
     // File system work (journal recovery may rewrite whole recordings, a terminal prompt may
     // wait for an answer) stays off the async workers.
     let (prep_dest, policy) = (dest.clone(), a.recover);
@@ -420,7 +525,9 @@ async fn record_session(
     })
     .await??;
     let wait = Duration::from_secs_f64(a.port.wait_device.max(0.0));
-    let Some(source) = open_when_present(&settings, wait, &shutdown, service).await? else {
+    let Some(source) =
+        open_when_present(&settings, wait, &shutdown, service, lock_dir, lock).await?
+    else {
         return Ok(None);
     };
     tracing::info!("recording from {}", source.describe());
@@ -571,6 +678,9 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         provenance: serde_json::json!({"device": slave_path.display().to_string(), "simulated": true, "seed": a.seed, "date_utc": utc_now(), "tool_version": env!("CARGO_PKG_VERSION")}),
         overwrite: true,
     };
+    // One recorder per device, as for `record` (held to the end of the demo).
+    let lock_dir = a.lock_dir.clone().unwrap_or_else(default_lock_dir);
+    let lock = PortLock::acquire(&slave_path, &lock_dir).map_err(lock_failed)?;
     let source = SerialSource::open(PortSettings::new(&slave_path))?;
     let speed = a.speed;
     let writer_stop = shutdown.clone();
@@ -588,6 +698,7 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         .join()
         .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?
         .context("streaming the simulated session")?;
+    release_lock(Some(lock));
     report(&outcome, &acc, &gyr)?;
     if let Some(Ok(o)) = &outcome.calibration {
         let est = o.calibration;

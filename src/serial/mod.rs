@@ -16,8 +16,12 @@
 //!   [`ByteSource`] ([`SerialSource`] for a port that can be reopened, [`ReadSource`] for files
 //!   and pipes) and hands every event to a sink closure that the caller chooses.
 //! - [`ports`]: [`list_ports`] from sysfs and `/dev/serial/by-id/` (no libudev needed).
+//! - [`lock`]: [`PortLock`], the session lock of a device in the UUCP lock-file convention
+//!   (`/run/lock/LCK..ttyUSB0`, as minicom, picocom and screen use it), so that only one
+//!   recorder reads a device; [`LockError`], why it could not be taken (busy: who holds it).
 //!
-//! Dependencies go one way: `open` uses `settings`; `reader` uses both and `ports`. This file
+//! Dependencies go one way: `open` uses `settings`; `reader` uses both and `ports`; `lock` uses
+//! none of them (it never opens the device). This file
 //! only declares the parts and re-exports their main items (and documents the whole).
 //!
 //! # Use
@@ -50,21 +54,25 @@
 //! # }
 //! ```
 //!
-//! # Shared access
+//! # Shared access, and the session lock
 //!
 //! Ports are opened without `TIOCEXCL` and with a shared `flock`, so a second open of the same
 //! path succeeds (the pty tests rely on it, and so does a reopen while the old descriptor is
 //! still being torn down). Two readers of one tty each get *part* of the stream, so nothing
-//! else may read the port while recording: close serial monitors, and keep ModemManager away
-//! from the IMU (it probes `ttyACM*` devices; a udev rule with `ENV{ID_MM_DEVICE_IGNORE}="1"`
-//! does it). A program that holds an exclusive lock still makes [`open_port`] fail with
-//! [`SerialError::Busy`].
+//! else may read the port while recording. A recording session therefore takes a [`PortLock`]
+//! before its first open and keeps it across reopens: other `imu-dumper` instances and the
+//! serial tools that follow the UUCP convention then refuse the device. ModemManager does not
+//! look at lock files: keep it away from the IMU (it probes `ttyACM*` devices; a udev rule with
+//! `ENV{ID_MM_DEVICE_IGNORE}="1"` does it). A program that holds an exclusive lock on the
+//! device still makes [`open_port`] fail with [`SerialError::Busy`].
 
+pub mod lock;
 pub mod open;
 pub mod ports;
 pub mod reader;
 pub mod settings;
 
+pub use lock::{LockError, PortLock};
 pub use open::{open_port, SerialError, READ_TIMEOUT};
 pub use ports::{list_ports, list_ports_in, PortInfo, PortKind};
 pub use reader::{

@@ -87,3 +87,50 @@ pub fn run_ok(args: &[&str]) -> std::process::Output {
 pub fn arg(path: &Path) -> String {
     path.display().to_string()
 }
+
+/// Wait until `dir/acc.txt.journal` has stopped growing for `quiet`: the recorder has read
+/// everything sent so far.
+pub fn wait_journal_quiet(dir: &Path, quiet: Duration) {
+    let j = dir.join("acc.txt.journal");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut last = (0u64, Instant::now());
+    while Instant::now() < deadline {
+        let len = std::fs::metadata(&j).map(|m| m.len()).unwrap_or(0);
+        if len != last.0 {
+            last = (len, Instant::now());
+        } else if len > 0 && last.1.elapsed() >= quiet {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("the journal {} never settled", j.display());
+}
+
+/// Every valid sample sent is in `dir/acc.txt` and `dir/gyr.txt`, in order, with the values
+/// sent, and timestamps from the device clock (t = 0 at the first sample written).
+pub fn assert_all_valid_samples(dir: &Path, sim: &SimOutput, valid: &[usize]) {
+    use imu_dumper::io::dumper::{read_recording, written_timestamp};
+    let (rec, _) = read_recording(&dir.join("acc.txt"), &dir.join("gyr.txt")).expect("files");
+    assert_eq!(
+        rec.len(),
+        valid.len(),
+        "samples in the files vs valid samples sent"
+    );
+    let t0 = sim.recording.t_s[valid[0]];
+    for (k, &i) in valid.iter().enumerate() {
+        assert_eq!(
+            rec.acc_raw[k], sim.recording.acc_raw[i],
+            "acc of sample {i}"
+        );
+        assert_eq!(
+            rec.gyr_raw[k], sim.recording.gyr_raw[i],
+            "gyr of sample {i}"
+        );
+        let want = written_timestamp(sim.recording.t_s[i] - t0);
+        assert!(
+            (rec.t_s[k] - want).abs() <= 2e-6,
+            "t of sample {i}: {} vs {want}",
+            rec.t_s[k]
+        );
+    }
+}
