@@ -36,7 +36,7 @@ use imu_dumper::recorder::{RecordError, SaveError};
 use imu_dumper::shutdown::Shutdown;
 
 use args::{Cli, Command};
-use errors::{exit, CalibFailed, ConfigError, DeviceMissing, InvalidOption};
+use errors::{exit, CalibFailed, ConfigError, DeviceMissing, InvalidOption, PortBusy};
 
 /// Run the command `cli` names; `shutdown` counts the stop requests of the signal handler.
 pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
@@ -68,6 +68,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         }
         if cause.downcast_ref::<DeviceMissing>().is_some() {
             return exit::DEVICE_MISSING;
+        }
+        if cause.downcast_ref::<PortBusy>().is_some() {
+            return exit::PORT_BUSY;
         }
         if cause.downcast_ref::<CalibFailed>().is_some()
             || cause.downcast_ref::<KalibrRefused>().is_some()
