@@ -12,8 +12,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use imu_dumper::wire::{
-    decoder, encode_witmotion_frame, encode_witmotion_pair, Decoder, TextConfig, TimeUnit,
-    WireConfigError, WireFormat, WireSample, WitmotionConfig,
+    decoder, encode_witmotion_frame, encode_witmotion_pair, AutoConfig, Decoder, TextConfig,
+    TimeUnit, WireConfigError, WireFormat, WireSample, WitmotionConfig,
 };
 
 /// Bytes per second of a 921,600-baud link: 10 bits per byte with start and stop bits.
@@ -164,8 +164,20 @@ fn run() -> Result<bool, WireConfigError> {
     let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);
     let ints = TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?;
     let floats = TextConfig::parse("t,ax,ay,az,gx,gy,gz,temp", TimeUnit::Ms)?;
+    let auto = |text: &TextConfig| {
+        WireFormat::Auto(AutoConfig {
+            text: text.clone(),
+            witmotion: WitmotionConfig::default(),
+        })
+    };
+    let counts = text_counts(&mut rng);
+    let pairs = witmotion_pairs(&mut rng);
     let cases: Vec<(&str, WireFormat, Vec<u8>)> = vec![
-        ("text counts", WireFormat::Text(ints), text_counts(&mut rng)),
+        (
+            "text counts",
+            WireFormat::Text(ints.clone()),
+            counts.clone(),
+        ),
         (
             "text t+floats",
             WireFormat::Text(floats),
@@ -174,13 +186,16 @@ fn run() -> Result<bool, WireConfigError> {
         (
             "witmotion pairs",
             WireFormat::Witmotion(WitmotionConfig::default()),
-            witmotion_pairs(&mut rng),
+            pairs.clone(),
         ),
         (
             "witmotion 51-54",
             WireFormat::Witmotion(WitmotionConfig::default()),
             witmotion_full(&mut rng),
         ),
+        // `--format auto` on the same bytes: the sniffer's cost comes once, at the start.
+        ("auto text counts", auto(&ints), counts),
+        ("auto witmotion", auto(&ints), pairs),
     ];
     println!(
         "{:<16} {:>7} {:>9} {:>10} {:>14} {:>11}",
@@ -214,11 +229,18 @@ fn run() -> Result<bool, WireConfigError> {
 
 /// Samples the generated input holds: one per line, or one per 0x52 frame.
 fn expected_samples(format: &WireFormat, input: &[u8]) -> u64 {
-    match format {
-        WireFormat::Text(_) => input.iter().filter(|&&b| b == b'\n').count() as u64,
-        WireFormat::Witmotion(_) => input
+    let lines = || input.iter().filter(|&&b| b == b'\n').count() as u64;
+    let pairs = || {
+        input
             .chunks_exact(11)
             .filter(|f| f.get(1) == Some(&0x52))
-            .count() as u64,
+            .count() as u64
+    };
+    match format {
+        WireFormat::Text(_) => lines(),
+        WireFormat::Witmotion(_) => pairs(),
+        // The generated inputs start on a whole line or frame.
+        WireFormat::Auto(_) if input.first() == Some(&0x55) => pairs(),
+        WireFormat::Auto(_) => lines(),
     }
 }

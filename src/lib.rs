@@ -20,7 +20,9 @@
 //!   writing), IMU-TK parameter files and the event-driven ini, the calibration outputs, the
 //!   crash journal, durable session files, Kalibr YAML.
 //! - [`plot`]: SVG output.
-//! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames).
+//! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames, and
+//!   `auto`, which tells them apart from the first bytes), the sniffer behind `auto`, and the
+//!   diagnosis in words of bytes that decode to nothing.
 //! - [`serial`]: port settings and opening, the dedicated reader thread (reconnects), port
 //!   listing from sysfs.
 //!
@@ -33,6 +35,8 @@
 //!   - [`recorder::timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host
 //!     time, and the rate check;
 //!   - [`recorder::poses`]: the pose tracker, a pure state machine driven by sample timestamps;
+//!   - [`recorder::wirecheck`]: when to say that the wire settings do not fit the bytes (and
+//!     what `--format auto` chose), a pure state machine driven by receive times;
 //!   - [`recorder::display`]: the terminal display of the tracker (in-place redraw, plain log
 //!     fallback).
 //!

@@ -64,8 +64,11 @@ pub struct CheckConfigArgs {
 
 #[derive(Debug, Args, Clone)]
 pub struct WireArgs {
-    /// Wire format of the IMU stream.
-    #[arg(long, value_enum, default_value_t = FormatArg::Text)]
+    /// Wire format of the IMU stream. `auto` recognises text lines or WitMotion frames from the
+    /// first bytes (three lines of at least six numbers, or three frames in a row) and says
+    /// which; text then uses --columns and --time-unit. Bytes that decode to nothing are
+    /// diagnosed within about a second, with the option to try.
+    #[arg(long, value_enum, default_value_t = FormatArg::Auto)]
     pub format: FormatArg,
     /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
     /// ignores a column, `t` is the device time, `temp` a temperature in deg C).
@@ -78,7 +81,33 @@ pub struct WireArgs {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum FormatArg {
+    /// Text lines or WitMotion frames, recognised from the first bytes.
+    Auto,
     /// ASCII lines of numbers (Arduino/ESP32 sketches).
+    Text,
+    /// WitMotion / HiWonder 11-byte binary frames (raw int16 counts).
+    Witmotion,
+}
+
+/// The wire options of a simulated IMU: the format it sends.
+#[derive(Debug, Args, Clone)]
+pub struct SimWireArgs {
+    /// Wire format to send.
+    #[arg(long, value_enum, default_value_t = SendFormatArg::Text)]
+    pub format: SendFormatArg,
+    /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
+    /// sends 0, `t` is the device time, `temp` the temperature in deg C).
+    #[arg(long, default_value = "t,ax,ay,az,gx,gy,gz")]
+    pub columns: String,
+    /// Text format: unit of the `t` column.
+    #[arg(long = "time-unit", default_value = "us")]
+    pub time_unit: String,
+}
+
+/// A wire format a simulated IMU sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SendFormatArg {
+    /// ASCII lines of numbers, as an Arduino/ESP32 sketch prints them.
     Text,
     /// WitMotion / HiWonder 11-byte binary frames (raw int16 counts).
     Witmotion,
@@ -211,9 +240,10 @@ pub struct DemoArgs {
     /// Random seed of the simulated unit and session.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Wire format used between the simulated IMU and the recorder.
-    #[arg(long, value_enum, default_value_t = FormatArg::Text)]
-    pub format: FormatArg,
+    /// Wire format the simulated IMU sends (t,ax,ay,az,gx,gy,gz text lines in us, or WitMotion
+    /// frames); the recorder recognises it as `record --format auto` does.
+    #[arg(long, value_enum, default_value_t = SendFormatArg::Text)]
+    pub format: SendFormatArg,
 }
 
 /// Parse imu_tk2-style booleans.
@@ -455,7 +485,7 @@ pub struct SimulateArgs {
     #[arg(long = "error-scale", default_value_t = 1.0)]
     pub error_scale: f64,
     #[command(flatten)]
-    pub wire: WireArgs,
+    pub wire: SimWireArgs,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]

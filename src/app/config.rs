@@ -421,7 +421,8 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
     check::<Parity>(&p.parity, "port.parity (--parity)")?;
     check::<StopBits>(&p.stop_bits, "port.stop_bits (--stop-bits)")?;
     check::<FlowControl>(&p.flow, "port.flow (--flow)")?;
-    if a.wire.format == FormatArg::Text {
+    // `auto` may choose text: its columns must be usable too.
+    if a.wire.format != FormatArg::Witmotion {
         let unit: TimeUnit = a
             .wire
             .time_unit
@@ -975,6 +976,23 @@ level = "debug"
         assert!(msg.contains("unknown field `alpha`"), "{msg}");
         let msg = format!("{:#}", resolve("[port\n", &[]).expect_err("syntax"));
         assert!(msg.contains("line 1"), "{msg}");
+    }
+
+    #[test]
+    fn auto_is_the_default_format_and_needs_usable_text_columns() {
+        assert_eq!(defaults().wire.format, FormatArg::Auto);
+        assert!(render(&defaults()).contains("\nformat = \"auto\"\n"));
+        // `auto` may choose text, so its columns are checked before the port is opened.
+        let e = resolve("", &["--columns", "t,ax"]).expect_err("auto with bad columns");
+        assert!(
+            format!("{e:#}").contains("wire.columns (--columns)"),
+            "{e:#}"
+        );
+        let e = resolve("", &["--format", "auto", "--time-unit", "ns"]).expect_err("unit");
+        assert!(format!("{e:#}").contains("--time-unit"), "{e:#}");
+        assert!(resolve("", &["--format", "witmotion", "--columns", "t,ax"]).is_ok());
+        let a = resolve("[wire]\nformat = \"text\"\n", &[]).expect("valid");
+        assert_eq!(a.wire.format, FormatArg::Text);
     }
 
     #[test]

@@ -14,15 +14,17 @@ use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
 use imu_dumper::recorder::poses::{Session, SessionConfig};
+use imu_dumper::recorder::wirecheck::WireNotice;
 use imu_dumper::recorder::{self, display, timebase, Progress, RecordOptions, RecordOutcome};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage};
 use imu_dumper::sim::{simulated_session, SimChoice};
+use imu_dumper::wire::diagnose::grouped;
 
 use super::args::{
-    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, WireArgs,
+    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimWireArgs, WireArgs,
 };
 use super::errors::{CalibFailed, DeviceMissing};
 use super::stream::pace;
@@ -77,6 +79,46 @@ fn provenance(port: &Path, format: &str) -> serde_json::Value {
     })
 }
 
+/// A wire notice as a log line: the format `--format auto` chose, the diagnosis of bytes that
+/// decode to nothing (a warning), samples arriving after that.
+fn log_wire(n: &WireNotice) {
+    match n {
+        WireNotice::Chosen { detected, .. } => tracing::info!("wire format: {detected} (auto)"),
+        WireNotice::NoSamples {
+            diagnosis,
+            for_s,
+            bytes,
+            repeat: false,
+        } => tracing::warn!(
+            "no sample in the first {for_s:.1} s of the stream ({} bytes): {diagnosis}",
+            grouped(*bytes)
+        ),
+        WireNotice::NoSamples {
+            diagnosis,
+            for_s,
+            bytes,
+            repeat: true,
+        } => tracing::warn!(
+            "still no sample after {for_s:.0} s of the stream ({} bytes): {diagnosis}",
+            grouped(*bytes)
+        ),
+        WireNotice::Flowing { after_s } => {
+            tracing::info!("samples are arriving now (after {after_s:.1} s of bytes without one)")
+        }
+    }
+}
+
+/// The pose tracker's settings with the datasheet scales a wire format implies (WitMotion) as
+/// its initial guesses.
+fn with_nominal(mut cfg: SessionConfig, scales: Option<(f64, f64)>) -> SessionConfig {
+    if let Some((acc, gyr)) = scales {
+        cfg.acc_scale = Some(acc);
+        cfg.gyr_scale = Some(gyr);
+        cfg.acc_offset_counts = Some(0.0);
+    }
+    cfg
+}
+
 /// Progress as log lines (the terminal timer builds on the same messages).
 fn log_progress() -> impl FnMut(&Progress) {
     let mut n: usize = 0;
@@ -105,6 +147,7 @@ fn log_progress() -> impl FnMut(&Progress) {
             "the device stayed unplugged for {:.0} s: ending the session",
             after.as_secs_f64()
         ),
+        Progress::Wire(w) => log_wire(w),
         Progress::FirstSample | Progress::Stopping | Progress::Calibrating => {}
     }
 }
@@ -183,7 +226,7 @@ fn tracker_progress(
     service: Service,
 ) -> impl FnMut(&Progress) {
     let auto_stop = cfg.auto_stop;
-    let mut session = Session::new(cfg);
+    let mut session = Session::new(cfg.clone());
     let mut display = display::Display::stdout();
     let mut stopping = false;
     let mut rate_warned = false;
@@ -239,6 +282,43 @@ fn tracker_progress(
             service.stopping("stopping: writing the recording");
         }
         Progress::Calibrating => service.stopping("calibrating"),
+        // On a terminal the display says it (log lines would break its redraw); otherwise the
+        // log does. The service status says it either way.
+        Progress::Wire(n) => match n {
+            WireNotice::Chosen { detected, format } => {
+                if display.is_terminal() {
+                    display.message(&format!("wire format: {detected} (auto)"));
+                } else {
+                    log_wire(n);
+                }
+                // Nothing was tracked yet: the tracker starts again with the format's scales.
+                let scales = imu_dumper::wire::decoder(format).nominal_scales();
+                if scales.is_some() {
+                    session = Session::new(with_nominal(cfg.clone(), scales));
+                }
+            }
+            WireNotice::NoSamples {
+                diagnosis,
+                for_s,
+                bytes,
+                ..
+            } => {
+                if display.is_terminal() {
+                    let lines = display::no_sample_lines(diagnosis, *for_s, *bytes);
+                    display.show(lines, Instant::now());
+                } else {
+                    log_wire(n);
+                }
+                service.status_now(&format!("no sample: {diagnosis}"));
+            }
+            WireNotice::Flowing { .. } => {
+                if display.is_terminal() {
+                    display.message("samples are arriving now");
+                } else {
+                    log_wire(n);
+                }
+            }
+        },
     }
 }
 
@@ -452,6 +532,7 @@ async fn record_session(
     let fmt_name = match a.wire.format {
         FormatArg::Text => format!("text ({})", a.wire.columns),
         FormatArg::Witmotion => "witmotion".to_string(),
+        FormatArg::Auto => format!("auto: text ({}) or witmotion", a.wire.columns),
     };
     let mut plan = OutputPlan::beside(&targets.acc, &targets.gyr, &a.suffix, None);
     plan.plot = in_session(&a.plot, &targets);
@@ -480,11 +561,7 @@ async fn record_session(
     scfg.target_poses = a.poses;
     scfg.warmup_s = a.warmup;
     scfg.auto_stop = a.auto_stop;
-    if let Some(scales) = nominal {
-        scfg.acc_scale = Some(scales.0);
-        scfg.gyr_scale = Some(scales.1);
-        scfg.acc_offset_counts = Some(0.0);
-    }
+    let scfg = with_nominal(scfg, nominal);
     let progress = tracker_progress(scfg, shutdown.clone(), service.clone());
     let out = recorder::record(source, opts, shutdown, progress).await?;
     report(&out, &targets.acc, &targets.gyr)?;
@@ -537,12 +614,17 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let rate = 200.0;
     let out = simulated_session(&SimChoice::calibration(rate, a.seed))
         .context("setting up the simulation")?;
-    let wire = WireArgs {
+    let fmt = stream_format(&SimWireArgs {
         format: a.format,
         columns: "t,ax,ay,az,gx,gy,gz".into(),
         time_unit: "us".into(),
+    })?;
+    // The recorder is told nothing of it: it recognises the format as `record` does by default.
+    let wire = WireArgs {
+        format: FormatArg::Auto,
+        columns: "t,ax,ay,az,gx,gy,gz".into(),
+        time_unit: "us".into(),
     };
-    let fmt = stream_format(&wire)?;
     let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
     let slave_path = PathBuf::from(slave.name().unwrap_or_default());

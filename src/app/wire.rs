@@ -1,47 +1,44 @@
 //! The wire options (`--format`, `--columns`, `--time-unit`) as the recorder's decoder and
-//! clock, or as the encoding the simulator streams: `record`, `demo` and `simulate --port/--pty`
-//! read them alike.
+//! clock (`record`, `demo`), or as the encoding the simulator streams (`demo`'s simulated IMU,
+//! `simulate --port/--pty`).
 
 use anyhow::{Context, Result};
 
-use imu_dumper::recorder::timebase::{
-    Clock, DeviceClock, DeviceClockConfig, HostClock, HostClockConfig, Stamper,
-};
+use imu_dumper::recorder::timebase::Stamper;
 use imu_dumper::sim::stream::StreamFormat;
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use imu_dumper::wire::witmotion::WitmotionConfig;
-use imu_dumper::wire::WireFormat;
+use imu_dumper::wire::{AutoConfig, WireFormat};
 
-use super::args::{FormatArg, WireArgs};
+use super::args::{FormatArg, SendFormatArg, SimWireArgs, WireArgs};
 
-/// The decoder of the wire format and the clock that stamps its samples: the device's clock when
-/// the text columns carry a time, else the host's.
-pub fn wire_format(w: &WireArgs) -> Result<(WireFormat, Stamper)> {
-    match w.format {
-        FormatArg::Witmotion => Ok((
-            WireFormat::Witmotion(WitmotionConfig::default()),
-            Stamper::new(Clock::Host(HostClock::new(HostClockConfig::default()))),
-        )),
-        FormatArg::Text => {
-            let unit: TimeUnit = w
-                .time_unit
-                .parse()
-                .map_err(|e| anyhow::anyhow!("--time-unit: {e}"))?;
-            let cfg = TextConfig::parse(&w.columns, unit).context("--columns")?;
-            let clock = if cfg.has_time() {
-                Clock::Device(DeviceClock::new(DeviceClockConfig::for_unit(unit)))
-            } else {
-                Clock::Host(HostClock::new(HostClockConfig::default()))
-            };
-            Ok((WireFormat::Text(cfg), Stamper::new(clock)))
-        }
-    }
+/// The text options as a column layout.
+fn text_config(columns: &str, time_unit: &str) -> Result<TextConfig> {
+    let unit: TimeUnit = time_unit
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--time-unit: {e}"))?;
+    TextConfig::parse(columns, unit).context("--columns")
 }
 
-/// The simulator's encoding of the same wire options.
-pub fn stream_format(w: &WireArgs) -> Result<StreamFormat> {
-    Ok(match wire_format(w)?.0 {
-        WireFormat::Text(c) => StreamFormat::Text(c),
-        WireFormat::Witmotion(_) => StreamFormat::Witmotion,
+/// The decoder of the wire format and the clock that stamps its samples: the device's clock when
+/// the text columns carry a time, else the host's (`auto`: the chosen format's, once chosen).
+pub fn wire_format(w: &WireArgs) -> Result<(WireFormat, Stamper)> {
+    let format = match w.format {
+        FormatArg::Witmotion => WireFormat::Witmotion(WitmotionConfig::default()),
+        FormatArg::Text => WireFormat::Text(text_config(&w.columns, &w.time_unit)?),
+        FormatArg::Auto => WireFormat::Auto(AutoConfig {
+            text: text_config(&w.columns, &w.time_unit)?,
+            witmotion: WitmotionConfig::default(),
+        }),
+    };
+    let stamper = Stamper::for_format(&format);
+    Ok((format, stamper))
+}
+
+/// The simulator's encoding of its wire options.
+pub fn stream_format(w: &SimWireArgs) -> Result<StreamFormat> {
+    Ok(match w.format {
+        SendFormatArg::Text => StreamFormat::Text(text_config(&w.columns, &w.time_unit)?),
+        SendFormatArg::Witmotion => StreamFormat::Witmotion,
     })
 }

@@ -9,11 +9,14 @@
 //! return, cursor-up (`ESC [ n A`) and clear-to-end-of-screen (`ESC [ J`). Lines are cut to the
 //! terminal width (default 80 columns) so that nothing wraps, which would break cursor-up. The
 //! cursor is never hidden. [`Display::event`] prints a permanent line (a captured pose, a
-//! warning) above the live lines.
+//! warning) above the live lines. Before the first sample, [`Display::show`] draws other live
+//! lines in the same place: [`no_sample_lines`], the diagnosis of bytes that decode to nothing
+//! (what they look like on the first line, the option to try on the second).
 //!
 //! # Not a terminal (a pipe, a file, the journal)
 //!
-//! No escape codes and no redraws: a line when the phase changes, and a line per event. Under
+//! No escape codes and no redraws: a line when the phase changes, and a line per event.
+//! [`Display::show`] draws nothing there: the caller logs the diagnosis as one line. Under
 //! systemd, `Status::summary()` is the `STATUS=` string.
 //!
 //! # Failure
@@ -29,6 +32,8 @@ use std::time::{Duration, Instant};
 
 use crate::calib::quality::WARN_ROTATION_DEG;
 use crate::recorder::poses::{Event, Phase, Status, Step};
+use crate::wire::diagnose::grouped;
+use crate::wire::Diagnosis;
 
 /// Shortest time between two redraws of the live lines.
 pub const REDRAW_INTERVAL: Duration = Duration::from_millis(100);
@@ -104,6 +109,40 @@ pub fn detail(status: &Status) -> String {
 /// The lines drawn on a terminal.
 pub fn terminal_lines(status: &Status) -> [String; 2] {
     [headline(status), detail(status)]
+}
+
+/// The live lines while bytes arrive for `for_s` seconds (`bytes` of them) and none is a sample:
+/// what they look like, then what to try and, when it fits in [`DEFAULT_COLUMNS`], how long it
+/// has been.
+///
+/// ```
+/// use imu_dumper::recorder::display::no_sample_lines;
+/// use imu_dumper::wire::{decoder, sniff::Sniffer, Diagnosis, WireFormat, WitmotionConfig};
+/// let format = WireFormat::Witmotion(WitmotionConfig::default());
+/// let bytes = "5,1,2,3,4,5,6\n".repeat(100);
+/// let mut s = Sniffer::new();
+/// s.feed(bytes.as_bytes());
+/// let mut d = decoder(&format);
+/// d.feed(bytes.as_bytes(), &mut Vec::new());
+/// let why = Diagnosis::new(&format, d.stats(), &s);
+/// assert_eq!(
+///     no_sample_lines(&why, 1.04, 1400),
+///     [
+///         "the stream looks like text lines (7 numbers a line)",
+///         "try --format text --columns ax,ay,az,gx,gy,gz,_ | no sample in 1 s, 1,400 bytes",
+///     ]
+/// );
+/// ```
+pub fn no_sample_lines(diagnosis: &Diagnosis, for_s: f64, bytes: u64) -> [String; 2] {
+    let waited = format!("no sample in {for_s:.0} s, {} bytes", grouped(bytes));
+    let second = match diagnosis.advice() {
+        Some(a) if a.chars().count() + 3 + waited.len() < DEFAULT_COLUMNS => {
+            format!("{a} | {waited}")
+        }
+        Some(a) => a,
+        None => waited,
+    };
+    [diagnosis.finding(), second]
 }
 
 /// Cut `line` to at most `columns - 1` characters (the last column is left free: writing into
@@ -206,7 +245,21 @@ impl<W: Write> Display<W> {
             }
             return;
         }
-        let lines: Vec<String> = terminal_lines(status)
+        self.draw_live(terminal_lines(status), now);
+    }
+
+    /// Show `lines` as the live lines on a terminal, paced and redrawn as [`Display::update`]
+    /// does (the next `update` replaces them). Nothing without a terminal: the caller logs.
+    pub fn show(&mut self, lines: [String; 2], now: Instant) {
+        if !self.active || !self.terminal {
+            return;
+        }
+        self.finished = false;
+        self.draw_live(lines, now);
+    }
+
+    fn draw_live(&mut self, lines: [String; 2], now: Instant) {
+        let lines: Vec<String> = lines
             .iter()
             .map(|l| fit(l, self.columns).to_string())
             .collect();
@@ -563,6 +616,58 @@ mod tests {
             String::from_utf8(out).unwrap().matches("\r\x1b[J").count(),
             1
         );
+    }
+
+    fn text_read_as_witmotion() -> Diagnosis {
+        use crate::wire::{decoder, sniff::Sniffer, WireFormat, WitmotionConfig};
+        let format = WireFormat::Witmotion(WitmotionConfig::default());
+        let bytes: String = (0..50)
+            .map(|i| format!("{},12,-5,16384,1,2,3\r\n", 1000 * i))
+            .collect();
+        let mut s = Sniffer::new();
+        s.feed(bytes.as_bytes());
+        let mut d = decoder(&format);
+        d.feed(bytes.as_bytes(), &mut Vec::new());
+        Diagnosis::new(&format, d.stats(), &s)
+    }
+
+    #[test]
+    fn the_diagnosis_takes_the_live_lines_until_the_tracker_has_samples() {
+        let t0 = Instant::now();
+        let why = text_read_as_witmotion();
+        let lines = no_sample_lines(&why, 1.2, 8412);
+        assert_eq!(
+            lines,
+            [
+                "the stream looks like text lines (7 numbers a line)",
+                "try --format text --columns t,ax,ay,az,gx,gy,gz | no sample in 1 s, 8,412 bytes",
+            ]
+        );
+        let mut out = Vec::new();
+        {
+            let mut d = Display::new(&mut out, true);
+            d.show(lines.clone(), t0);
+            d.message("samples are arriving now");
+            let mut st = status(Phase::InitialStill);
+            st.seconds_left = Some(49.0);
+            d.update(&st, t0 + Duration::from_millis(500));
+        }
+        let s = String::from_utf8(out).expect("utf8");
+        let live = lines.join("\n");
+        assert_eq!(
+            s,
+            format!(
+                "\r\x1b[J{live}\x1b[1A\r\x1b[Jsamples are arriving now\n{live}\
+                 \x1b[1A\r\x1b[Jhold still: 49 s left\nstill | 200 Hz\n"
+            )
+        );
+        // Without a terminal the caller logs it: the display writes nothing.
+        let mut out = Vec::new();
+        {
+            let mut d = Display::new(&mut out, false);
+            d.show(lines, t0);
+        }
+        assert!(out.is_empty());
     }
 
     #[test]

@@ -4,13 +4,16 @@
 //! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
 //! - [`poses`]: the pose tracker, a pure state machine driven by sample timestamps.
 //! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
+//! - [`wirecheck`]: whether the wire settings fit the bytes, said while the person waits (the
+//!   diagnosis of a stream that decodes to nothing, the choice of `--format auto`); pure.
 //! - [`pipeline`]: the recorder itself ([`record`]): reader thread, journal, lossless stop,
 //!   calibration hand-off.
 //!
 //! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
-//! none of them knows it. Inside, [`pipeline`] uses [`timebase`], and [`display`] uses
-//! [`poses`]; [`timebase`] and [`poses`] are pure (no port, no clock, no terminal) and use
-//! nothing of each other, so each is tested and replayed on its own. The binary drives the
+//! none of them knows it. Inside, [`pipeline`] uses [`timebase`] and [`wirecheck`], and
+//! [`display`] uses [`poses`] and [`wirecheck`]; [`timebase`], [`poses`] and [`wirecheck`] are pure
+//! (no port, no clock, no terminal) and use nothing of each other, so each is tested and
+//! replayed on its own. The binary drives the
 //! tracker and the display from the pipeline's [`Progress`] messages. This file only declares
 //! and re-exports.
 
@@ -18,5 +21,6 @@ pub mod display;
 pub mod pipeline;
 pub mod poses;
 pub mod timebase;
+pub mod wirecheck;
 
 pub use pipeline::{record, Progress, RecordError, RecordOptions, RecordOutcome};

@@ -26,17 +26,20 @@ use crate::io::durable::{self, DurableError};
 use crate::io::journal::{JournalError, JournalWriter};
 use crate::io::outputs::{self, OutputError, OutputPlan};
 use crate::recorder::timebase::{Stamped, Stamper};
+use crate::recorder::wirecheck::{WireCheck, WireNotice};
 use crate::sample::{Recording, Sample};
 use crate::serial::reader::{spawn_reader_beating, ByteSource, ReaderEvent, ReaderExit};
 use crate::shutdown::Shutdown;
-use crate::wire::{self, DecodeStats, WireFormat};
+use crate::wire::{self, DecodeStats, Diagnosis, WireFormat};
 
 /// Everything a recording needs besides its byte source.
 pub struct RecordOptions {
     pub acc_file: PathBuf,
     pub gyr_file: PathBuf,
     pub format: WireFormat,
-    /// The clock that stamps samples (device time or smoothed host time).
+    /// The clock that stamps samples (device time or smoothed host time). With
+    /// [`WireFormat::Auto`], [`Stamper::for_format`] of the format chosen replaces it when the
+    /// choice is made, before the first sample.
     pub stamper: Stamper,
     /// `None`: `--no-calibrate`.
     pub calibrate: Option<CalibOptions>,
@@ -68,6 +71,9 @@ pub enum Progress {
     Stopping,
     /// The files are durable; the calibration runs.
     Calibrating,
+    /// About the wire settings: the format `--format auto` chose, bytes that decode to nothing
+    /// (with the diagnosis), samples arriving after that.
+    Wire(WireNotice),
 }
 
 /// How a recording ended.
@@ -94,8 +100,12 @@ pub enum RecordError {
     Reader(String),
     #[error("{}: the file exists (pass --overwrite to replace it, or choose another name)", .0.display())]
     Exists(PathBuf),
-    #[error("no sample was recorded (is the wire format right? {decode:?})")]
-    Nothing { decode: DecodeStats },
+    #[error("no sample was recorded: {}", .diagnosis.summary())]
+    Nothing {
+        decode: DecodeStats,
+        /// What the bytes were and what to try, in words.
+        diagnosis: Box<Diagnosis>,
+    },
 }
 
 /// State owned by the reader thread's sink; the async side takes it after the thread ended.
@@ -115,6 +125,8 @@ struct Pipeline {
     last_sample_at: Instant,
     synced_since_stall: bool,
     first_decoded: bool,
+    /// Whether the wire settings fit the bytes (and what `--format auto` chose).
+    wire_check: WireCheck,
 }
 
 impl Pipeline {
@@ -167,6 +179,21 @@ impl Pipeline {
             ReaderEvent::Bytes(chunk) => {
                 self.decoded.clear();
                 self.decoder.feed(&chunk.data, &mut self.decoded);
+                let now_s = chunk
+                    .received_at
+                    .saturating_duration_since(self.epoch)
+                    .as_secs_f64();
+                let decoder = self.decoder.as_ref();
+                for n in self
+                    .wire_check
+                    .observe(now_s, &chunk.data, self.decoded.len(), decoder)
+                {
+                    if let WireNotice::Chosen { format, .. } = &n {
+                        // Before the first sample: the chosen format's clock stamps them all.
+                        self.stamper = Stamper::for_format(format);
+                    }
+                    let _ = self.tx.send(Progress::Wire(n));
+                }
                 if !self.first_decoded && !self.decoded.is_empty() {
                     self.first_decoded = true;
                     let _ = self.tx.send(Progress::FirstSample);
@@ -234,6 +261,7 @@ pub async fn record(
         last_sample_at: Instant::now(),
         synced_since_stall: true,
         first_decoded: false,
+        wire_check: WireCheck::new(opts.format.clone()),
     }));
     let stop = Arc::new(AtomicBool::new(false));
     let sink_state = Arc::clone(&pipeline);
@@ -342,7 +370,13 @@ pub async fn record(
             // Nothing to keep: an empty journal is not a recording.
             let _ = j.finish_and_remove();
         }
-        return Err(RecordError::Nothing { decode });
+        let diagnosis = (pipeline.lock().unwrap_or_else(PoisonError::into_inner))
+            .wire_check
+            .diagnosis(&decode);
+        return Err(RecordError::Nothing {
+            decode,
+            diagnosis: Box::new(diagnosis),
+        });
     }
     let acc = opts.acc_file.clone();
     let gyr = opts.gyr_file.clone();

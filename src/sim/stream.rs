@@ -222,6 +222,72 @@ mod tests {
         }
     }
 
+    /// `--format auto` on both simulated formats, damaged, with a torn start, split anywhere:
+    /// exactly the samples and counters of the explicit format's decoder, which are exactly the
+    /// valid samples sent.
+    #[test]
+    fn auto_delivers_exactly_what_the_explicit_format_delivers_at_every_split() {
+        use crate::wire::{decoder, AutoConfig, Detected, WireFormat, WitmotionConfig};
+        let r = rec(150);
+        let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
+        let auto = WireFormat::Auto(AutoConfig {
+            text: cfg.clone(),
+            witmotion: WitmotionConfig::default(),
+        });
+        let damage = Damage {
+            banner: true,
+            corrupt_every: Some(7),
+            garbage_every: Some(5),
+        };
+        for (sent, explicit, detected) in [
+            (
+                StreamFormat::Text(cfg.clone()),
+                WireFormat::Text(cfg.clone()),
+                Detected::TextLines { fields: 7 },
+            ),
+            (
+                StreamFormat::Witmotion,
+                WireFormat::Witmotion(WitmotionConfig::default()),
+                Detected::Witmotion,
+            ),
+        ] {
+            let s = encode(&r, &sent, &damage, 0.02, 12.0, 25.0);
+            let bytes: Vec<u8> = s.chunks.iter().flat_map(|c| c.bytes.clone()).collect();
+            let whole = |format: &WireFormat, b: &[u8]| {
+                let mut d = decoder(format);
+                let mut out = Vec::new();
+                d.feed(b, &mut out);
+                (out, d.stats().clone())
+            };
+            let (want, _) = whole(&explicit, &bytes);
+            assert_eq!(want.len(), s.valid.len());
+            for (w, &i) in want.iter().zip(&s.valid) {
+                assert_eq!(w.acc, [r.acc_raw[i].x, r.acc_raw[i].y, r.acc_raw[i].z]);
+            }
+            // A torn first line or frame: the recorder may open the port mid-stream.
+            for start in [0, 3, 9, 30] {
+                let b = &bytes[start..];
+                let (want, want_stats) = whole(&explicit, b);
+                for split in 0..=b.len() {
+                    let mut d = decoder(&auto);
+                    let mut got = Vec::new();
+                    d.feed(&b[..split], &mut got);
+                    d.feed(&b[split..], &mut got);
+                    assert_eq!(got, want, "start {start}, split {split}");
+                    assert_eq!(d.stats(), &want_stats, "start {start}, split {split}");
+                    assert_eq!(d.detected(), Some(detected));
+                }
+                // And as the recorder reads it, chunk by chunk.
+                let mut d = decoder(&auto);
+                let mut got = Vec::new();
+                for c in b.chunks(61) {
+                    d.feed(c, &mut got);
+                }
+                assert_eq!(got, want);
+            }
+        }
+    }
+
     #[test]
     fn chunks_follow_sample_time() {
         let r = rec(1000); // 5 s at 200 Hz

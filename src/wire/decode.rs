@@ -5,6 +5,8 @@
 //! counters that only grow) are listed in the [`wire`](super) module doc; this file is their
 //! contract in types.
 
+use std::fmt;
+
 /// One decoded reading in raw sensor units (whatever the device sends: counts or SI), with the
 /// device timestamp when the format carries one.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -40,6 +42,28 @@ pub struct DecodeStats {
     pub incomplete_pairs: u64,
 }
 
+/// What a decoder that chooses its format from the bytes (`--format auto`) recognised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detected {
+    /// ASCII lines of numbers; `fields` is the most common count of numbers a line.
+    TextLines {
+        /// Numbers a line.
+        fields: usize,
+    },
+    /// WitMotion binary frames.
+    Witmotion,
+}
+
+/// `text lines of 7 numbers`, `WitMotion frames`.
+impl fmt::Display for Detected {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Detected::TextLines { fields } => write!(f, "text lines of {fields} numbers"),
+            Detected::Witmotion => f.write_str("WitMotion frames"),
+        }
+    }
+}
+
 /// A sans-I/O decoder: bytes in, samples and counted errors out.
 pub trait Decoder: Send {
     /// Feed bytes; push every completed sample to `out`. Never panics, whatever the bytes.
@@ -51,6 +75,11 @@ pub trait Decoder: Send {
     /// Datasheet scales as initial guesses for the calibration, if the format implies them:
     /// (acc SI per count, gyr rad/s per count).
     fn nominal_scales(&self) -> Option<(f64, f64)> {
+        None
+    }
+    /// For a decoder that chooses its format from the bytes: what it chose, once it has (it never
+    /// changes its mind). `None` before that, and always for a decoder of one fixed format.
+    fn detected(&self) -> Option<Detected> {
         None
     }
 }

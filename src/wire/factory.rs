@@ -2,7 +2,8 @@
 //! turns it into a boxed [`Decoder`]: the one place that knows every format, so adding one means
 //! a file beside `text` and `witmotion` and a variant here.
 
-use super::decode::Decoder;
+use super::auto::{AutoConfig, AutoDecoder};
+use super::decode::{Decoder, Detected};
 use super::text::{TextConfig, TextDecoder};
 use super::witmotion::{WitmotionConfig, WitmotionDecoder};
 
@@ -13,6 +14,22 @@ pub enum WireFormat {
     Text(TextConfig),
     /// WitMotion / HiWonder binary frames.
     Witmotion(WitmotionConfig),
+    /// Either, recognised from the first bytes ([`AutoDecoder`]).
+    Auto(AutoConfig),
+}
+
+impl WireFormat {
+    /// The format decoded once `detected` was recognised: for [`WireFormat::Auto`] the chosen
+    /// format with its options, for a fixed format itself.
+    pub fn resolve(&self, detected: Detected) -> WireFormat {
+        match (self, detected) {
+            (WireFormat::Auto(c), Detected::TextLines { .. }) => WireFormat::Text(c.text.clone()),
+            (WireFormat::Auto(c), Detected::Witmotion) => {
+                WireFormat::Witmotion(c.witmotion.clone())
+            }
+            (fixed, _) => fixed.clone(),
+        }
+    }
 }
 
 /// A fresh decoder for `format`.
@@ -20,6 +37,7 @@ pub fn decoder(format: &WireFormat) -> Box<dyn Decoder> {
     match format {
         WireFormat::Text(config) => Box::new(TextDecoder::new(config.clone())),
         WireFormat::Witmotion(config) => Box::new(WitmotionDecoder::new(config.clone())),
+        WireFormat::Auto(config) => Box::new(AutoDecoder::new(config.clone())),
     }
 }
 
@@ -39,6 +57,31 @@ mod tests {
         let wit = decoder(&WireFormat::Witmotion(WitmotionConfig::default()));
         assert_eq!(wit.name(), "witmotion");
         assert!(wit.nominal_scales().is_some());
+        let auto = decoder(&WireFormat::Auto(AutoConfig {
+            text: TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?,
+            witmotion: WitmotionConfig::default(),
+        }));
+        assert_eq!((auto.name(), auto.detected()), ("auto", None));
+        Ok(())
+    }
+
+    #[test]
+    fn auto_resolves_to_the_chosen_format_with_its_options() -> Result<(), WireConfigError> {
+        let text = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Ms)?;
+        let auto = WireFormat::Auto(AutoConfig {
+            text: text.clone(),
+            witmotion: WitmotionConfig::default(),
+        });
+        assert_eq!(
+            auto.resolve(Detected::TextLines { fields: 9 }),
+            WireFormat::Text(text.clone())
+        );
+        assert_eq!(
+            auto.resolve(Detected::Witmotion),
+            WireFormat::Witmotion(WitmotionConfig::default())
+        );
+        let fixed = WireFormat::Text(text);
+        assert_eq!(fixed.resolve(Detected::Witmotion), fixed);
         Ok(())
     }
 
@@ -62,5 +105,6 @@ mod tests {
         is_send::<Box<dyn Decoder>>();
         is_send::<TextDecoder>();
         is_send::<WitmotionDecoder>();
+        is_send::<AutoDecoder>();
     }
 }

@@ -12,6 +12,7 @@
 //!   spec such as `t,ax,ay,az,gx,gy,gz` ([`TextConfig`]).
 //! - [`witmotion`]: WitMotion / HiWonder 11-byte binary frames, a `0x51` acceleration frame and
 //!   a `0x52` angular-rate frame making one sample ([`WitmotionConfig`]).
+//! - [`auto`]: either of them, recognised from the first bytes ([`AutoConfig`]): `--format auto`.
 //!
 //! # Layout
 //!
@@ -19,7 +20,13 @@
 //!   [`DecodeStats`].
 //! - [`text`] and [`witmotion`]: one decoder (and encoder, for tests and the simulator) each;
 //!   they depend on [`decode`] only.
+//! - [`sniff`]: what a byte stream looks like (text lines, WitMotion frames, neither), from the
+//!   text and frame rules of [`text`] and [`witmotion`]; the verdict `auto` acts on.
+//! - [`auto`]: the decoder that holds the first bytes until [`sniff`] decides, then decodes them
+//!   as [`text`] or [`witmotion`] would.
 //! - [`factory`]: [`WireFormat`] and [`decoder`], the one place that knows every format.
+//! - [`diagnose`]: why bytes decode to nothing, in plain words with the option to try
+//!   ([`Diagnosis`]), from a [`WireFormat`], the counters and a [`sniff::Sniffer`].
 //!
 //! This file only declares the parts and re-exports their main items.
 //!
@@ -50,18 +57,24 @@
 //!   become part of a sample (a line without its newline, a frame without its tail) are held back
 //!   until the next `feed`; nothing is flushed or counted on a guess.
 //! - **Bounded memory**: a decoder holds at most one unfinished line or frame (a few hundred bytes
-//!   at most), whatever the input.
+//!   at most), whatever the input; `auto` holds at most [`auto::HOLD_LIMIT`] bytes until it has
+//!   chosen.
 //! - **Raw units**: values are what the device sent (counts or SI, per format); scaling belongs to
 //!   the calibration, which may start from [`Decoder::nominal_scales`].
 //! - **Honest counters**: [`DecodeStats::bytes`] is every byte fed, [`DecodeStats::samples`] every
 //!   sample pushed; counters only grow.
 
+pub mod auto;
 pub mod decode;
+pub mod diagnose;
 pub mod factory;
+pub mod sniff;
 pub mod text;
 pub mod witmotion;
 
-pub use decode::{DecodeStats, Decoder, WireSample};
+pub use auto::{AutoConfig, AutoDecoder};
+pub use decode::{DecodeStats, Decoder, Detected, WireSample};
+pub use diagnose::Diagnosis;
 pub use factory::{decoder, WireFormat};
 pub use text::{
     encode_text_line, Column, TextConfig, TextDecoder, TimeUnit, WireConfigError, MAX_LINE_BYTES,

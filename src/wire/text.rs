@@ -404,7 +404,7 @@ impl Decoder for TextDecoder {
 }
 
 /// Field separators. `\r` is one so that a CRLF line needs no special case.
-fn is_separator(b: u8) -> bool {
+pub(crate) fn is_separator(b: u8) -> bool {
     matches!(b, b',' | b';' | b' ' | b'\t' | b'\r')
 }
 
@@ -482,7 +482,7 @@ fn parse_line(
 
 /// Parse a finite number at the start of `s`: (value, bytes used). `None` if `s` does not start
 /// with a number or the number is not finite (`nan`, `inf`, `1e999`).
-fn parse_number(s: &[u8]) -> Option<(f64, usize)> {
+pub(crate) fn parse_number(s: &[u8]) -> Option<(f64, usize)> {
     match fast_float2::parse_partial::<f64, _>(s) {
         Ok((value, used)) if value.is_finite() && used > 0 => Some((value, used)),
         _ => None,

@@ -145,12 +145,12 @@ impl Decoder for WitmotionDecoder {
 }
 
 /// Whether `b` can follow [`SYNC`] as a frame type: WitMotion uses `0x50..=0x5F`.
-fn is_frame_type(b: u8) -> bool {
+pub(crate) fn is_frame_type(b: u8) -> bool {
     (0x50..=0x5F).contains(&b)
 }
 
 /// Low byte of the sum of the first 10 bytes.
-fn checksum(first_ten: &[u8]) -> u8 {
+pub(crate) fn checksum(first_ten: &[u8]) -> u8 {
     first_ten.iter().fold(0u8, |sum, &b| sum.wrapping_add(b))
 }
 

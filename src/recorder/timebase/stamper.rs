@@ -10,12 +10,12 @@ use std::collections::VecDeque;
 
 use nalgebra::Vector3;
 
-use super::device::DeviceClock;
-use super::host::HostClock;
+use super::device::{DeviceClock, DeviceClockConfig};
+use super::host::{HostClock, HostClockConfig};
 use super::rate::{RateCheck, DEFAULT_MIN_RATE_HZ};
 use super::shared::ClockStats;
 use crate::sample::Sample;
-use crate::wire::WireSample;
+use crate::wire::{WireFormat, WireSample};
 
 /// Which clock stamps the samples.
 #[derive(Debug, Clone)]
@@ -75,6 +75,21 @@ impl Stamper {
             waiting: VecDeque::new(),
             rate: RateCheck::new(DEFAULT_MIN_RATE_HZ),
         }
+    }
+
+    /// The clock a format calls for, with default settings: the device's when text lines carry
+    /// a `t` column (in their time unit), else smoothed host time. `--format auto` before its
+    /// choice gets host time; the recorder replaces it with the chosen format's clock.
+    pub fn for_format(format: &WireFormat) -> Self {
+        let clock = match format {
+            WireFormat::Text(c) if c.has_time() => {
+                Clock::Device(DeviceClock::new(DeviceClockConfig::for_unit(c.time_unit())))
+            }
+            WireFormat::Text(_) | WireFormat::Witmotion(_) | WireFormat::Auto(_) => {
+                Clock::Host(HostClock::new(HostClockConfig::default()))
+            }
+        };
+        Stamper::new(clock)
     }
 
     /// With a different rate requirement.
@@ -164,6 +179,22 @@ impl Stamper {
 mod tests {
     use super::*;
     use crate::recorder::timebase::device::DeviceClockConfig;
+
+    #[test]
+    fn each_format_gets_its_clock() {
+        use crate::wire::{AutoConfig, TextConfig, TimeUnit, WireFormat, WitmotionConfig};
+        let timed = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Ms).expect("spec");
+        let untimed = TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::Ms).expect("spec");
+        let device = |f: WireFormat| matches!(Stamper::for_format(&f).clock, Clock::Device(_));
+        assert!(device(WireFormat::Text(timed.clone())));
+        assert!(!device(WireFormat::Text(untimed)));
+        assert!(!device(WireFormat::Witmotion(WitmotionConfig::default())));
+        // Before its choice `auto` has no device time to go by.
+        assert!(!device(WireFormat::Auto(AutoConfig {
+            text: timed,
+            witmotion: WitmotionConfig::default(),
+        })));
+    }
 
     #[test]
     fn stamper_pairs_times_with_samples_in_order() {
