@@ -9,7 +9,9 @@
 //!   [`config`] (record's configuration file and `check-config`).
 //! - Helpers: [`errors`] (exit codes and the errors that choose them), [`summary`] (what a
 //!   calibration prints), [`wire`] (the wire options as decoder, clock or stream encoding),
-//!   [`stream`] (paced writes of a simulated stream), [`logging`].
+//!   [`stream`] (paced writes of a simulated stream), [`logging`], [`progress`] (what a
+//!   recording shows while it runs), [`port`] (the session's port lock and the open that waits for
+//!   a late device).
 //!
 //! A command module imports only `args` and helpers, never another command, and no module here
 //! imports this one: what they share lives in a helper, so there is no circle of imports.
@@ -21,6 +23,8 @@ pub mod errors;
 pub mod evaluate;
 pub mod logging;
 pub mod noise;
+pub mod port;
+pub mod progress;
 pub mod record;
 pub mod simulate;
 pub mod stream;

@@ -3,7 +3,7 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
 use serialport::SerialPort;
@@ -13,25 +13,22 @@ use imu_dumper::daemon::notify::{self, Beats, Service};
 use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
-use imu_dumper::recorder::poses::{Session, SessionConfig};
-use imu_dumper::recorder::wirecheck::WireNotice;
-use imu_dumper::recorder::{
-    self, display, timebase, Progress, RecordOptions, RecordOutcome, SavePolicy,
-};
-use imu_dumper::serial::lock::{default_lock_dir, LockError, PortLock};
+use imu_dumper::recorder::poses::SessionConfig;
+use imu_dumper::recorder::{self, Progress, RecordOptions, RecordOutcome, SavePolicy};
+use imu_dumper::serial::lock::{default_lock_dir, PortLock};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
-use imu_dumper::serial::{ports::list_ports, PortSettings, SerialError};
+use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage};
 use imu_dumper::sim::{simulated_session, SimChoice};
-use imu_dumper::wire::diagnose::grouped;
 
 use super::args::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimWireArgs, WireArgs,
 };
-use super::errors::{lock_failed, CalibFailed, DeviceMissing};
+use super::errors::lock_failed;
+use super::port::{blocking, open_when_present, release_lock, relock_async};
+use super::progress::{log_progress, report, tracker_progress, with_nominal};
 use super::stream::pace;
-use super::summary::{print_summary, print_warnings};
 use super::wire::{stream_format, wire_format};
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
@@ -82,83 +79,6 @@ fn provenance(port: &Path, format: &str) -> serde_json::Value {
     })
 }
 
-/// A wire notice as a log line: the format `--format auto` chose, the diagnosis of bytes that
-/// decode to nothing (a warning), samples arriving after that.
-fn log_wire(n: &WireNotice) {
-    match n {
-        WireNotice::Chosen { detected, .. } => tracing::info!("wire format: {detected} (auto)"),
-        WireNotice::NoSamples {
-            diagnosis,
-            for_s,
-            bytes,
-            repeat: false,
-        } => tracing::warn!(
-            "no sample in the first {for_s:.1} s of the stream ({} bytes): {diagnosis}",
-            grouped(*bytes)
-        ),
-        WireNotice::NoSamples {
-            diagnosis,
-            for_s,
-            bytes,
-            repeat: true,
-        } => tracing::warn!(
-            "still no sample after {for_s:.0} s of the stream ({} bytes): {diagnosis}",
-            grouped(*bytes)
-        ),
-        WireNotice::Flowing { after_s } => {
-            tracing::info!("samples are arriving now (after {after_s:.1} s of bytes without one)")
-        }
-    }
-}
-
-/// The pose tracker's settings with the datasheet scales a wire format implies (WitMotion) as
-/// its initial guesses.
-fn with_nominal(mut cfg: SessionConfig, scales: Option<(f64, f64)>) -> SessionConfig {
-    if let Some((acc, gyr)) = scales {
-        cfg.acc_scale = Some(acc);
-        cfg.gyr_scale = Some(gyr);
-        cfg.acc_offset_counts = Some(0.0);
-    }
-    cfg
-}
-
-/// Progress as log lines (the terminal timer builds on the same messages).
-fn log_progress() -> impl FnMut(&Progress) {
-    let mut n: usize = 0;
-    let mut last_t = f64::NEG_INFINITY;
-    let mut first = true;
-    move |p| match p {
-        Progress::Samples(s) => {
-            if first && !s.is_empty() {
-                tracing::info!("receiving samples");
-                first = false;
-            }
-            n += s.len();
-            if let Some(last) = s.last() {
-                if last.t_s - last_t >= 10.0 {
-                    tracing::info!("{n} samples, t = {:.1} s", last.t_s);
-                    last_t = last.t_s;
-                }
-            }
-        }
-        Progress::Disconnected(why) => {
-            tracing::warn!("device unplugged ({why}): waiting for it, everything recorded is kept")
-        }
-        Progress::Reconnected => tracing::info!("device back: recording continues"),
-        Progress::Ended(exit) => tracing::info!("input ended: {exit:?}"),
-        Progress::GaveUp(after) => tracing::warn!(
-            "the device stayed unplugged for {:.0} s: ending the session",
-            after.as_secs_f64()
-        ),
-        // The recorder logs these itself.
-        Progress::JournalDown { .. }
-        | Progress::JournalRestored { .. }
-        | Progress::WriteTrouble(_) => {}
-        Progress::Wire(w) => log_wire(w),
-        Progress::FirstSample | Progress::Stopping | Progress::Calibrating => {}
-    }
-}
-
 fn handle_journal(acc: &Path, gyr: &Path, policy: RecoverPolicy) -> Result<()> {
     let Some(j) = journal::find_journal(acc) else {
         return Ok(());
@@ -197,304 +117,6 @@ fn handle_journal(acc: &Path, gyr: &Path, policy: RecoverPolicy) -> Result<()> {
     Ok(())
 }
 
-fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<()> {
-    println!(
-        "recording: {} samples in {} and {} ({} checksum errors, {} skipped lines, {} disconnects)",
-        outcome.samples,
-        acc.display(),
-        gyr.display(),
-        outcome.decode.checksum_errors,
-        outcome.decode.skipped_lines,
-        outcome.disconnects
-    );
-    match &outcome.calibration {
-        None => Ok(()),
-        Some(Ok(o)) => {
-            print_warnings(o);
-            print_summary(&o.report);
-            Ok(())
-        }
-        Some(Err(e)) => Err(
-            anyhow::Error::new(CalibFailed(e.to_string())).context(format!(
-                "the recording is kept in {} and {}; the calibration failed",
-                acc.display(),
-                gyr.display()
-            )),
-        ),
-    }
-}
-
-/// Progress through the pose tracker and the terminal timer (or plain lines without a
-/// terminal), mirrored to the service manager's status; with `auto_stop`, a finished session
-/// stops the recording as Ctrl-C would.
-fn tracker_progress(
-    cfg: SessionConfig,
-    shutdown: Shutdown,
-    service: Service,
-) -> impl FnMut(&Progress) {
-    let auto_stop = cfg.auto_stop;
-    let mut session = Session::new(cfg.clone());
-    let mut display = display::Display::stdout();
-    let mut stopping = false;
-    let mut rate_warned = false;
-    // A lasting fault shown on the terminal and prefixed to `STATUS=` until it clears.
-    let mut alert: Option<String> = None;
-    let mut trouble_said: Option<String> = None;
-    let status_line = |alert: &Option<String>, summary: String| match alert {
-        Some(a) => format!("{a} | {summary}"),
-        None => summary,
-    };
-    move |p| match p {
-        Progress::FirstSample => {
-            tracing::info!("receiving samples");
-            service.status(&session.status().summary());
-            service.first_sample();
-        }
-        Progress::Samples(batch) => {
-            for s in batch {
-                if let Some(ev) = session.push(s) {
-                    display.event(&ev);
-                }
-                while let Some(ev) = session.poll_event() {
-                    display.event(&ev);
-                }
-            }
-            let st = session.status();
-            if let Some(hz) = st.rate_hz.filter(|hz| *hz < timebase::DEFAULT_MIN_RATE_HZ) {
-                if !rate_warned {
-                    rate_warned = true;
-                    display.message(&format!(
-                        "{hz:.1} Hz: set the module to at least {:.0} Hz for a calibration",
-                        timebase::DEFAULT_MIN_RATE_HZ
-                    ));
-                }
-            }
-            display.update(&st, Instant::now());
-            service.status(&status_line(&alert, st.summary()));
-            if auto_stop && st.should_stop && !stopping {
-                stopping = true;
-                display.message("enough poses with good coverage: stopping");
-                shutdown.trigger();
-            }
-        }
-        Progress::Disconnected(why) => {
-            let line = format!("device unplugged ({why}), waiting: everything recorded is kept");
-            display.message(&line);
-            service.status_now("device unplugged, waiting");
-        }
-        Progress::Reconnected => {
-            display.message("device back: recording continues");
-            service.status_now(&session.status().summary());
-        }
-        Progress::GaveUp(after) => display.message(&format!(
-            "the device stayed unplugged for {:.0} s: ending the session",
-            after.as_secs_f64()
-        )),
-        Progress::Ended(_) => display.finish(),
-        Progress::Stopping => {
-            display.finish();
-            service.stopping("stopping: writing the recording");
-        }
-        Progress::Calibrating => service.stopping("calibrating"),
-        Progress::JournalDown { reason, .. } => {
-            let a = format!("CRASH PROTECTION OFF, journal: {reason}");
-            display.set_alert(Some(&a));
-            display.update(&session.status(), Instant::now());
-            alert = Some(a);
-            service.status_now(&status_line(&alert, session.status().summary()));
-        }
-        Progress::JournalRestored { .. } => {
-            alert = None;
-            display.set_alert(None);
-            display.message("journal written again: crash protection is back");
-            service.status_now(&session.status().summary());
-        }
-        Progress::WriteTrouble(t) => {
-            // Each new problem once on the terminal (the log repeats it); every try in STATUS=.
-            if trouble_said.as_deref() != Some(t.problem.as_str()) {
-                display.message(&t.to_string());
-                trouble_said = Some(t.problem.clone());
-            }
-            service.stopping(&format!(
-                "cannot write the recording: {}; retrying, fallback in {:.0} s",
-                t.problem,
-                t.fallback_in.as_secs_f64()
-            ));
-        }
-        // On a terminal the display says it (log lines would break its redraw); otherwise the
-        // log does. The service status says it either way.
-        Progress::Wire(n) => match n {
-            WireNotice::Chosen { detected, format } => {
-                if display.is_terminal() {
-                    display.message(&format!("wire format: {detected} (auto)"));
-                } else {
-                    log_wire(n);
-                }
-                // Nothing was tracked yet: the tracker starts again with the format's scales.
-                let scales = imu_dumper::wire::decoder(format).nominal_scales();
-                if scales.is_some() {
-                    session = Session::new(with_nominal(cfg.clone(), scales));
-                }
-            }
-            WireNotice::NoSamples {
-                diagnosis,
-                for_s,
-                bytes,
-                ..
-            } => {
-                if display.is_terminal() {
-                    let lines = display::no_sample_lines(diagnosis, *for_s, *bytes);
-                    display.show(lines, Instant::now());
-                } else {
-                    log_wire(n);
-                }
-                service.status_now(&format!("no sample: {diagnosis}"));
-            }
-            WireNotice::Flowing { .. } => {
-                if display.is_terminal() {
-                    display.message("samples are arriving now");
-                } else {
-                    log_wire(n);
-                }
-            }
-        },
-    }
-}
-
-/// Make `held` the lock of the device `port` resolves to now: kept when it already is that
-/// device's, else released and the new device locked (until the port first opens, the lock
-/// follows the path: the real device is known only once the path resolves). `Ok(Err(message))`:
-/// the path does not resolve, the device is not there (yet); `held` is kept then.
-fn relock(
-    port: &Path,
-    dir: &Path,
-    held: &mut Option<PortLock>,
-) -> Result<Result<(), String>, LockError> {
-    let device = match std::fs::canonicalize(port) {
-        Ok(d) => d,
-        // Said as the open would say it, so the wait reads the same either way.
-        Err(e) => {
-            let port = port.to_path_buf();
-            return Ok(Err(match e.kind() {
-                std::io::ErrorKind::NotFound => SerialError::NotFound { port }.to_string(),
-                std::io::ErrorKind::PermissionDenied => {
-                    SerialError::PermissionDenied { port }.to_string()
-                }
-                _ => LockError::Unresolved { port, source: e }.to_string(),
-            }));
-        }
-    };
-    if held.as_ref().is_some_and(|l| l.device() == device) {
-        return Ok(Ok(()));
-    }
-    if let Some(old) = held.take() {
-        tracing::debug!(
-            "{} now resolves to {}: moving the lock",
-            port.display(),
-            device.display()
-        );
-        old.release()?;
-    }
-    let lock = PortLock::acquire_device(port, &device, dir)?;
-    match lock.took_over() {
-        Some(why) => tracing::warn!(
-            "took over the stale lock file {} ({why})",
-            lock.lock_file().display()
-        ),
-        None => tracing::debug!(
-            "locked {} ({})",
-            device.display(),
-            lock.lock_file().display()
-        ),
-    }
-    *held = Some(lock);
-    Ok(Ok(()))
-}
-
-/// [`relock`] on a blocking thread: `Ok(Err(message))` when the path does not resolve yet; a
-/// busy device is [`PortBusy`](super::errors::PortBusy) (exit 6).
-async fn relock_async(
-    port: &Path,
-    dir: &Path,
-    lock: &mut Option<PortLock>,
-) -> Result<Result<(), String>> {
-    let (port, dir, mut held) = (port.to_path_buf(), dir.to_path_buf(), lock.take());
-    let (held, r) = blocking(move || {
-        let r = relock(&port, &dir, &mut held);
-        (held, r)
-    })
-    .await?;
-    *lock = held;
-    r.map_err(lock_failed)
-}
-
-/// Release the session's port lock (if it holds one), saying so when that fails.
-fn release_lock(lock: Option<PortLock>) {
-    if let Some(l) = lock {
-        let file = l.lock_file().to_path_buf();
-        match l.release() {
-            Ok(()) => tracing::debug!("released {}", file.display()),
-            Err(e) => tracing::warn!("releasing the port lock: {e}"),
-        }
-    }
-}
-
-/// Lock the device and open the port, waiting up to `wait` for it to appear (polled every half
-/// second); `None` when a stop was requested first. The device is locked in `lock_dir` before
-/// every open, into `lock`, which the session keeps (reopens after a replug included); a device
-/// another process holds is an error at once ([`PortBusy`](super::errors::PortBusy), exit 6),
-/// never waited for.
-async fn open_when_present(
-    settings: &PortSettings,
-    wait: Duration,
-    shutdown: &Shutdown,
-    service: &Service,
-    lock_dir: &Path,
-    lock: &mut Option<PortLock>,
-) -> Result<Option<SerialSource>> {
-    let start = Instant::now();
-    let mut said: Option<String> = None;
-    loop {
-        let attempt = match relock_async(&settings.path, lock_dir, lock).await? {
-            Err(not_there) => Err(not_there),
-            Ok(()) => {
-                let s = settings.clone();
-                blocking(move || SerialSource::open(s))
-                    .await?
-                    .map_err(|e| e.to_string())
-            }
-        };
-        match attempt {
-            Ok(s) => return Ok(Some(s)),
-            Err(msg) => {
-                if start.elapsed() >= wait {
-                    return Err(DeviceMissing {
-                        path: settings.path.display().to_string(),
-                        waited_s: start.elapsed().as_secs_f64(),
-                        last: msg,
-                    }
-                    .into());
-                }
-                if said.as_deref() != Some(msg.as_str()) {
-                    tracing::warn!(
-                        "waiting up to {:.0} s for the device: {msg}",
-                        wait.as_secs_f64()
-                    );
-                    service.status_now(&format!(
-                        "waiting for {} to appear",
-                        settings.path.display()
-                    ));
-                    said = Some(msg);
-                }
-            }
-        }
-        tokio::select! {
-            _ = shutdown.requested(1) => return Ok(None),
-            _ = tokio::time::sleep(Duration::from_millis(500)) => {}
-        }
-    }
-}
-
 /// What the stop does when the files cannot be written (`--write-retry-timeout`,
 /// `--fallback-dir`).
 fn save_policy(a: &RecordArgs) -> SavePolicy {
@@ -513,13 +135,6 @@ fn save_policy(a: &RecordArgs) -> SavePolicy {
 enum Dest {
     Files(PathBuf, PathBuf),
     Sessions(PathBuf),
-}
-
-/// Run file-system or device work that ends on a blocking thread, never on an async worker.
-async fn blocking<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> Result<T> {
-    tokio::task::spawn_blocking(f)
-        .await
-        .context("a blocking task failed")
 }
 
 /// Where a recording goes: files named on the command line, or a new session folder.
