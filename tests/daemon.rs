@@ -15,13 +15,12 @@ use std::time::{Duration, Instant};
 
 use imu_dumper::io::dumper::read_recording;
 use imu_dumper::io::params::load_calibration;
-use imu_dumper::sim::stream::{self, Damage, StreamFormat};
+use imu_dumper::sim::stream::{self};
 use imu_dumper::sim::SimOutput;
-use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::{SerialPort, TTYPort};
 
 mod common;
-use common::{calibration_session, pty, signal, write_until};
+use common::{calibration_session, pty, signal, text_stream, write_until};
 
 /// What the "service manager" received: each line of each datagram, with its arrival time.
 #[derive(Clone, Default)]
@@ -190,18 +189,6 @@ fn finish(child: Child, limit: Duration) -> std::process::Output {
     out
 }
 
-fn encode(sim: &SimOutput) -> stream::Stream {
-    let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
-    stream::encode(
-        &sim.recording,
-        &StreamFormat::Text(cfg),
-        &Damage::default(),
-        0.05,
-        5.0,
-        25.0,
-    )
-}
-
 /// Write chunks paced at `speed` times their send times, until `stop`.
 fn stream_until(master: &mut TTYPort, chunks: &[stream::Chunk], speed: f64, stop: &AtomicBool) {
     let Some(first) = chunks.first() else { return };
@@ -329,7 +316,7 @@ fn assert_session_complete(dir: &Path, sim: &SimOutput, all: bool) {
 fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
     let _serial = one_at_a_time();
     let sim = calibration_session(21);
-    let s = encode(&sim);
+    let s = text_stream(&sim, 5.0);
     let Rig {
         tmp,
         state,
@@ -442,7 +429,7 @@ fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
 fn sigterm_mid_session_after_an_unplug_and_replug_flushes_and_calibrates() {
     let _serial = one_at_a_time();
     let sim = calibration_session(22);
-    let s = encode(&sim);
+    let s = text_stream(&sim, 5.0);
     let Rig {
         tmp,
         state,
@@ -513,7 +500,7 @@ fn sigterm_mid_session_after_an_unplug_and_replug_flushes_and_calibrates() {
 fn a_device_that_never_returns_ends_the_session_with_everything_written() {
     let _serial = one_at_a_time();
     let sim = calibration_session(23);
-    let s = encode(&sim);
+    let s = text_stream(&sim, 5.0);
     let Rig {
         tmp,
         state,
@@ -580,7 +567,7 @@ fn a_late_device_is_waited_for_and_a_missing_one_is_exit_code_5() {
 
     // Plugged in 1.5 s after the start: recorded.
     let sim = calibration_session(24);
-    let s = encode(&sim);
+    let s = text_stream(&sim, 5.0);
     let state = tmp.path().join("state-late");
     let dev = tmp.path().join("imu-late");
     let child = spawn_service(

@@ -20,14 +20,14 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
 use imu_dumper::serial::lock::{hdb_content, lock_file_name, parse_hdb};
-use imu_dumper::sim::stream::{self, Damage, StreamFormat};
+use imu_dumper::sim::stream::{self};
 use imu_dumper::sim::SimOutput;
-use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::{SerialPort, TTYPort};
 
 mod common;
 use common::{
-    assert_all_valid_samples, calibration_session, pty, signal, wait_journal_quiet, write_fully,
+    assert_all_valid_samples, calibration_session, pty, signal, text_stream, wait_journal_quiet,
+    write_fully,
 };
 
 /// The documented exit code of a busy port.
@@ -181,25 +181,13 @@ fn wait_lock_of(file: &Path, pid: u32, rec: &mut Rec) {
     panic!("{} never named PID {pid}", file.display());
 }
 
-fn text_stream(sim: &SimOutput) -> stream::Stream {
-    let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
-    stream::encode(
-        &sim.recording,
-        &StreamFormat::Text(cfg),
-        &Damage::default(),
-        0.05,
-        2.0,
-        25.0,
-    )
-}
-
 /// The first `n` samples of a session, as a short stream.
 fn short_stream(seed: u64, n: usize) -> (SimOutput, stream::Stream) {
     let mut sim = calibration_session(seed);
     sim.recording.t_s.truncate(n);
     sim.recording.acc_raw.truncate(n);
     sim.recording.gyr_raw.truncate(n);
-    let s = text_stream(&sim);
+    let s = text_stream(&sim, 2.0);
     (sim, s)
 }
 
@@ -236,7 +224,7 @@ fn assert_busy(e: &Exit, port: &Path, holder: u32, file: &Path, out: &Path) {
 #[test]
 fn a_second_recorder_exits_6_at_once_and_the_first_records_everything() {
     let sim = calibration_session(21);
-    let s = text_stream(&sim);
+    let s = text_stream(&sim, 2.0);
     let (mut master, slave) = pty();
     let port = slave_path(&slave);
     let tmp = tempfile::tempdir().expect("temp dir");

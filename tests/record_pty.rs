@@ -6,15 +6,16 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use imu_dumper::io::dumper::{read_recording, written_timestamp};
+use imu_dumper::io::dumper::read_recording;
 use imu_dumper::io::params::load_calibration;
 use imu_dumper::sim::stream::{self, Damage, StreamFormat};
-use imu_dumper::sim::SimOutput;
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::SerialPort;
 
 mod common;
-use common::{calibration_session, pty, signal, write_fully};
+use common::{
+    assert_all_valid_samples, calibration_session, pty, signal, wait_journal_quiet, write_fully,
+};
 
 fn spawn_record(slave: &str, dir: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
@@ -38,23 +39,6 @@ fn spawn_record(slave: &str, dir: &Path, extra: &[&str]) -> Child {
         .expect("start imu-dumper record")
 }
 
-/// Wait until the journal has stopped growing for `quiet`: the recorder has read everything.
-fn wait_journal_quiet(dir: &Path, quiet: Duration) {
-    let j = dir.join("acc.txt.journal");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut last = (0u64, Instant::now());
-    while Instant::now() < deadline {
-        let len = fs::metadata(&j).map(|m| m.len()).unwrap_or(0);
-        if len != last.0 {
-            last = (len, Instant::now());
-        } else if len > 0 && last.1.elapsed() >= quiet {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("the journal never settled");
-}
-
 /// Wait until the journal holds records: the recorder is up and reading.
 fn wait_journal_growing(dir: &Path) {
     let j = dir.join("acc.txt.journal");
@@ -70,34 +54,6 @@ fn wait_journal_growing(dir: &Path) {
 
 fn text_format() -> TextConfig {
     TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns")
-}
-
-/// Every valid sample sent is in the files, in order, with the values sent, and timestamps
-/// from the device clock (t = 0 at the first sample written).
-fn assert_all_valid_samples(dir: &Path, sim: &SimOutput, valid: &[usize]) {
-    let (rec, _) = read_recording(&dir.join("acc.txt"), &dir.join("gyr.txt")).expect("files");
-    assert_eq!(
-        rec.len(),
-        valid.len(),
-        "samples in the files vs valid samples sent"
-    );
-    let t0 = sim.recording.t_s[valid[0]];
-    for (k, &i) in valid.iter().enumerate() {
-        assert_eq!(
-            rec.acc_raw[k], sim.recording.acc_raw[i],
-            "acc of sample {i}"
-        );
-        assert_eq!(
-            rec.gyr_raw[k], sim.recording.gyr_raw[i],
-            "gyr of sample {i}"
-        );
-        let want = written_timestamp(sim.recording.t_s[i] - t0);
-        assert!(
-            (rec.t_s[k] - want).abs() <= 2e-6,
-            "t of sample {i}: {} vs {want}",
-            rec.t_s[k]
-        );
-    }
 }
 
 #[test]

@@ -15,12 +15,11 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use imu_dumper::io::journal::read_journal;
-use imu_dumper::sim::stream::{self, Damage, Stream, StreamFormat};
-use imu_dumper::wire::text::{TextConfig, TimeUnit};
+use imu_dumper::sim::stream::Stream;
 use serialport::SerialPort;
 
 mod common;
-use common::{calibration_session, pty, signal, write_fully, BIN};
+use common::{calibration_session, pty, signal, text_stream, write_fully, BIN};
 
 /// A tmpfs of `size_kb` at a new folder, unmounted on drop.
 struct Tmpfs {
@@ -169,16 +168,7 @@ impl Recorder {
 /// The simulated session as a text stream with device timestamps, so that every recording of
 /// it writes the same bytes.
 fn session_stream() -> Stream {
-    let sim = calibration_session(21);
-    let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
-    stream::encode(
-        &sim.recording,
-        &StreamFormat::Text(cfg),
-        &Damage::default(),
-        0.05,
-        7.5,
-        25.0,
-    )
+    text_stream(&calibration_session(21), 7.5)
 }
 
 /// The files a clean stop writes for `s`: recorded into an ordinary folder.

@@ -4,7 +4,6 @@
 //! (no terminal) and in systemd's STATUS=, and end with a stop message in plain words.
 //! `--format auto` must record every valid sample of both formats.
 
-use std::fs;
 use std::io::{BufRead, BufReader, Read};
 use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
@@ -19,7 +18,7 @@ use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::SerialPort;
 
 mod common;
-use common::{calibration_session, pty, signal, write_until, BIN};
+use common::{calibration_session, pty, signal, wait_journal_quiet, write_until, BIN};
 
 /// Lines of a child's output as they arrive, with their arrival time.
 #[derive(Clone, Default)]
@@ -345,23 +344,6 @@ fn bytes_that_fit_no_format_ask_for_another_baud_rate() {
         "{msg}"
     );
     drop(slave);
-}
-
-/// Wait until the journal has stopped growing for `quiet`: the recorder has read everything.
-fn wait_journal_quiet(dir: &Path, quiet: Duration) {
-    let j = dir.join("acc.txt.journal");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut last = (0u64, Instant::now());
-    while Instant::now() < deadline {
-        let len = fs::metadata(&j).map(|m| m.len()).unwrap_or(0);
-        if len != last.0 {
-            last = (len, Instant::now());
-        } else if len > 0 && last.1.elapsed() >= quiet {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("the journal never settled");
 }
 
 fn files(dir: &Path) -> (PathBuf, PathBuf) {

@@ -8,7 +8,9 @@ use std::process::{Child, Command};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use imu_dumper::sim::stream::{self, Damage, Stream, StreamFormat};
 use imu_dumper::sim::{simulate, SensorSpec, SessionConfig, SessionKind, SimOutput};
+use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::TTYPort;
 
 /// The binary under test.
@@ -81,6 +83,21 @@ pub fn run_ok(args: &[&str]) -> std::process::Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// `sim` as an undamaged text stream `t,ax,ay,az,gx,gy,gz` with device time in microseconds
+/// (starting at `device_time_offset_s`), in 50 ms chunks: every recording of it writes the same
+/// bytes.
+pub fn text_stream(sim: &SimOutput, device_time_offset_s: f64) -> Stream {
+    let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
+    stream::encode(
+        &sim.recording,
+        &StreamFormat::Text(cfg),
+        &Damage::default(),
+        0.05,
+        device_time_offset_s,
+        25.0,
+    )
 }
 
 /// A path as a command-line argument.
