@@ -19,6 +19,7 @@
 pub mod acc;
 pub mod detect;
 pub mod gyro;
+pub mod live;
 pub mod lm;
 pub mod model;
 pub mod options;
@@ -113,6 +114,26 @@ fn cancelled(opts: &CalibOptions) -> bool {
 
 /// Calibrate both triads from one recording.
 pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibError> {
+    run(rec, opts, false).map_err(|h| h.error)
+}
+
+/// Why [`run`] stopped, with the accelerometer's figures when its stage got that far.
+pub(crate) struct Halt {
+    pub error: CalibError,
+    /// The accelerometer stage's standard deviations and scales, when it was solved.
+    pub acc: Option<(report::StdDevJson, Vector3<f64>)>,
+}
+
+impl From<CalibError> for Halt {
+    fn from(error: CalibError) -> Self {
+        Halt { error, acc: None }
+    }
+}
+
+/// The calibration; `live` (a session still being recorded, [`live`]) lets poor coverage and
+/// implausible figures through, since they only mean "not enough poses yet", and hands the
+/// accelerometer's figures out when the gyroscope stage cannot be solved yet.
+pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Outcome, Halt> {
     opts.validate().map_err(CalibError::InvalidOptions)?;
     let n = rec.len();
     let period =
@@ -133,7 +154,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
                 "hold the IMU still for at least {} s at the start (or lower --init_interval_duration), then record at least {} poses held still for 3 s each",
                 opts.init_interval_duration_s, opts.min_num_intervals
             ),
-        });
+        }.into());
     }
 
     // Phase timings for `RUST_LOG=debug`; the engine reads no clock for anything else.
@@ -202,7 +223,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     };
     let (trials, acc_stage) = acc::run(&acc_inputs);
     if cancelled(opts) {
-        return Err(CalibError::Cancelled);
+        return Err(CalibError::Cancelled.into());
     }
     phase("accelerometer");
     let mut acc_stage = match acc_stage {
@@ -218,7 +239,8 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
                     hint_s: (derived.interval_n_samples as f64 * period
                         + derived.win_n_samples as f64 * period)
                         .max(3.0),
-                });
+                }
+                .into());
             }
             let detail = trials
                 .iter()
@@ -237,7 +259,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
             } else {
                 ": check --nominal_1g_norm and --init_acc_bias (raw reading of 0 g, e.g. 32768 for unsigned counts)".to_string()
             };
-            return Err(CalibError::AccSolveFailed { detail, hint });
+            return Err(CalibError::AccSolveFailed { detail, hint }.into());
         }
     };
     // 3. Still cores: the part of each static interval in which the gyroscope is still. Each
@@ -310,11 +332,12 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         .map(|iv| acc_stage.params.tk() * (acc_stats.mean(*iv) - acc_stage.params.bias))
         .collect();
     let cov = quality::coverage_eigenvalues(&dirs_for_coverage);
-    if cov[0] < quality::MIN_COVERAGE_EIGENVALUE {
+    if cov[0] < quality::MIN_COVERAGE_EIGENVALUE && !live {
         return Err(CalibError::PoorCoverage {
             got: cov[0],
             need: quality::MIN_COVERAGE_EIGENVALUE,
-        });
+        }
+        .into());
     }
     if cov[0] < quality::WARN_COVERAGE_EIGENVALUE {
         warnings.push(Warning::plain(
@@ -333,8 +356,16 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         acc_rms,
         quality::MAX_ACC_RMS_FRACTION_OF_G * opts.g_mag,
     ) {
-        return Err(CalibError::Implausible(why));
+        if !live {
+            return Err(CalibError::Implausible(why).into());
+        }
     }
+    // From here on a failure still has the accelerometer's figures to give (live sessions).
+    let acc_figures = (report::acc_std(&acc_stage.report), acc_params.scale);
+    let halt = |error: CalibError| Halt {
+        error,
+        acc: Some(acc_figures.clone()),
+    };
     if acc_stage.intervals.len() < options::RECOMMENDED_INTERVALS {
         warnings.push(Warning::plain(
             WarningKind::FewIntervals,
@@ -361,11 +392,11 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     let use_g = opts.use_gyr_g;
     let (bias_fit, bias_source) = if opts.opt_gyr_b || use_g {
         let f = gyro::fit_bias(&rec.gyr_raw, acc_cal, &valid_cores, use_g).ok_or_else(|| {
-            CalibError::TooFewPosePairs {
+            halt(CalibError::TooFewPosePairs {
                 found: 0,
                 need: opts.min_num_intervals - 1,
                 detail: "no still samples for the gyroscope bias".into(),
-            }
+            })
         })?;
         let src = if use_g {
             "all static intervals, with G (closed-form least squares)"
@@ -374,18 +405,19 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
         };
         (f, src)
     } else {
-        let f = gyro::fit_bias(&rec.gyr_raw, acc_cal, &[init.interval], false).ok_or(
-            CalibError::TooFewPosePairs {
-                found: 0,
-                need: opts.min_num_intervals - 1,
-                detail: "empty initial interval".into(),
-            },
-        )?;
+        let f =
+            gyro::fit_bias(&rec.gyr_raw, acc_cal, &[init.interval], false).ok_or_else(|| {
+                halt(CalibError::TooFewPosePairs {
+                    found: 0,
+                    need: opts.min_num_intervals - 1,
+                    detail: "empty initial interval".into(),
+                })
+            })?;
         (f, "initial still interval (mean)")
     };
     if let Some(ex) = bias_fit.g_excitation {
         if ex < 1.0 {
-            return Err(CalibError::GUndetermined { got: ex });
+            return Err(halt(CalibError::GUndetermined { got: ex }));
         }
     }
     let gyr_bias = bias_fit.bias;
@@ -465,7 +497,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     warnings.extend(dropped.iter().cloned());
     let need_pairs = opts.min_num_intervals - 1;
     if pairs.len() < need_pairs {
-        return Err(CalibError::TooFewPosePairs {
+        return Err(halt(CalibError::TooFewPosePairs {
             found: pairs.len(),
             need: need_pairs,
             detail: if dropped.is_empty() {
@@ -481,7 +513,7 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
                     .collect::<Vec<_>>()
                     .join("; ")
             },
-        });
+        }));
     }
 
     phase("pose pairs");
@@ -503,24 +535,29 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
     let (fit, reports) = gyro::fit_scale(&pairs, &starts, &lm_opts);
     phase("gyroscope solve");
     if cancelled(opts) {
-        return Err(CalibError::Cancelled);
+        return Err(CalibError::Cancelled.into());
     }
-    let fit = fit.ok_or_else(|| CalibError::GyroSolveFailed {
-        detail: reports
-            .iter()
-            .map(|r| r.termination.to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
+    let fit = fit.ok_or_else(|| {
+        halt(CalibError::GyroSolveFailed {
+            detail: reports
+                .iter()
+                .map(|r| r.termination.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
     })?;
-    let gyr_params =
-        TriadParams::from_tk(&fit.m, gyr_bias).ok_or_else(|| CalibError::GyroSolveFailed {
+    let gyr_params = TriadParams::from_tk(&fit.m, gyr_bias).ok_or_else(|| {
+        halt(CalibError::GyroSolveFailed {
             detail: "a diagonal entry of T K is zero".into(),
-        })?;
+        })
+    })?;
     let gyr_rms = rms(fit.report.final_cost, fit.report.n_residuals);
     if let Some(why) =
         quality::implausibility("gyroscope", &gyr_params, gyr_rms, quality::MAX_GYR_RMS)
     {
-        return Err(CalibError::Implausible(why));
+        if !live {
+            return Err(CalibError::Implausible(why).into());
+        }
     }
     let integrated: Vec<rotation::Quat> = pairs
         .par_iter()

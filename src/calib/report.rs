@@ -172,7 +172,7 @@ pub(crate) struct Parts<'a> {
     pub warnings: Vec<String>,
 }
 
-fn acc_std(r: &SolveReport) -> StdDevJson {
+pub(crate) fn acc_std(r: &SolveReport) -> StdDevJson {
     let s = |i: usize| r.std_dev.get(i).copied().flatten();
     StdDevJson {
         misalignment_rows: [

@@ -1,0 +1,192 @@
+//! The calibration of a session that is still being recorded: how good the result already is.
+//!
+//! After each captured pose the recorder calibrates what it has so far, with the options the
+//! final calibration will use, and shows how precise each sensor's parameters already are. The
+//! final calibration's refusals for poor coverage or implausible figures do not apply here: with
+//! a few poses they only mean "not enough poses yet". A stage that the data cannot determine yet
+//! (too few static intervals for the accelerometer, too few pose changes for the gyroscope) is
+//! reported as undetermined, with the reason, and the accelerometer's figures are given even
+//! when the gyroscope's stage cannot be solved yet.
+//!
+//! The figures are the largest of each sensor's standard deviations: of the three scales
+//! relative to the scale (ppm) and of the misalignment entries (degrees, small-angle). They are
+//! what a stop rule compares with its targets.
+
+use super::report::StdDevJson;
+use super::{run, CalibError, CalibOptions, Outcome};
+use crate::sample::Recording;
+use nalgebra::Vector3;
+
+/// How precisely one sensor's parameters are known.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSigma {
+    /// Largest standard deviation of the three scales, relative, in ppm; `None` when one of them
+    /// is undetermined.
+    pub scale_ppm: Option<f64>,
+    /// Largest standard deviation of the misalignment entries, degrees; `None` when one is
+    /// undetermined.
+    pub misalignment_deg: Option<f64>,
+}
+
+impl SensorSigma {
+    /// From a stage's standard deviations and its scales.
+    pub fn from_std(std: &StdDevJson, scale: &Vector3<f64>) -> Self {
+        let scale_ppm = (0..3)
+            .map(|a| {
+                let s = scale[a].abs();
+                std.scale[a].filter(|_| s > 0.0).map(|sd| sd / s * 1e6)
+            })
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.into_iter().fold(0.0, f64::max));
+        let misalignment_deg = std
+            .misalignment_rows
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.into_iter().fold(0.0, f64::max).atan().to_degrees());
+        Self {
+            scale_ppm,
+            misalignment_deg,
+        }
+    }
+
+    /// Both figures known.
+    pub fn is_determined(&self) -> bool {
+        self.scale_ppm.is_some() && self.misalignment_deg.is_some()
+    }
+}
+
+/// A sensor's figures, or why the data do not determine them yet.
+pub type Figures = Result<SensorSigma, String>;
+
+/// The live figures of both sensors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveFigures {
+    pub acc: Figures,
+    pub gyr: Figures,
+}
+
+/// Calibrate `rec` (the session so far) with `opts` and say how precise each sensor already is.
+/// Never refuses: what cannot be determined yet is an `Err` with the reason in words.
+pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
+    match run(rec, opts, true) {
+        Ok(o) => of_outcome(&o),
+        Err(h) => {
+            let why = reason(&h.error);
+            LiveFigures {
+                acc: h
+                    .acc
+                    .as_ref()
+                    .map(|(std, scale)| SensorSigma::from_std(std, scale))
+                    .ok_or_else(|| why.clone()),
+                gyr: Err(why),
+            }
+        }
+    }
+}
+
+/// The figures of a finished calibration.
+pub fn of_outcome(o: &Outcome) -> LiveFigures {
+    let sigma =
+        |std: &StdDevJson, scale: [f64; 3]| SensorSigma::from_std(std, &Vector3::from(scale));
+    let r = &o.report;
+    LiveFigures {
+        acc: Ok(sigma(
+            &r.accelerometer.std_dev,
+            r.accelerometer.params.scale,
+        )),
+        gyr: Ok(sigma(&r.gyroscope.std_dev, r.gyroscope.params.scale)),
+    }
+}
+
+/// A short reason for an undetermined stage.
+fn reason(e: &CalibError) -> String {
+    match e {
+        CalibError::TooFewIntervals { found, need, .. } => {
+            format!("{found} of {need} poses")
+        }
+        CalibError::TooFewPosePairs { found, need, .. } => {
+            format!("{found} of {need} pose changes")
+        }
+        CalibError::TooShort { .. } => "initial still period not complete".to_string(),
+        other => other.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{simulate, SensorSpec, SessionConfig, SessionKind};
+
+    fn cut(rec: &Recording, t_end_s: f64) -> Recording {
+        let n = rec.t_s.partition_point(|t| *t <= t_end_s);
+        Recording {
+            t_s: rec.t_s[..n].to_vec(),
+            acc_raw: rec.acc_raw[..n].to_vec(),
+            gyr_raw: rec.gyr_raw[..n].to_vec(),
+        }
+    }
+
+    #[test]
+    fn figures_grow_from_undetermined_to_the_final_calibrations() {
+        let out = simulate(
+            &SessionConfig::calibration(200.0, 4),
+            &SensorSpec::mpu9250_like(),
+            SessionKind::Calibration,
+        )
+        .unwrap();
+        let rec = &out.recording;
+        let opts = CalibOptions::default();
+        // Inside the initial period nothing is determined, and nothing is refused either.
+        let early = assess(&cut(rec, 40.0), &opts);
+        assert!(early.acc.is_err() && early.gyr.is_err(), "{early:?}");
+        // After a dozen poses the accelerometer is, with poor coverage let through.
+        let t12 = out
+            .trajectory
+            .segments()
+            .iter()
+            .filter(|s| s.kind == crate::sim::SegmentKind::Hold)
+            .nth(11)
+            .map(|s| s.end_s)
+            .unwrap();
+        let mid = assess(&cut(rec, t12), &opts);
+        let acc = mid.acc.as_ref().expect("accelerometer determined");
+        assert!(
+            acc.scale_ppm.is_some_and(|p| p > 0.0 && p < 5_000.0),
+            "{mid:?}"
+        );
+        // The whole session: the figures are those of the final calibration.
+        let full = assess(rec, &opts);
+        let fin = of_outcome(&crate::calib::calibrate(rec, &opts).unwrap());
+        assert_eq!(full, fin);
+        let (a, g) = (full.acc.unwrap(), full.gyr.unwrap());
+        assert!(
+            a.scale_ppm.unwrap() < acc.scale_ppm.unwrap(),
+            "more poses, smaller sigma"
+        );
+        assert!(g.is_determined());
+    }
+
+    #[test]
+    fn sigmas_read_as_ppm_and_degrees() {
+        let std = StdDevJson {
+            misalignment_rows: [
+                [Some(0.0), Some(1e-4), Some(2e-4)],
+                [Some(0.0), Some(0.0), Some(5e-5)],
+                [Some(0.0), Some(0.0), Some(0.0)],
+            ],
+            scale: [Some(1e-7), Some(3e-7), Some(2e-7)],
+            bias_counts: [None, None, None],
+        };
+        let s = SensorSigma::from_std(&std, &Vector3::new(1e-3, 1e-3, 1e-3));
+        assert!((s.scale_ppm.unwrap() - 300.0).abs() < 1e-9);
+        assert!((s.misalignment_deg.unwrap() - 2e-4f64.atan().to_degrees()).abs() < 1e-12);
+        let mut undetermined = std.clone();
+        undetermined.scale[1] = None;
+        assert_eq!(
+            SensorSigma::from_std(&undetermined, &Vector3::repeat(1e-3)).scale_ppm,
+            None
+        );
+    }
+}
