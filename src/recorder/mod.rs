@@ -10,6 +10,8 @@
 //!   calibration hand-off.
 //! - [`saving`]: the stop's write when the storage fails: retries, the fallback folder, and the
 //!   count of what was lost when nothing works.
+//! - [`live`]: the live calibration of the session so far, after each pose, on a worker thread.
+//! - [`target`]: the accuracy targets, the stop rule and the words for the live figures; pure.
 //!
 //! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
 //! none of them knows it. Inside, [`pipeline`] uses [`timebase`], [`wirecheck`] and [`saving`],
@@ -20,9 +22,11 @@
 //! and re-exports.
 
 pub mod display;
+pub mod live;
 pub mod pipeline;
 pub mod poses;
 pub mod saving;
+pub mod target;
 pub mod timebase;
 pub mod wirecheck;
 
