@@ -15,12 +15,11 @@ use std::time::{Duration, Instant};
 
 use imu_dumper::io::dumper::read_recording;
 use imu_dumper::io::params::load_calibration;
-use imu_dumper::sim::stream::{self};
 use imu_dumper::sim::SimOutput;
 use serialport::{SerialPort, TTYPort};
 
 mod common;
-use common::{calibration_session, pty, signal, text_stream, write_until};
+use common::{calibration_session, pty, signal, stream_paced, stream_until, text_stream};
 
 /// What the "service manager" received: each line of each datagram, with its arrival time.
 #[derive(Clone, Default)]
@@ -187,25 +186,6 @@ fn finish(child: Child, limit: Duration) -> std::process::Output {
     let out = child.wait_with_output().expect("wait");
     done.store(true, Ordering::Relaxed);
     out
-}
-
-/// Write chunks paced at `speed` times their send times, until `stop`.
-fn stream_until(master: &mut TTYPort, chunks: &[stream::Chunk], speed: f64, stop: &AtomicBool) {
-    let Some(first) = chunks.first() else { return };
-    let start = Instant::now();
-    for c in chunks {
-        let due = Duration::from_secs_f64(((c.send_s - first.send_s) / speed).max(0.0));
-        if let Some(wait) = due.checked_sub(start.elapsed()) {
-            std::thread::sleep(wait);
-        }
-        if !write_until(master, &c.bytes, stop) {
-            return;
-        }
-    }
-}
-
-fn stream_paced(master: &mut TTYPort, chunks: &[stream::Chunk], speed: f64) {
-    stream_until(master, chunks, speed, &AtomicBool::new(false));
 }
 
 /// The session folders under `state` (not the `latest` link).
@@ -389,6 +369,14 @@ fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
         status
             .iter()
             .any(|s| s.starts_with("pose ") && s.contains("/30")),
+        "{status:?}"
+    );
+    // The live calibration's accuracy, next to the targets.
+    assert!(
+        status.iter().any(|s| s.starts_with("pose ")
+            && s.contains(" | acc scale ±")
+            && s.contains("(target 150)")
+            && s.contains(" | gyro scale ±")),
         "{status:?}"
     );
     let calibrating = lines

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use imu_dumper::calib::CalibOptions;
+use imu_dumper::recorder::target;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -219,14 +220,27 @@ pub struct RecordArgs {
     /// Hold time of each pose [s] (the initial still period is --init_interval_duration).
     #[arg(long = "t-wait", visible_alias = "t_wait", default_value_t = 3.0)]
     pub t_wait: f64,
-    /// Number of poses to collect.
+    /// Most poses to collect: the session ends here, accuracy targets met or not.
     #[arg(long, default_value_t = 40)]
     pub poses: usize,
+    /// Target of the accelerometer's largest scale standard deviation [ppm] in the live
+    /// calibration.
+    #[arg(long = "target-acc-ppm", default_value_t = target::DEFAULT_TARGET_ACC_PPM)]
+    pub target_acc_ppm: f64,
+    /// Target of the gyroscope's largest scale standard deviation [ppm] in the live calibration.
+    #[arg(long = "target-gyr-ppm", default_value_t = target::DEFAULT_TARGET_GYR_PPM)]
+    pub target_gyr_ppm: f64,
+    /// Least number of poses before the accuracy targets can end the session.
+    #[arg(long = "min-poses", default_value_t = target::DEFAULT_MIN_POSES)]
+    pub min_poses: usize,
+    /// Ring the terminal bell when a hold is complete and it is time to turn [true|false].
+    #[arg(long, num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
+    pub bell: bool,
     /// Wait this long [s] before the initial still period starts (sensor warm-up).
     #[arg(long, default_value_t = 0.0)]
     pub warmup: f64,
-    /// Stop by itself once the target poses (plus a small margin) are in and the coverage of
-    /// gravity directions is good [true|false].
+    /// Stop by itself once the live calibration meets both accuracy targets with at least
+    /// --min-poses poses and good coverage, or at --poses [true|false].
     #[arg(long = "auto-stop", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub auto_stop: bool,
     /// Log level (error, warn, info, debug, trace); RUST_LOG, when set, wins.

@@ -58,6 +58,10 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("wire", "time_unit", "time_unit"),
     ("session", "t_wait", "t_wait"),
     ("session", "poses", "poses"),
+    ("session", "target_acc_ppm", "target_acc_ppm"),
+    ("session", "target_gyr_ppm", "target_gyr_ppm"),
+    ("session", "min_poses", "min_poses"),
+    ("session", "bell", "bell"),
     ("session", "warmup", "warmup"),
     ("session", "auto_stop", "auto_stop"),
     ("session", "recover", "recover"),
@@ -140,6 +144,10 @@ struct WireKeys {
 struct SessionKeys {
     t_wait: Option<f64>,
     poses: Option<usize>,
+    target_acc_ppm: Option<f64>,
+    target_gyr_ppm: Option<f64>,
+    min_poses: Option<usize>,
+    bell: Option<bool>,
     warmup: Option<f64>,
     auto_stop: Option<bool>,
     recover: Option<Choice<RecoverPolicy>>,
@@ -370,6 +378,10 @@ fn merge(a: &mut RecordArgs, f: ConfigFile, m: &ArgMatches) {
 
         "t_wait" => a.t_wait, s.t_wait;
         "poses" => a.poses, s.poses;
+        "target_acc_ppm" => a.target_acc_ppm, s.target_acc_ppm;
+        "target_gyr_ppm" => a.target_gyr_ppm, s.target_gyr_ppm;
+        "min_poses" => a.min_poses, s.min_poses;
+        "bell" => a.bell, s.bell;
         "warmup" => a.warmup, s.warmup;
         "auto_stop" => a.auto_stop, s.auto_stop;
         "recover" => a.recover, s.recover;
@@ -468,6 +480,30 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
         .is_some_and(|d| d.as_os_str().is_empty())
     {
         return Err("port.lock_dir (--lock-dir) must name a folder, not be empty".to_owned());
+    }
+    for (v, key) in [
+        (
+            a.target_acc_ppm,
+            "session.target_acc_ppm (--target-acc-ppm)",
+        ),
+        (
+            a.target_gyr_ppm,
+            "session.target_gyr_ppm (--target-gyr-ppm)",
+        ),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("{key} must be a number of ppm > 0, got {v}"));
+        }
+    }
+    if a.poses == 0 {
+        return Err("session.poses (--poses) must be at least 1, got 0".to_owned());
+    }
+    if a.min_poses > a.poses {
+        return Err(format!(
+            "session.min_poses (--min-poses) is {}, more than session.poses (--poses), the most \
+             poses of a session, {}: lower it or raise session.poses",
+            a.min_poses, a.poses
+        ));
     }
     if a.acc_file.is_some() != a.gyr_file.is_some() {
         return Err(
@@ -577,6 +613,10 @@ fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
         "time_unit" => text(&a.wire.time_unit),
         "t_wait" => float(a.t_wait),
         "poses" => a.poses.to_string(),
+        "target_acc_ppm" => float(a.target_acc_ppm),
+        "target_gyr_ppm" => float(a.target_gyr_ppm),
+        "min_poses" => a.min_poses.to_string(),
+        "bell" => a.bell.to_string(),
         "warmup" => float(a.warmup),
         "auto_stop" => a.auto_stop.to_string(),
         "recover" => return choice(a.recover.to_possible_value()),
@@ -662,6 +702,10 @@ time_unit = "ms"
 [session]
 t_wait = 4.0
 poses = 30
+target_acc_ppm = 100.0
+target_gyr_ppm = 300.0
+min_poses = 12
+bell = true
 warmup = 10.0
 auto_stop = true
 recover = "never"

@@ -21,6 +21,7 @@ pub mod calibrate;
 pub mod config;
 pub mod errors;
 pub mod evaluate;
+pub mod guided;
 pub mod logging;
 pub mod noise;
 pub mod port;

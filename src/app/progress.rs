@@ -8,14 +8,17 @@ use std::time::Instant;
 
 use anyhow::Result;
 
+use imu_dumper::calib::live;
 use imu_dumper::daemon::notify::Service;
-use imu_dumper::recorder::poses::{Session, SessionConfig};
+use imu_dumper::recorder::poses::{Event, Session, SessionConfig};
+use imu_dumper::recorder::target::{self, Targets, Verdict};
 use imu_dumper::recorder::wirecheck::WireNotice;
 use imu_dumper::recorder::{display, timebase, Progress, RecordOutcome};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::wire::diagnose::grouped;
 
 use super::errors::CalibFailed;
+use super::guided::Guide;
 use super::summary::{print_summary, print_warnings};
 
 /// A wire notice as a log line: the format `--format auto` chose, the diagnosis of bytes that
@@ -123,11 +126,29 @@ pub(super) fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<
     }
 }
 
+/// After a calibrated session: a warning naming each accuracy target the final calibration
+/// misses (the session ended at the most poses, or was stopped early). It is not an error: the
+/// parameters are written and the exit code is 0.
+pub(super) fn warn_targets(outcome: &RecordOutcome, targets: &Targets) {
+    if let Some(Ok(o)) = &outcome.calibration {
+        let missed = target::unmet(&live::of_outcome(o), targets);
+        if !missed.is_empty() {
+            tracing::warn!(
+                "accuracy targets not met after {} poses: {}; record a longer session (--poses) or relax the targets (--target-acc-ppm, --target-gyr-ppm)",
+                o.report.accelerometer.n_intervals.saturating_sub(1),
+                missed.join(", ")
+            );
+        }
+    }
+}
+
 /// Progress through the pose tracker and the terminal timer (or plain lines without a
-/// terminal), mirrored to the service manager's status; with `auto_stop`, a finished session
-/// stops the recording as Ctrl-C would.
+/// terminal), with the live calibration and the stop rule of `guide`, mirrored to the service
+/// manager's status; with `auto_stop`, a complete session stops the recording as Ctrl-C would.
 pub(super) fn tracker_progress(
     cfg: SessionConfig,
+    mut guide: Guide,
+    bell: bool,
     shutdown: Shutdown,
     service: Service,
 ) -> impl FnMut(&Progress) {
@@ -139,9 +160,17 @@ pub(super) fn tracker_progress(
     // A lasting fault shown on the terminal and prefixed to `STATUS=` until it clears.
     let mut alert: Option<String> = None;
     let mut trouble_said: Option<String> = None;
-    let status_line = |alert: &Option<String>, summary: String| match alert {
-        Some(a) => format!("{a} | {summary}"),
-        None => summary,
+    let mut events = Vec::new();
+    let status_line = |alert: &Option<String>, summary: String, guide: &Guide| {
+        let mut line = match alert {
+            Some(a) => format!("{a} | {summary}"),
+            None => summary,
+        };
+        if let Some(acc) = guide.status_text() {
+            line.push_str(" | ");
+            line.push_str(&acc);
+        }
+        line
     };
     move |p| match p {
         Progress::FirstSample => {
@@ -150,12 +179,20 @@ pub(super) fn tracker_progress(
             service.first_sample();
         }
         Progress::Samples(batch) => {
+            guide.samples(batch);
             for s in batch {
-                if let Some(ev) = session.push(s) {
-                    display.event(&ev);
-                }
+                events.extend(session.push(s));
                 while let Some(ev) = session.poll_event() {
-                    display.event(&ev);
+                    events.push(ev);
+                }
+            }
+            for ev in events.drain(..) {
+                display.event(&ev);
+                if let Event::PoseCaptured(pose) = &ev {
+                    guide.pose_captured(pose.number);
+                    if bell {
+                        display.bell();
+                    }
                 }
             }
             let st = session.status();
@@ -168,13 +205,30 @@ pub(super) fn tracker_progress(
                     ));
                 }
             }
-            display.update(&st, Instant::now());
-            service.status(&status_line(&alert, st.summary()));
-            if auto_stop && st.should_stop && !stopping {
-                stopping = true;
-                display.message("enough poses with good coverage: stopping");
-                shutdown.trigger();
+            let said = guide.poll(&st);
+            if let Some(line) = &said.figures {
+                // On a terminal the live lines show it; log lines would break the redraw.
+                if !display.is_terminal() {
+                    tracing::info!("live calibration: {line}");
+                }
             }
+            if let Some((verdict, words)) = &said.verdict {
+                let line = match (verdict, auto_stop) {
+                    (_, true) => format!("{words}: stopping"),
+                    (Verdict::Met, false) => {
+                        format!("{words}: stop with Ctrl-C, or add more poses")
+                    }
+                    (_, false) => format!("{words}: stop with Ctrl-C"),
+                };
+                display.message(&line);
+                if auto_stop && !stopping {
+                    stopping = true;
+                    shutdown.trigger();
+                }
+            }
+            display.set_guide(guide.lines());
+            display.update(&st, Instant::now());
+            service.status(&status_line(&alert, st.summary(), &guide));
         }
         Progress::Disconnected(why) => {
             let line = format!("device unplugged ({why}), waiting: everything recorded is kept");
@@ -183,7 +237,7 @@ pub(super) fn tracker_progress(
         }
         Progress::Reconnected => {
             display.message("device back: recording continues");
-            service.status_now(&session.status().summary());
+            service.status_now(&status_line(&alert, session.status().summary(), &guide));
         }
         Progress::GaveUp(after) => display.message(&format!(
             "the device stayed unplugged for {:.0} s: ending the session",
@@ -200,13 +254,13 @@ pub(super) fn tracker_progress(
             display.set_alert(Some(&a));
             display.update(&session.status(), Instant::now());
             alert = Some(a);
-            service.status_now(&status_line(&alert, session.status().summary()));
+            service.status_now(&status_line(&alert, session.status().summary(), &guide));
         }
         Progress::JournalRestored { .. } => {
             alert = None;
             display.set_alert(None);
             display.message("journal written again: crash protection is back");
-            service.status_now(&session.status().summary());
+            service.status_now(&status_line(&alert, session.status().summary(), &guide));
         }
         Progress::WriteTrouble(t) => {
             // Each new problem once on the terminal (the log repeats it); every try in STATUS=.

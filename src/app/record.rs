@@ -14,20 +14,22 @@ use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
 use imu_dumper::recorder::poses::SessionConfig;
+use imu_dumper::recorder::target;
 use imu_dumper::recorder::{self, Progress, RecordOptions, RecordOutcome, SavePolicy};
 use imu_dumper::serial::lock::{default_lock_dir, PortLock};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage};
-use imu_dumper::sim::{simulated_session, SimChoice};
+use imu_dumper::sim::{simulated_session, SegmentKind, SimChoice};
 
 use super::args::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimWireArgs, WireArgs,
 };
 use super::errors::lock_failed;
+use super::guided::Guide;
 use super::port::{blocking, open_when_present, release_lock, relock_async};
-use super::progress::{log_progress, report, tracker_progress, with_nominal};
+use super::progress::{log_progress, report, tracker_progress, warn_targets, with_nominal};
 use super::stream::pace;
 use super::wire::{stream_format, wire_format};
 
@@ -336,9 +338,17 @@ async fn record_session(
     scfg.warmup_s = a.warmup;
     scfg.auto_stop = a.auto_stop;
     let scfg = with_nominal(scfg, nominal);
-    let progress = tracker_progress(scfg, shutdown.clone(), service.clone());
+    let goal = target::Targets {
+        acc_scale_ppm: a.target_acc_ppm,
+        gyr_scale_ppm: a.target_gyr_ppm,
+        min_poses: a.min_poses,
+        max_poses: a.poses,
+    };
+    let guide = Guide::new(goal, (!a.no_calibrate).then_some(calib_opts));
+    let progress = tracker_progress(scfg, guide, a.bell, shutdown.clone(), service.clone());
     let out = recorder::record(source, opts, shutdown, progress).await?;
     report(&out, &targets.acc, &targets.gyr)?;
+    warn_targets(&out, &goal);
     if out.calibration.is_none() {
         return Ok(Some(format!(
             "done: recording in {} (not calibrated)",
@@ -446,7 +456,29 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         drop(slave);
         r
     });
-    let outcome = record_with(source, opts, shutdown, log_progress())?;
+    // On a terminal, the display `record` shows (with the live calibration); else log lines.
+    let outcome = if std::io::stdout().is_terminal() {
+        let goal = target::Targets {
+            max_poses: out
+                .trajectory
+                .segments()
+                .iter()
+                .filter(|s| s.kind == SegmentKind::Hold)
+                .count(),
+            ..target::Targets::default()
+        };
+        let scfg = SessionConfig {
+            target_poses: goal.max_poses,
+            ..SessionConfig::from_calib_options(&CalibOptions::default())
+        };
+        let guide = Guide::new(goal, Some(CalibOptions::default()));
+        let progress = tracker_progress(scfg, guide, false, shutdown.clone(), Service::from_env());
+        let o = record_with(source, opts, shutdown, progress)?;
+        warn_targets(&o, &goal);
+        o
+    } else {
+        record_with(source, opts, shutdown, log_progress())?
+    };
     writer
         .join()
         .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?

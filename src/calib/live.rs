@@ -78,7 +78,7 @@ pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
                 acc: h
                     .acc
                     .as_ref()
-                    .map(|(std, scale)| SensorSigma::from_std(std, scale))
+                    .map(|b| SensorSigma::from_std(&b.0, &b.1))
                     .ok_or_else(|| why.clone()),
                 gyr: Err(why),
             }

@@ -121,7 +121,8 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
 pub(crate) struct Halt {
     pub error: CalibError,
     /// The accelerometer stage's standard deviations and scales, when it was solved.
-    pub acc: Option<(report::StdDevJson, Vector3<f64>)>,
+    /// Boxed: every `Err` would pay for its size otherwise.
+    pub acc: Option<Box<(report::StdDevJson, Vector3<f64>)>>,
 }
 
 impl From<CalibError> for Halt {
@@ -364,7 +365,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     let acc_figures = (report::acc_std(&acc_stage.report), acc_params.scale);
     let halt = |error: CalibError| Halt {
         error,
-        acc: Some(acc_figures.clone()),
+        acc: Some(Box::new(acc_figures.clone())),
     };
     if acc_stage.intervals.len() < options::RECOMMENDED_INTERVALS {
         warnings.push(Warning::plain(

@@ -183,9 +183,12 @@ pub struct Display<W: Write> {
     pending: Option<Vec<String>>,
     /// Plain mode: the phase last logged.
     logged_phase: Option<Phase>,
-    /// A fault that lasts (crash protection off, ...): a third live line on a terminal until
-    /// cleared. Plain mode has the log for it.
+    /// A fault that lasts (crash protection off, ...): a live line on a terminal until
+    /// cleared, below all others. Plain mode has the log for it.
     alert: Option<String>,
+    /// The guided session's lines (the live accuracy, the next pose, the gravity map), below
+    /// the two status lines on a terminal until replaced. Plain mode: the caller logs them.
+    guide: Vec<String>,
     finished: bool,
 }
 
@@ -211,6 +214,7 @@ impl<W: Write> Display<W> {
             pending: None,
             logged_phase: None,
             alert: None,
+            guide: Vec::new(),
             finished: false,
         }
     }
@@ -221,6 +225,21 @@ impl<W: Write> Display<W> {
         self.alert = alert.map(str::to_owned);
         // The next update redraws at once (its lines differ from those shown).
         self.last_draw = None;
+    }
+
+    /// Show `lines` below the two status lines (a terminal only; the next redraw shows them).
+    pub fn set_guide(&mut self, lines: Vec<String>) {
+        if lines != self.guide {
+            self.guide = lines;
+            self.last_draw = None;
+        }
+    }
+
+    /// The terminal bell (a terminal only): time to turn to the next pose.
+    pub fn bell(&mut self) {
+        if self.active && self.terminal {
+            self.write_str("\x07");
+        }
     }
 
     /// The terminal's width, when known.
@@ -273,6 +292,7 @@ impl<W: Write> Display<W> {
     fn draw_live(&mut self, lines: [String; 2], now: Instant) {
         let lines: Vec<String> = lines
             .iter()
+            .chain(&self.guide)
             .chain(self.alert.as_ref())
             .map(|l| fit(l, self.columns).to_string())
             .collect();

@@ -100,6 +100,26 @@ pub fn text_stream(sim: &SimOutput, device_time_offset_s: f64) -> Stream {
     )
 }
 
+/// Write chunks paced at `speed` times their send times, until `stop`.
+pub fn stream_until(master: &mut TTYPort, chunks: &[stream::Chunk], speed: f64, stop: &AtomicBool) {
+    let Some(first) = chunks.first() else { return };
+    let start = Instant::now();
+    for c in chunks {
+        let due = Duration::from_secs_f64(((c.send_s - first.send_s) / speed).max(0.0));
+        if let Some(wait) = due.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        if !write_until(master, &c.bytes, stop) {
+            return;
+        }
+    }
+}
+
+/// Write every chunk paced at `speed` times their send times.
+pub fn stream_paced(master: &mut TTYPort, chunks: &[stream::Chunk], speed: f64) {
+    stream_until(master, chunks, speed, &AtomicBool::new(false));
+}
+
 /// A path as a command-line argument.
 pub fn arg(path: &Path) -> String {
     path.display().to_string()

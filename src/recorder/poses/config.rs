@@ -16,8 +16,9 @@ pub struct SessionConfig {
     pub t_wait_s: f64,
     /// Poses to collect.
     pub target_poses: usize,
-    /// Extra poses beyond the target before the session is done (a margin for poses the
-    /// calibrator may still reject).
+    /// Extra poses beyond the target before the session is done. 0 by default: `target_poses`
+    /// is the session's maximum, and the accuracy targets of the live calibration
+    /// (`recorder::target`) end it earlier.
     pub extra_poses: usize,
     /// Wait before the initial period, s (e.g. sensor warm-up).
     pub warmup_s: f64,
@@ -44,7 +45,7 @@ impl Default for SessionConfig {
             t_init_s: 50.0,
             t_wait_s: 3.0,
             target_poses: 40,
-            extra_poses: 2,
+            extra_poses: 0,
             warmup_s: 0.0,
             acc_scale: None,
             acc_offset_counts: None,

@@ -1,0 +1,237 @@
+//! The guided session through the real binary: the live calibration's accuracy on the terminal
+//! and in the log, the stop once the accuracy targets are met, and the end at the most poses
+//! with the missed target named. The IMU is a simulated session streamed into a
+//! pseudo-terminal; the display's terminal is a second one.
+
+use std::fs;
+use std::io::Read;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serialport::{SerialPort, TTYPort};
+
+mod common;
+use common::{calibration_session, pty, stream_until, text_stream, BIN};
+
+fn spawn_record(port: &str, dir: &Path, extra: &[&str], stdout: Stdio) -> Child {
+    Command::new(BIN)
+        .arg("record")
+        .args(["--port", port])
+        .arg("--acc-file")
+        .arg(dir.join("acc.txt"))
+        .arg("--gyr-file")
+        .arg(dir.join("gyr.txt"))
+        .args(["--recover", "never", "--time-unit", "us"])
+        .arg("--lock-dir")
+        .arg(dir)
+        .args(extra)
+        .env("NO_COLOR", "1")
+        .env("IMU_DUMPER_CONFIG", "/dev/null")
+        .stdout(stdout)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start imu-dumper record")
+}
+
+/// Stream simulated session `seed` at 25x into `record` with `extra` until it exits.
+fn session(seed: u64, extra: &[&str], stdout: Stdio, dir: &Path) -> Output {
+    let sim = calibration_session(seed);
+    let s = text_stream(&sim, 2.0);
+    let (mut master, slave) = pty();
+    let name = slave.name().expect("slave name");
+    let child = spawn_record(&name, dir, extra, stdout);
+    let done = Arc::new(AtomicBool::new(false));
+    let stop = Arc::clone(&done);
+    let writer = std::thread::spawn(move || {
+        stream_until(&mut master, &s.chunks, 25.0, &stop);
+        master
+    });
+    let out = wait(child, Duration::from_secs(120));
+    done.store(true, Ordering::Relaxed);
+    let _master = writer.join().expect("writer");
+    drop(slave);
+    out
+}
+
+/// Wait for `child`, killing it after `limit`.
+fn wait(mut child: Child, limit: Duration) -> Output {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if child.try_wait().expect("try_wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let out = child.wait_with_output().expect("output");
+    panic!(
+        "record did not end in {limit:?}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The captured poses of the final calibration (static intervals but the initial one) and the
+/// largest scale sigma of each sensor, ppm, from the JSON report.
+fn final_figures(dir: &Path) -> (usize, f64, f64) {
+    let text = fs::read_to_string(dir.join("acc.txt.params.json")).expect("report");
+    let r: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let largest = |sensor: &str| {
+        let scale = &r[sensor]["params"]["scale"];
+        let sd = &r[sensor]["std_dev"]["scale"];
+        (0..3)
+            .map(|i| {
+                sd[i].as_f64().expect("a scale sigma") / scale[i].as_f64().expect("a scale").abs()
+                    * 1e6
+            })
+            .fold(0.0, f64::max)
+    };
+    let n = r["accelerometer"]["n_intervals"]
+        .as_u64()
+        .expect("n_intervals") as usize;
+    (n - 1, largest("accelerometer"), largest("gyroscope"))
+}
+
+#[test]
+fn auto_stop_ends_the_session_once_the_targets_are_met() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // Targets a dozen poses of this session reach: the 40 poses it has are not all needed.
+    let out = session(
+        31,
+        &[
+            "--auto-stop",
+            "--min-poses",
+            "12",
+            "--target-acc-ppm",
+            "300",
+            "--target-gyr-ppm",
+            "1500",
+        ],
+        Stdio::piped(),
+        dir.path(),
+    );
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let met = stdout
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("accuracy targets met at pose ")
+                .and_then(|r| r.strip_suffix(": stopping"))
+        })
+        .unwrap_or_else(|| panic!("no stop by target:\n{stdout}\n{stderr}"));
+    let at: usize = met.parse().expect("a pose number");
+    assert!((12..40).contains(&at), "stopped at pose {at}");
+    // Without a terminal, the live figures are log lines.
+    assert!(
+        stderr.contains("live calibration: pose ") && stderr.contains("(target 1500)"),
+        "{stderr}"
+    );
+    let (poses, acc_ppm, gyr_ppm) = final_figures(dir.path());
+    assert!(
+        poses >= at && poses < 40,
+        "{poses} poses in the final calibration"
+    );
+    assert!(
+        acc_ppm <= 300.0 && gyr_ppm <= 1500.0,
+        "final sigmas {acc_ppm} {gyr_ppm} ppm"
+    );
+    assert!(!stderr.contains("accuracy targets not met"), "{stderr}");
+}
+
+#[test]
+fn the_most_poses_end_the_session_with_the_missed_target_named() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = session(
+        32,
+        &[
+            "--auto-stop",
+            "--poses",
+            "14",
+            "--min-poses",
+            "10",
+            "--target-gyr-ppm",
+            "1",
+        ],
+        Stdio::piped(),
+        dir.path(),
+    );
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    assert!(
+        stdout.contains("14 poses, the most of a session, before the targets: gyro scale ±"),
+        "{stdout}"
+    );
+    // What the stream delivered while the recorder stopped is kept: a pose or two more.
+    let (poses, _, _) = final_figures(dir.path());
+    assert!((14..=17).contains(&poses), "{poses} poses");
+    let warning = stderr
+        .lines()
+        .find(|l| l.contains("accuracy targets not met after"))
+        .unwrap_or_else(|| panic!("no warning:\n{stderr}"));
+    assert!(
+        warning.contains(&format!("after {poses} poses: gyro scale ±"))
+            && warning.contains("(target 1);"),
+        "{warning}"
+    );
+    assert!(
+        !warning.contains("acc scale"),
+        "the accelerometer met its target: {warning}"
+    );
+}
+
+/// Everything written to the terminal `master` until the child's side closes.
+fn read_terminal(mut master: TTYPort) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut all = Vec::new();
+        let mut buf = [0u8; 4096];
+        loop {
+            match master.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => all.extend_from_slice(&buf[..n]),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                // EIO: the last writer closed the slave.
+                Err(_) => break,
+            }
+        }
+        String::from_utf8_lossy(&all).into_owned()
+    })
+}
+
+#[test]
+fn the_terminal_shows_the_live_accuracy_next_to_the_targets() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (term_master, term_slave) = pty();
+    // SAFETY: a fresh duplicate of a descriptor this test owns, handed to the child as stdout.
+    let fd = unsafe { OwnedFd::from_raw_fd(libc::dup(term_slave.as_raw_fd())) };
+    let screen = read_terminal(term_master);
+    let out = session(33, &["--auto-stop"], Stdio::from(fd), dir.path());
+    drop(term_slave);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let screen = screen.join().expect("terminal reader");
+    // The redraw moves the cursor up over the live lines: it is a terminal display.
+    assert!(screen.contains("\x1b[J"), "{screen}");
+    let acc = screen
+        .find("acc scale ±")
+        .unwrap_or_else(|| panic!("no accuracy line:\n{screen}"));
+    assert!(
+        screen[acc..].contains("ppm (target 150), misalignment ±"),
+        "{screen}"
+    );
+    assert!(
+        screen.contains("gyro scale ±") && screen.contains("(target 500)"),
+        "{screen}"
+    );
+    assert!(screen.contains("accuracy targets met at pose "), "{screen}");
+    // On a terminal, the figures are not repeated as log lines.
+    assert!(!stderr.contains("live calibration: pose"), "{stderr}");
+}
