@@ -3,7 +3,9 @@
 //!
 //! # On a terminal
 //!
-//! Two lines are redrawn in place, at most every [`REDRAW_INTERVAL`] (the wall clock passed to
+//! Two status lines, and below them the guided session's lines ([`Display::set_guide`]: the
+//! live accuracy, the next pose) and a lasting alert, are redrawn in place, at most every
+//! [`REDRAW_INTERVAL`] (the wall clock passed to
 //! [`Display::update`] only paces redraws; nothing else here reads a clock). The terminal stays
 //! in its normal (cooked) mode, so Ctrl-C remains a signal: the redraw uses only a carriage
 //! return, cursor-up (`ESC [ n A`) and clear-to-end-of-screen (`ESC [ J`). Lines are cut to the
@@ -590,6 +592,35 @@ mod tests {
              pose 1/40 captured, rotated ~70 deg\n"
         );
         assert!(!s.contains('\x1b') && !s.contains('\r'));
+    }
+
+    #[test]
+    fn guide_lines_go_below_the_status_and_the_bell_rings_on_a_terminal_only() {
+        let t0 = Instant::now();
+        let mut out = Vec::new();
+        {
+            let mut d = Display::new(&mut out, true);
+            let st = status(Phase::Poses);
+            d.set_guide(vec!["acc scale ±62 ppm (target 150)".into()]);
+            d.update(&st, t0);
+            d.bell();
+            // A new guide line is drawn at once, without waiting for the redraw interval.
+            d.set_guide(vec!["acc scale ±58 ppm (target 150)".into()]);
+            d.update(&st, t0 + Duration::from_millis(1));
+        }
+        let s = String::from_utf8(out).expect("utf8");
+        let live = "pose 1/40: rotate to a new orientation (less than 90 deg)\n\
+                    still | 200 Hz | coverage: known after a few poses";
+        assert_eq!(
+            s,
+            format!(
+                "\r\x1b[J{live}\nacc scale ±62 ppm (target 150)\x07\
+                 \x1b[2A\r\x1b[J{live}\nacc scale ±58 ppm (target 150)\n"
+            )
+        );
+        let mut plain = Vec::new();
+        Display::new(&mut plain, false).bell();
+        assert!(plain.is_empty(), "no bell into a pipe or the journal");
     }
 
     #[test]
