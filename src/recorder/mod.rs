@@ -3,6 +3,8 @@
 //!
 //! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
 //! - [`poses`]: the pose tracker, a pure state machine driven by sample timestamps.
+//! - [`guide`]: which pose to take next, as a turn a person can follow, and a text map of the
+//!   gravity directions so far; pure.
 //! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
 //! - [`wirecheck`]: whether the wire settings fit the bytes, said while the person waits (the
 //!   diagnosis of a stream that decodes to nothing, the choice of `--format auto`); pure.
@@ -20,6 +22,7 @@
 //! and re-exports.
 
 pub mod display;
+pub mod guide;
 pub mod pipeline;
 pub mod poses;
 pub mod saving;

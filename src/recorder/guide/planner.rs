@@ -1,0 +1,334 @@
+//! The choice of the next pose: [`Planner`] and its [`Suggestion`].
+//!
+//! Candidates are the orientations one turn about a board axis away from the last pose (X, Y
+//! or Z, both signs, [`MIN_TURN_DEG`]..=[`MAX_TURN_DEG`] in steps of [`TURN_STEP_DEG`]). Each is
+//! scored by
+//!
+//! 1. the accelerometer: the gain in `ln det` of the information matrix of its nine
+//!    parameters (three scales, three misalignments, three biases of `a = T K (raw - b)`),
+//!    linearised at the nominal sensor. A static pose with up direction `u` (in g) has the
+//!    residual `|a|^2 - g^2`, whose Jacobian row is, up to the factor `2 g^2`,
+//!    `[ux^2, uy^2, uz^2, ux uy, ux uz, uy uz, -ux, -uy, -uz]` (biases in g). With the
+//!    information `M` of the poses so far (plus a small ridge, so the first poses have an
+//!    answer), a pose `r` adds `ln(1 + r^T M^-1 r)` (matrix determinant lemma);
+//! 2. the gyroscope: its scale about an axis is seen only through turns about that axis that
+//!    move gravity, so a turn adds [`GYRO_WEIGHT`]` * angle * sin(up, axis) / (1 + turned)`, where
+//!    `turned` is the rotation about that axis accumulated so far (the absolute components of
+//!    the turns' rotation vectors, radians).
+//!
+//! Candidates whose up direction is within [`REPEAT_AVOID_DEG`] of a captured pose are left
+//! out (the tracker counts those as repeats; the margin above its 15 degrees allows for a
+//! person missing the target); if every candidate is such a repeat, the best of them is given
+//! anyway.
+//!
+//! Invariants: pure and deterministic (the same poses give the same suggestion); every
+//! suggestion is a turn about one board axis by less than 90 degrees, from the last pose added.
+
+use std::fmt;
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use super::words::{sentence, up_label, BoardAxis};
+
+/// Smallest suggested turn, degrees.
+pub const MIN_TURN_DEG: f64 = 30.0;
+/// Largest suggested turn, degrees (under the method's 90).
+pub const MAX_TURN_DEG: f64 = 85.0;
+/// Step of the candidate angles, degrees.
+pub const TURN_STEP_DEG: f64 = 5.0;
+/// Candidates this close to a captured up direction are left out, degrees.
+pub const REPEAT_AVOID_DEG: f64 = 20.0;
+/// Weight of the gyroscope term against the accelerometer's `ln det` gain.
+pub const GYRO_WEIGHT: f64 = 0.5;
+/// Ridge on the information matrix, so that the first poses have a finite `ln det`.
+const RIDGE: f64 = 1e-3;
+
+type Info = SMatrix<f64, 9, 9>;
+type Row = SVector<f64, 9>;
+
+/// The Jacobian row of one static pose with unit up direction `u` (see the module docs).
+fn jacobian_row(u: &Vector3<f64>) -> Row {
+    Row::from_column_slice(&[
+        u.x * u.x,
+        u.y * u.y,
+        u.z * u.z,
+        u.x * u.y,
+        u.x * u.z,
+        u.y * u.z,
+        -u.x,
+        -u.y,
+        -u.z,
+    ])
+}
+
+/// Up direction after turning the board about its `axis` by `angle_rad` (right-hand rule):
+/// the board turns by `R(axis, angle)`, so a world direction seen in board axes turns by the
+/// inverse.
+pub fn up_after_turn(up: &Vector3<f64>, axis: BoardAxis, angle_rad: f64) -> Vector3<f64> {
+    let a = axis.unit();
+    let (s, c) = (-angle_rad).sin_cos();
+    up * c + a.cross(up) * s + a * (a.dot(up) * (1.0 - c))
+}
+
+/// The next pose to take.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Suggestion {
+    /// Target gravity direction (body frame, unit).
+    pub target_up: Vector3<f64>,
+    /// The board axis to turn about.
+    pub axis: BoardAxis,
+    /// Signed angle of the turn, degrees, right-hand rule about the board's axis (positive:
+    /// counter-clockwise seen from the tip of the axis); `|angle| < 90`.
+    pub angle_deg: f64,
+    /// The face, edge or corner of the board nearest to the target up ([`up_label`]).
+    pub up_label: String,
+}
+
+impl fmt::Display for Suggestion {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&sentence(self.axis, self.angle_deg, &self.up_label))
+    }
+}
+
+/// Chooses the next pose from the poses captured so far.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    /// Unit up directions of the poses, in order (the initial still period first).
+    poses: Vec<Vector3<f64>>,
+    /// Accelerometer information of the poses (with the ridge).
+    info: Info,
+    /// Rotation accumulated about each board axis, radians.
+    turned_rad: [f64; 3],
+}
+
+impl Default for Planner {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Planner {
+    pub fn new() -> Self {
+        Self {
+            poses: Vec::new(),
+            info: Info::identity() * RIDGE,
+            turned_rad: [0.0; 3],
+        }
+    }
+
+    /// A pose was captured: its up direction in the body frame (normalised here; a zero or
+    /// non-finite one is ignored) and, when known, the rotation vector of the turn from the
+    /// previous pose to it (body frame, radians; non-finite ones are ignored). The initial
+    /// still period is the first pose (turn `None`).
+    pub fn add_pose(&mut self, up_body: Vector3<f64>, turn: Option<Vector3<f64>>) {
+        let n = up_body.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return;
+        }
+        let u = up_body / n;
+        let r = jacobian_row(&u);
+        self.info += r * r.transpose();
+        self.poses.push(u);
+        if let Some(t) = turn.filter(|t| t.iter().all(|v| v.is_finite())) {
+            for (acc, c) in self.turned_rad.iter_mut().zip(t.iter()) {
+                *acc += c.abs();
+            }
+        }
+    }
+
+    /// Up directions of the poses added (unit), the first one first.
+    pub fn poses(&self) -> &[Vector3<f64>] {
+        &self.poses
+    }
+
+    /// Rotation accumulated about each board axis (X, Y, Z), radians.
+    pub fn turned_rad(&self) -> [f64; 3] {
+        self.turned_rad
+    }
+
+    /// The suggestion for the next pose, from the last pose added; `None` before any pose.
+    pub fn suggest(&self) -> Option<Suggestion> {
+        let current = *self.poses.last()?;
+        // The information is positive definite (ridge), so this only fails on non-finite
+        // input, which add_pose keeps out; without it no choice can be scored.
+        let inv = self.info.cholesky()?.inverse();
+        let repeat_cos = REPEAT_AVOID_DEG.to_radians().cos();
+        // (score, is new, axis, angle)
+        let mut best: Option<(bool, f64, BoardAxis, f64, Vector3<f64>)> = None;
+        let steps = ((MAX_TURN_DEG - MIN_TURN_DEG) / TURN_STEP_DEG).round() as usize;
+        for axis in BoardAxis::ALL {
+            let a = axis.unit();
+            let lever = a.cross(&current).norm();
+            let gyro_per_rad = GYRO_WEIGHT * lever / (1.0 + self.turned_rad[axis.index()]);
+            for k in 0..=steps {
+                for sign in [1.0, -1.0] {
+                    let deg = sign * (MIN_TURN_DEG + k as f64 * TURN_STEP_DEG);
+                    let rad = deg.to_radians();
+                    let u = up_after_turn(&current, axis, rad);
+                    let new = self.poses.iter().all(|p| p.dot(&u) < repeat_cos);
+                    let r = jacobian_row(&u);
+                    let gain = (1.0 + (r.transpose() * inv * r)[0]).ln();
+                    let score = gain + gyro_per_rad * rad.abs();
+                    let better = match best {
+                        None => true,
+                        Some((bn, bs, ..)) => (new && !bn) || (new == bn && score > bs),
+                    };
+                    if better {
+                        best = Some((new, score, axis, deg, u));
+                    }
+                }
+            }
+        }
+        let (_, _, axis, angle_deg, target_up) = best?;
+        Some(Suggestion {
+            target_up,
+            axis,
+            angle_deg,
+            up_label: up_label(&target_up),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::quality::coverage_eigenvalues;
+    use crate::recorder::poses::coverage;
+
+    fn follow(n: usize) -> (Planner, Vec<Suggestion>) {
+        let mut p = Planner::new();
+        p.add_pose(Vector3::z(), None);
+        let mut out = Vec::new();
+        for _ in 0..n {
+            let s = p.suggest().expect("suggestion");
+            let turn = s.axis.unit() * s.angle_deg.to_radians();
+            p.add_pose(s.target_up, Some(turn));
+            out.push(s);
+        }
+        (p, out)
+    }
+
+    #[test]
+    fn nothing_is_suggested_before_a_pose() {
+        assert!(Planner::new().suggest().is_none());
+        let mut p = Planner::new();
+        p.add_pose(Vector3::zeros(), None);
+        p.add_pose(Vector3::new(f64::NAN, 0.0, 1.0), None);
+        assert!(p.suggest().is_none());
+        assert!(p.poses().is_empty());
+    }
+
+    #[test]
+    fn the_sign_convention_is_the_right_hand_rule() {
+        // Counter-clockwise about +X seen from +X brings +Y up.
+        let u = up_after_turn(&Vector3::z(), BoardAxis::X, 90f64.to_radians());
+        assert!((u - Vector3::y()).norm() < 1e-12, "{u}");
+        let u = up_after_turn(&Vector3::z(), BoardAxis::Y, 90f64.to_radians());
+        assert!((u + Vector3::x()).norm() < 1e-12, "{u}");
+        // The same as nalgebra's rotation of the board (body to world) seen from the body.
+        let q = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.7)
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.4);
+        let up0 = q.inverse_transform_vector(&Vector3::z());
+        let q1 = q * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -0.9);
+        let up1 = q1.inverse_transform_vector(&Vector3::z());
+        assert!((up_after_turn(&up0, BoardAxis::Y, -0.9) - up1).norm() < 1e-12);
+    }
+
+    #[test]
+    fn suggestions_are_turns_under_90_degrees_that_reach_their_target() {
+        let (p, sugg) = follow(30);
+        let poses = p.poses();
+        for (k, s) in sugg.iter().enumerate() {
+            assert!(
+                s.angle_deg.abs() < 90.0 && s.angle_deg.abs() >= MIN_TURN_DEG,
+                "{s}"
+            );
+            let u = up_after_turn(&poses[k], s.axis, s.angle_deg.to_radians());
+            assert!((u - s.target_up).norm() < 1e-12);
+            assert!((s.target_up.norm() - 1.0).abs() < 1e-12);
+            assert_eq!(s.up_label, up_label(&s.target_up));
+        }
+    }
+
+    #[test]
+    fn following_from_flat_covers_all_faces_within_twelve_poses() {
+        let (p, sugg) = follow(12);
+        let dirs = p.poses();
+        let c = coverage(dirs);
+        assert_eq!(c.axes_visited(), 6, "{c} {sugg:?}");
+        assert!(c.is_good(), "{c}");
+        // The scatter matrix 1/n sum u u^T, and the calibrator's covariance measure.
+        let mut m = nalgebra::Matrix3::zeros();
+        for u in dirs {
+            m += u * u.transpose();
+        }
+        m /= dirs.len() as f64;
+        let min = m.symmetric_eigenvalues().min();
+        assert!(min >= 0.2, "scatter {min}");
+        assert!(coverage_eigenvalues(dirs)[0] >= 0.15, "{c}");
+        // No suggested pose repeats an earlier one.
+        for (i, a) in dirs.iter().enumerate() {
+            for b in &dirs[..i] {
+                assert!(a.angle(b).to_degrees() >= REPEAT_AVOID_DEG - 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn the_accelerometer_information_is_well_conditioned_after_a_dozen_poses() {
+        let (p, _) = follow(12);
+        let mut m = Info::zeros();
+        for u in p.poses() {
+            let r = jacobian_row(u);
+            m += r * r.transpose();
+        }
+        let e = m.symmetric_eigenvalues();
+        let (lo, hi) = (e.min(), e.max());
+        assert!(lo > 0.05 * p.poses().len() as f64 / 9.0, "{e}");
+        assert!(hi / lo < 100.0, "condition {}", hi / lo);
+    }
+
+    #[test]
+    fn turns_are_spread_over_the_three_axes() {
+        let (p, sugg) = follow(24);
+        let mut count = [0usize; 3];
+        for s in &sugg {
+            count[s.axis.index()] += 1;
+        }
+        assert!(count.iter().all(|c| *c >= 4), "{count:?}");
+        let t = p.turned_rad();
+        let (lo, hi) = (
+            t.iter().fold(f64::MAX, |a, b| a.min(*b)),
+            t.iter().fold(0.0f64, |a, b| a.max(*b)),
+        );
+        assert!(hi / lo < 2.5, "{t:?}");
+    }
+
+    #[test]
+    fn the_next_suggestion_starts_from_where_the_person_went() {
+        let mut p = Planner::new();
+        p.add_pose(Vector3::z(), None);
+        let s = p.suggest().expect("suggestion");
+        // The person turned somewhere else: about Y by -60 deg.
+        let went = up_after_turn(&Vector3::z(), BoardAxis::Y, -60f64.to_radians());
+        p.add_pose(went * 2.0, Some(Vector3::y() * -60f64.to_radians()));
+        let s2 = p.suggest().expect("suggestion");
+        let u = up_after_turn(&went, s2.axis, s2.angle_deg.to_radians());
+        assert!((u - s2.target_up).norm() < 1e-12);
+        assert_ne!(s, s2);
+    }
+
+    #[test]
+    fn the_sentence_and_the_signed_angle_agree() {
+        let (_, sugg) = follow(5);
+        for s in &sugg {
+            let text = s.to_string();
+            assert!(text.starts_with(&format!("next: turn about {} by about ", s.axis)));
+            assert!(text.contains(&format!("{:+.0} deg", s.angle_deg)), "{text}");
+            assert!(
+                text.ends_with(&format!("until {} points up", s.up_label)),
+                "{text}"
+            );
+        }
+    }
+}
