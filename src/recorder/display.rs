@@ -428,6 +428,7 @@ mod tests {
                 deg,
                 source: AngleSource::Gyroscope,
             }),
+            turn_body: None,
             warnings,
             done: false,
         }

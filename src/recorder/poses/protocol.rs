@@ -627,6 +627,10 @@ impl Session {
             }),
             _ => None,
         };
+        let turn_body = match self.cfg.gyr_scale {
+            Some(_) if self.rotation_gap_s.is_none() => Some(rotation_vector(&self.q)),
+            _ => None,
+        };
         let mut warnings = Vec::new();
         if let Some(gap_s) = self.rotation_gap_s {
             warnings.push(Warning::GapInRotation { gap_s });
@@ -662,6 +666,7 @@ impl Session {
             hold_s: held,
             gravity_dir: self.direction(&mean),
             rotation,
+            turn_body,
             warnings,
             done: done_now,
         };
@@ -670,6 +675,20 @@ impl Session {
         self.rotation_gap_s = None;
         self.events.push_back(Event::PoseCaptured(pose));
     }
+}
+
+/// Rotation vector (axis times angle, radians, angle in `[0, pi]`) of a unit quaternion. The
+/// tracker's `q` maps the body at the current instant to the body at the last pose, so its axis
+/// is the turn's axis in the body frame (the same in both: the axis is fixed by the rotation).
+fn rotation_vector(q: &Quat) -> Vector3<f64> {
+    let v = Vector3::new(q[1], q[2], q[3]);
+    let n = v.norm();
+    if !(n > 0.0 && n.is_finite()) {
+        return Vector3::zeros();
+    }
+    // q and -q are the same rotation: take the half with w >= 0 so the angle is at most pi.
+    let sign = if q[0] < 0.0 { -1.0 } else { 1.0 };
+    v * (sign * rotation::angle(q) / n)
 }
 
 #[cfg(test)]
@@ -959,6 +978,78 @@ mod tests {
     }
 
     #[test]
+    fn turns_are_rotation_vectors_in_the_body_frame() {
+        let mut sc = Script::new(11);
+        sc.still(12.0)
+            .rotate(Vector3::x(), 70.0, 1.0)
+            .still(3.5)
+            .rotate(Vector3::z(), -50.0, 1.0)
+            .still(3.5);
+        let (_, events) = run(config(), &sc.out);
+        let p = poses(&events);
+        assert_eq!(p.len(), 2);
+        let t1 = p[0].turn_body.expect("turn");
+        let t2 = p[1].turn_body.expect("turn");
+        assert!(
+            (t1 - Vector3::x() * 70f64.to_radians()).norm() < 0.01,
+            "{t1}"
+        );
+        assert!(
+            (t2 + Vector3::z() * 50f64.to_radians()).norm() < 0.01,
+            "{t2}"
+        );
+    }
+
+    #[test]
+    fn turns_follow_the_simulated_rotations() {
+        let spec = SensorSpec::mpu9250_like();
+        let out = sim::simulate(
+            &sim::SessionConfig::calibration(200.0, 3),
+            &spec,
+            SessionKind::Calibration,
+        )
+        .expect("simulate");
+        let cfg = SessionConfig {
+            acc_scale: Some(1.0 / spec.acc.counts_per_unit),
+            gyr_scale: Some(1.0 / spec.gyr.counts_per_unit),
+            ..SessionConfig::default()
+        };
+        let rec = &out.recording;
+        let mut s = Session::new(cfg);
+        // The truth of the body's turn between two capture instants, in the earlier body
+        // frame: q_prev^-1 q_now (orientations are body to world).
+        let mut prev: Option<usize> = None;
+        let mut checked = 0;
+        for i in 0..rec.len() {
+            let mut evs: Vec<Event> = s.push(&rec.get(i)).into_iter().collect();
+            evs.extend(std::iter::from_fn(|| s.poll_event()));
+            for e in evs {
+                match e {
+                    Event::InitialDone { .. } => prev = Some(i),
+                    Event::PoseCaptured(p) => {
+                        let Some(j) = prev else { continue };
+                        let q = out.true_orientation[j].inverse() * out.true_orientation[i];
+                        let truth = q.scaled_axis();
+                        let t = p.turn_body.expect("turn");
+                        let axis_deg = t.angle(&truth).to_degrees();
+                        // The unit's scale and misalignment errors are about 1.5 %.
+                        assert!(axis_deg < 2.0, "pose {}: {t} vs {truth}", p.number);
+                        assert!(
+                            (t.norm() / truth.norm() - 1.0).abs() < 0.03,
+                            "pose {}: {t} vs {truth}",
+                            p.number
+                        );
+                        checked += 1;
+                        prev = Some(i);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        assert!(checked >= 38, "{checked} poses");
+    }
+
+    #[test]
     fn a_rotation_over_90_degrees_warns() {
         let mut sc = Script::new(4);
         sc.still(12.0)
@@ -1092,6 +1183,7 @@ mod tests {
         assert!((r.deg - 70.0).abs() < 2.0, "{r:?}");
         assert_eq!(r.to_string(), format!("~{:.0} deg (from gravity)", r.deg));
         assert_eq!(s.status().rotation_now_deg, None);
+        assert_eq!(poses(&events)[0].turn_body, None);
     }
 
     #[test]

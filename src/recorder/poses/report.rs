@@ -111,6 +111,11 @@ pub struct Pose {
     pub gravity_dir: Option<Vector3<f64>>,
     /// Rotation from the previous pose.
     pub rotation: Option<Rotation>,
+    /// Rotation vector (axis times angle, body frame, radians) of the turn from the previous
+    /// pose, from the gyroscope integrated with the scale guess. `None` without a gyroscope
+    /// scale guess (the raw rate's scale is unknown, and an angle from gravity alone misses
+    /// the rotation about gravity) or when a gap interrupted the rotation.
+    pub turn_body: Option<Vector3<f64>>,
     pub warnings: Vec<Warning>,
     /// This pose completed the session.
     pub done: bool,
