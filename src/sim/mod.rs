@@ -20,6 +20,9 @@
 //!   each other.
 //! - [`session`]: [`simulate`] and [`still_recording`]: sampling, jitter, drops, and the
 //!   [`SimOutput`] with the recording and its truth.
+//! - [`person`]: [`Person`], a simulated person who follows turn suggestions with a hand's
+//!   errors (or ignores them), giving the [`Move`]s of a session built pose by pose
+//!   ([`Trajectory::from_moves`], [`simulate_trajectory`]).
 //! - [`choice`]: [`SimChoice`] and [`simulated_session`], the sessions the binary's `simulate`
 //!   and `demo` offer (an MPU-9250-like unit with scaled or replaced noise and errors).
 //! - [`stream`]: a simulated recording as the byte stream of a wire format, as a device sends it.
@@ -66,6 +69,7 @@
 
 pub mod choice;
 pub mod config;
+pub mod person;
 pub mod sensor;
 pub mod session;
 pub mod stream;
@@ -73,6 +77,9 @@ pub mod trajectory;
 
 pub use choice::{simulated_session, SimChoice};
 pub use config::{SessionConfig, SessionKind, SimError, Turn};
+pub use person::{Person, PersonSpec};
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
-pub use session::{simulate, simulate_with_unit, still_recording, unit_of_seed, SimOutput};
-pub use trajectory::{Segment, SegmentKind, Trajectory, TruthSample};
+pub use session::{
+    simulate, simulate_trajectory, simulate_with_unit, still_recording, unit_of_seed, SimOutput,
+};
+pub use trajectory::{Move, Segment, SegmentKind, Trajectory, TruthSample};

@@ -106,9 +106,6 @@ pub fn simulate_with_unit(
     kind: SessionKind,
 ) -> Result<SimOutput, SimError> {
     cfg.validate(kind)?;
-    spec.validate()?;
-    let truth = unit.truth()?;
-
     let trajectory = match kind {
         SessionKind::Calibration => {
             Trajectory::calibration(cfg, &mut stream(cfg.seed, STREAM_TRAJECTORY))
@@ -116,6 +113,36 @@ pub fn simulate_with_unit(
         SessionKind::ClosedLoopTest => Trajectory::closed_loop(cfg),
         SessionKind::Still => Trajectory::still(cfg.t_init_s, cfg.g_mag),
     };
+    sample_trajectory(cfg, spec, unit, trajectory)
+}
+
+/// Simulate a given trajectory (e.g. [`Trajectory::from_moves`], a session built pose by pose)
+/// with a given unit; of `cfg` the sampling settings are read (rate, substeps, jitter, drops,
+/// seed), and they are validated as for [`SessionKind::Still`].
+///
+/// A session that grows pose by pose is simulated by simulating the longer trajectory again:
+/// the noise, drift and jitter are drawn instant by instant from streams of the one seed, so
+/// the recording of a trajectory that extends another one starts with exactly the other's
+/// samples (without dropped samples; bursts are placed over the whole length). Tested.
+pub fn simulate_trajectory(
+    cfg: &SessionConfig,
+    spec: &SensorSpec,
+    unit: &SensorUnit,
+    trajectory: Trajectory,
+) -> Result<SimOutput, SimError> {
+    cfg.validate(SessionKind::Still)?;
+    sample_trajectory(cfg, spec, unit, trajectory)
+}
+
+/// The sampling of [`simulate_with_unit`] and [`simulate_trajectory`]; `cfg` is validated.
+fn sample_trajectory(
+    cfg: &SessionConfig,
+    spec: &SensorSpec,
+    unit: &SensorUnit,
+    trajectory: Trajectory,
+) -> Result<SimOutput, SimError> {
+    spec.validate()?;
+    let truth = unit.truth()?;
     let samples = trajectory.duration_s() * cfg.rate_hz;
     if samples >= MAX_SAMPLES as f64 {
         return Err(SimError::TooManySamples {
@@ -290,6 +317,60 @@ mod tests {
         let mut no_g = out.truth;
         no_g.gyr_g = Matrix3::zeros();
         assert!(no_g.apply_gyr(&s.gyr_raw, &a).norm() > 1e-4);
+    }
+
+    #[test]
+    fn a_longer_trajectory_starts_with_the_same_samples() {
+        use crate::sim::trajectory::Move;
+        let cfg = SessionConfig {
+            t_init_s: 5.0,
+            jitter_s: 0.2e-3,
+            ..SessionConfig::calibration(200.0, 3)
+        };
+        let spec = SensorSpec::mpu9250_like();
+        let unit = unit_of_seed(&spec, 3);
+        let m = |axis: Vector3<f64>, deg: f64, hold_s: f64| Move {
+            axis,
+            angle_deg: deg,
+            duration_s: 1.3,
+            wobble_axis: Vector3::new(0.0, 1.0, 1.0),
+            wobble_deg: 2.0,
+            translation_m: Vector3::new(0.01, 0.0, 0.02),
+            hold_s,
+        };
+        let short = [m(Vector3::x(), 60.0, 3.0)];
+        let longer = [
+            m(Vector3::x(), 60.0, 3.5),
+            m(Vector3::new(0.0, 1.0, 0.2), -70.0, 3.0),
+        ];
+        let a = simulate_trajectory(
+            &cfg,
+            &spec,
+            &unit,
+            Trajectory::from_moves(&cfg, &short).unwrap(),
+        )
+        .expect("valid");
+        let b = simulate_trajectory(
+            &cfg,
+            &spec,
+            &unit,
+            Trajectory::from_moves(&cfg, &longer).unwrap(),
+        )
+        .expect("valid");
+        let n = a.recording.len();
+        assert!(b.recording.len() > n + 800);
+        for i in 0..n {
+            assert_eq!(a.recording.get(i), b.recording.get(i), "sample {i}");
+            assert_eq!(a.true_orientation[i], b.true_orientation[i]);
+        }
+        let bad = [Move {
+            angle_deg: f64::NAN,
+            ..short[0]
+        }];
+        assert!(matches!(
+            Trajectory::from_moves(&cfg, &bad),
+            Err(SimError::InvalidSetting { ref name, .. }) if name == "moves[0].angle_deg"
+        ));
     }
 
     #[test]

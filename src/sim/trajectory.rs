@@ -28,7 +28,7 @@ use nalgebra::{Matrix3, Quaternion, Unit, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::UnitSphere;
 
-use super::config::SessionConfig;
+use super::config::{check, SessionConfig, SimError};
 
 /// What the IMU is doing during a span of time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,6 +64,27 @@ impl Segment {
     pub fn mid_s(&self) -> f64 {
         0.5 * (self.start_s + self.end_s)
     }
+}
+
+/// One pose of a session built pose by pose ([`Trajectory::from_moves`]): a minimum-jerk turn
+/// about a body axis with a wobble and a hand translation, then a hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Move {
+    /// Turn axis in the body frame (normalised; must be non-zero).
+    pub axis: Vector3<f64>,
+    /// Turn angle, degrees, right-hand rule about `axis`; `|angle| <= 180`.
+    pub angle_deg: f64,
+    /// Duration of the turn, seconds, in (0, 600].
+    pub duration_s: f64,
+    /// Axis of the wobble, body frame (only its part perpendicular to `axis` is used; zero or
+    /// parallel: no wobble).
+    pub wobble_axis: Vector3<f64>,
+    /// Peak of the wobble, degrees, in [-30, 30] (a smooth excursion that returns to zero).
+    pub wobble_deg: f64,
+    /// Hand translation during the turn, world frame, metres (rest to rest), at most 2 m.
+    pub translation_m: Vector3<f64>,
+    /// Hold after the turn, seconds, in [0, 1e6].
+    pub hold_s: f64,
 }
 
 /// One instant of the true motion.
@@ -267,13 +288,18 @@ fn random_perpendicular(rng: &mut impl Rng, axis: &Vector3<f64>) -> Unit<Vector3
     if p.norm() > 1e-6 {
         Unit::new_normalize(p)
     } else {
-        let helper = if axis.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        Unit::new_normalize(axis.cross(&helper))
+        fixed_perpendicular(axis)
     }
+}
+
+/// A fixed unit vector perpendicular to `axis`.
+fn fixed_perpendicular(axis: &Vector3<f64>) -> Unit<Vector3<f64>> {
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    Unit::new_normalize(axis.cross(&helper))
 }
 
 /// Body-frame unit "up" direction seen by a still accelerometer at orientation `q`.
@@ -312,6 +338,30 @@ impl Builder {
         self.q = piece.end_orientation();
         self.t += dur_s;
         self.pieces.push(piece);
+    }
+
+    /// A minimum-jerk turn by `angle` about `axis` with a wobble bump about `wob_axis` and a
+    /// hand translation `disp` (world, metres).
+    fn turn(
+        &mut self,
+        dur_s: f64,
+        axis: Unit<Vector3<f64>>,
+        angle: f64,
+        wob_axis: Unit<Vector3<f64>>,
+        wob: f64,
+        disp: Vector3<f64>,
+    ) {
+        let rots = vec![
+            ElemRot {
+                axis,
+                profile: Profile::MinJerk { total_rad: angle },
+            },
+            ElemRot {
+                axis: wob_axis,
+                profile: Profile::Bump { peak_rad: wob },
+            },
+        ];
+        self.push(SegmentKind::Moving, dur_s, rots, disp);
     }
 
     fn still(&mut self, kind: SegmentKind, dur_s: f64) {
@@ -374,17 +424,7 @@ impl Trajectory {
             let wob_sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
             let wob = wob_sign * cfg.wobble_deg.to_radians() * uniform(rng, 0.5, 1.0);
             let disp = random_unit(rng).into_inner() * (cfg.translation_m * uniform(rng, 0.5, 1.0));
-            let rots = vec![
-                ElemRot {
-                    axis,
-                    profile: Profile::MinJerk { total_rad: angle },
-                },
-                ElemRot {
-                    axis: wob_axis,
-                    profile: Profile::Bump { peak_rad: wob },
-                },
-            ];
-            b.push(SegmentKind::Moving, dur, rots, disp);
+            b.turn(dur, axis, angle, wob_axis, wob, disp);
             visited.push(gravity_direction_body(&b.q));
 
             let mut tremor = Vec::new();
@@ -407,6 +447,75 @@ impl Trajectory {
         }
         b.still(SegmentKind::Still, cfg.t_end_s);
         b.finish(cfg.g_mag)
+    }
+
+    /// A session built pose by pose: still for `cfg.t_init_s`, then each move (a turn, then
+    /// its hold without tremor), then still for `cfg.t_end_s`. Only `t_init_s`, `t_end_s` and
+    /// `g_mag` of `cfg` are read; the moves are checked here (an invalid one is an
+    /// [`SimError::InvalidSetting`] naming `moves[i].field`).
+    ///
+    /// Prefix property: the pieces of the first moves do not depend on the later ones, and
+    /// every piece starts and ends at rest, so a trajectory with more moves (or a longer last
+    /// hold) has exactly the same motion up to the end of the shorter one; sampled with the
+    /// same seed, the common prefix of two recordings is bit-identical when nothing is dropped
+    /// (tested in `session`).
+    pub fn from_moves(cfg: &SessionConfig, moves: &[Move]) -> Result<Self, SimError> {
+        for (i, m) in moves.iter().enumerate() {
+            let n = |f: &str| format!("moves[{i}].{f}");
+            let norm = m.axis.norm();
+            check(&n("axis"), norm, norm > 1e-9, "a non-zero finite axis")?;
+            check(
+                &n("angle_deg"),
+                m.angle_deg,
+                m.angle_deg.abs() <= 180.0,
+                "an angle of at most 180 degrees",
+            )?;
+            check(
+                &n("duration_s"),
+                m.duration_s,
+                m.duration_s > 0.0 && m.duration_s <= 600.0,
+                "a duration in (0, 600] s",
+            )?;
+            check(
+                &n("wobble_deg"),
+                m.wobble_deg,
+                m.wobble_deg.abs() <= 30.0,
+                "-30 to 30 degrees",
+            )?;
+            let wn = m.wobble_axis.norm();
+            check(&n("wobble_axis"), wn, wn.is_finite(), "a finite axis")?;
+            let tn = m.translation_m.norm();
+            check(&n("translation_m"), tn, tn <= 2.0, "at most 2 m")?;
+            check(
+                &n("hold_s"),
+                m.hold_s,
+                (0.0..=1e6).contains(&m.hold_s),
+                "0 to 1e6 seconds",
+            )?;
+        }
+        let mut b = Builder::new();
+        b.still(SegmentKind::Still, cfg.t_init_s);
+        for m in moves {
+            let axis = Unit::new_normalize(m.axis);
+            let perp = m.wobble_axis - axis.into_inner() * axis.dot(&m.wobble_axis);
+            // A wobble axis (nearly) along the turn axis adds nothing: no wobble.
+            let (wob_axis, wob) = if perp.norm() > 1e-6 {
+                (Unit::new_normalize(perp), m.wobble_deg.to_radians())
+            } else {
+                (fixed_perpendicular(&axis), 0.0)
+            };
+            b.turn(
+                m.duration_s,
+                axis,
+                m.angle_deg.to_radians(),
+                wob_axis,
+                wob,
+                m.translation_m,
+            );
+            b.still(SegmentKind::Hold, m.hold_s);
+        }
+        b.still(SegmentKind::Still, cfg.t_end_s);
+        Ok(b.finish(cfg.g_mag))
     }
 
     /// The closed-loop test recording: still for `t_init_s`, then each of `cfg.turns` (a one-way
