@@ -7,12 +7,15 @@
 //! - [`closed_loop`]: scoring a calibration on a closed-loop test recording
 //!   ([`closed_loop_error_deg`], [`closed_loop::score`]), with the [`madgwick`] filter.
 //! - [`accuracy`]: the calibration's accuracy on simulated sessions with known truth.
+//! - [`guided`]: guided (pose guide + simulated person, through the real tracker) against
+//!   unguided sessions: poses until the live figures meet their targets, truth at the stop.
 //! - [`matrix`]: the report's experiment matrix (calibrations x test recordings x bias policies).
 //!
 //! This file only declares the parts and re-exports their main items.
 
 pub mod accuracy;
 pub mod closed_loop;
+pub mod guided;
 pub mod madgwick;
 pub mod matrix;
 pub mod truth;
