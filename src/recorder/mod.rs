@@ -3,6 +3,8 @@
 //!
 //! - [`timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host time.
 //! - [`poses`]: the pose tracker, a pure state machine driven by sample timestamps.
+//! - [`guide`]: which pose to take next, as a turn a person can follow, and a text map of the
+//!   gravity directions so far; pure.
 //! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
 //! - [`wirecheck`]: whether the wire settings fit the bytes, said while the person waits (the
 //!   diagnosis of a stream that decodes to nothing, the choice of `--format auto`); pure.
@@ -15,13 +17,15 @@
 //!
 //! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
 //! none of them knows it. Inside, [`pipeline`] uses [`timebase`], [`wirecheck`] and [`saving`],
-//! and [`display`] uses [`poses`] and [`wirecheck`]; [`timebase`], [`poses`] and [`wirecheck`]
-//! are pure (no port, no clock, no terminal) and use nothing of each other, so each is tested
-//! and replayed on its own. The binary drives the
+//! and [`display`] uses [`poses`] and [`wirecheck`]; [`live`] uses only `calib`, [`target`] only
+//! `calib::live`. [`timebase`], [`poses`], [`guide`], [`target`] and [`wirecheck`] are pure (no
+//! port, no clock, no terminal) and use nothing of each other, so each is tested and replayed on
+//! its own. The binary drives the
 //! tracker and the display from the pipeline's [`Progress`] messages. This file only declares
 //! and re-exports.
 
 pub mod display;
+pub mod guide;
 pub mod live;
 pub mod pipeline;
 pub mod poses;
