@@ -376,7 +376,8 @@ fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
         status.iter().any(|s| s.starts_with("pose ")
             && s.contains(" | acc scale ±")
             && s.contains("(target 150)")
-            && s.contains(" | gyro scale ±")),
+            && s.contains(" | gyro scale ±")
+            && s.contains(" | next: turn about ")),
         "{status:?}"
     );
     let calibrating = lines

@@ -1,14 +1,20 @@
-//! The guided session's part of the progress: the live calibration after each pose, its
-//! accuracy next to the targets, and the stop rule (`recorder::target`).
+//! The guided session's part of the progress: where to turn next (`recorder::guide`), the live
+//! calibration after each pose, its accuracy next to the targets, and the stop rule
+//! (`recorder::target`).
 //!
-//! The tracker says when a pose is captured; this hands the recording so far to the live
-//! calibration worker (`recorder::live`, its own thread) and, as results come back, says how
-//! precise the calibration already is and whether the session is complete. Nothing here waits
-//! for the worker: results are polled with every batch of samples.
+//! The tracker says when a pose is captured; this asks the planner for the next pose (from the
+//! tracker's gravity directions and turn vectors, so a person who did something else is guided
+//! on from where they are), hands the recording so far to the live calibration worker
+//! (`recorder::live`, its own thread) and, as results come back, says how precise the
+//! calibration already is and whether the session is complete. Nothing here waits for the
+//! worker: results are polled with every batch of samples.
+
+use nalgebra::Vector3;
 
 use imu_dumper::calib::CalibOptions;
+use imu_dumper::recorder::guide::{gravity_map, Planner};
 use imu_dumper::recorder::live::{LiveCalibrator, LiveResult};
-use imu_dumper::recorder::poses::Status;
+use imu_dumper::recorder::poses::{Pose, Status, ELLIPSOID_MIN_POSES};
 use imu_dumper::recorder::target::{self, Targets, Verdict};
 use imu_dumper::sample::Sample;
 
@@ -28,6 +34,12 @@ pub(super) struct Guide {
     live: Option<LiveCalibrator>,
     latest: Option<LiveResult>,
     verdict: Verdict,
+    /// The turn to each pose (pose 1 first), for the planner.
+    turns: Vec<Option<Vector3<f64>>>,
+    /// The `next:` line, once the initial still period is done.
+    next: Option<String>,
+    /// The gravity map below it.
+    map: Vec<String>,
 }
 
 impl Guide {
@@ -46,7 +58,56 @@ impl Guide {
             live,
             latest: None,
             verdict: Verdict::Continue,
+            turns: Vec::new(),
+            next: None,
+            map: Vec::new(),
         }
+    }
+
+    /// The initial still period is done: the first suggestion (`dirs`: the tracker's gravity
+    /// directions, empty while unknown).
+    pub fn initial_done(&mut self, dirs: &[Vector3<f64>]) {
+        self.turns.clear();
+        self.plan(dirs);
+    }
+
+    /// `pose` was captured (`dirs`: the tracker's gravity directions now, the initial still
+    /// period first): plan the next one and calibrate what is recorded so far.
+    pub fn pose_captured(&mut self, pose: &Pose, dirs: &[Vector3<f64>]) {
+        self.turns.resize(pose.number.saturating_sub(1), None);
+        self.turns.push(pose.turn_body);
+        self.plan(dirs);
+        if let Some(l) = &self.live {
+            l.request(pose.number);
+        }
+    }
+
+    /// The `next:` line, for the log and `STATUS=`.
+    pub fn next(&self) -> Option<&str> {
+        self.next.as_deref()
+    }
+
+    /// Rebuild the planner from the tracker's directions: they all change once the ellipsoid
+    /// fit replaces the first guess, so nothing of an earlier plan is kept.
+    fn plan(&mut self, dirs: &[Vector3<f64>]) {
+        let Some((first, rest)) = dirs.split_first() else {
+            // Without a scale guess (--nominal_1g_norm) the directions come from the
+            // ellipsoid fit, after a few poses; until then any new face will do.
+            self.next = Some(format!(
+                "next: any new face, turned 45-85 deg (suggestions from pose {} on)",
+                ELLIPSOID_MIN_POSES
+            ));
+            self.map.clear();
+            return;
+        };
+        let mut planner = Planner::new();
+        planner.add_pose(*first, None);
+        for (k, d) in rest.iter().enumerate() {
+            planner.add_pose(*d, self.turns.get(k).copied().flatten());
+        }
+        let suggestion = planner.suggest();
+        self.next = suggestion.as_ref().map(ToString::to_string);
+        self.map = gravity_map(dirs, suggestion.as_ref().map(|s| &s.target_up));
     }
 
     /// The progress side's copies of the samples, in order.
@@ -56,22 +117,19 @@ impl Guide {
         }
     }
 
-    /// Pose `number` was captured: calibrate what is recorded so far.
-    pub fn pose_captured(&self, number: usize) {
-        if let Some(l) = &self.live {
-            l.request(number);
-        }
-    }
-
-    /// The accuracy lines for the terminal (empty before the first result).
+    /// The lines for the terminal: the accuracy (a line per sensor), the `next:` line and the
+    /// gravity map.
     pub fn lines(&self) -> Vec<String> {
-        match &self.latest {
+        let mut lines = match &self.latest {
             Some(r) => target::accuracy_lines(&r.figures, &self.targets).to_vec(),
             None if self.live.is_some() => {
                 vec!["accuracy: after the first poses (live calibration)".to_string()]
             }
             None => Vec::new(),
-        }
+        };
+        lines.extend(self.next.clone());
+        lines.extend(self.map.iter().cloned());
+        lines
     }
 
     /// The accuracy on one line, for `STATUS=` (`None` before the first result).

@@ -166,9 +166,14 @@ pub(super) fn tracker_progress(
             Some(a) => format!("{a} | {summary}"),
             None => summary,
         };
-        if let Some(acc) = guide.status_text() {
+        for part in guide
+            .status_text()
+            .iter()
+            .map(String::as_str)
+            .chain(guide.next())
+        {
             line.push_str(" | ");
-            line.push_str(&acc);
+            line.push_str(part);
         }
         line
     };
@@ -188,10 +193,23 @@ pub(super) fn tracker_progress(
             }
             for ev in events.drain(..) {
                 display.event(&ev);
-                if let Event::PoseCaptured(pose) = &ev {
-                    guide.pose_captured(pose.number);
-                    if bell {
-                        display.bell();
+                let planned = match &ev {
+                    Event::InitialDone { .. } => {
+                        guide.initial_done(&session.gravity_directions());
+                        true
+                    }
+                    Event::PoseCaptured(pose) => {
+                        guide.pose_captured(pose, &session.gravity_directions());
+                        if bell {
+                            display.bell();
+                        }
+                        true
+                    }
+                    _ => false,
+                };
+                if planned && !display.is_terminal() {
+                    if let Some(next) = guide.next() {
+                        tracing::info!("{next}");
                     }
                 }
             }
