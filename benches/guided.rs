@@ -1,7 +1,9 @@
 //! Guided against unguided calibration sessions on the simulator (`eval::guided`): poses and
 //! session time until the live figures meet their targets, and the true errors at that stop.
 //!
-//! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS).
+//! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS; and
+//! `info`, `balance` or `off` for the planner's gyroscope term, `w=WEIGHT` for its weight,
+//! `min=POSES` for the stop rule's least number of poses, to compare).
 //!
 //! Guided: 50 s still, then a simulated person follows the pose guide (through the real pose
 //! tracker), 3 s holds; from the 10th pose on the session so far is assessed after each pose
@@ -12,6 +14,7 @@
 //! being improved separately, so the figures are reported as they are.
 
 use imu_dumper::eval::guided::{run_guided, run_unguided, GuidedRun, SessionResult, Stop, Targets};
+use imu_dumper::recorder::guide::GyroTerm;
 use rayon::prelude::*;
 
 fn opt(v: Option<f64>) -> String {
@@ -31,7 +34,26 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(10);
-    let run = GuidedRun::default();
+    let mut run = GuidedRun::default();
+    for a in std::env::args().skip(1) {
+        match a.as_str() {
+            "balance" => run.planner.gyro = GyroTerm::Balance,
+            "off" => run.planner.gyro = GyroTerm::Off,
+            "info" => run.planner.gyro = GyroTerm::Information,
+            m if m.starts_with("min=") => {
+                if let Ok(v) = m[4..].parse() {
+                    run.targets.min_poses = v;
+                }
+            }
+            w if w.starts_with("w=") => {
+                if let Ok(v) = w[2..].parse() {
+                    run.planner.gyro_weight = v;
+                }
+            }
+            _ => {}
+        }
+    }
+    println!("planner: {:?}", run.planner);
     let t: Targets = run.targets;
     println!(
         "guided vs unguided over seeds 1..={seeds}, {} Hz, MPU-9250-like units (sim::unit_of_seed)",
@@ -129,6 +151,18 @@ fn main() {
         worst(&|r| r.2.scale_errors_ppm().1),
     );
     println!("  largest true scale error over seeds, acc / gyr ppm: guided at stop {gwa:.0} / {gwg:.0}, unguided at stop {uwa:.0} / {uwg:.0}, unguided 40 poses {fwa:.0} / {fwg:.0}");
+    let rms = |f: &dyn Fn(&(SessionResult, SessionResult, SessionResult)) -> f64| {
+        (rows.iter().map(|r| f(r).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    println!(
+        "  rms over seeds of the largest true scale error, acc / gyr ppm: guided at stop {:.0} / {:.0}, unguided at stop {:.0} / {:.0}, unguided 40 poses {:.0} / {:.0}",
+        rms(&|r| r.0.scale_errors_ppm().0),
+        rms(&|r| r.0.scale_errors_ppm().1),
+        rms(&|r| r.1.scale_errors_ppm().0),
+        rms(&|r| r.1.scale_errors_ppm().1),
+        rms(&|r| r.2.scale_errors_ppm().0),
+        rms(&|r| r.2.scale_errors_ppm().1)
+    );
     let within_g = rows.iter().filter(|r| r.0.truth_within(&t)).count();
     let within_u = rows.iter().filter(|r| r.1.truth_within(&t)).count();
     let within_f = rows.iter().filter(|r| r.2.truth_within(&t)).count();

@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use super::truth::{triad_errors, TriadErrors};
 use crate::calib::{self, live, CalibOptions};
-use crate::recorder::guide::Planner;
+use crate::recorder::guide::{Planner, PlannerOptions};
 use crate::recorder::poses::{self, coverage, Event};
 use crate::sample::Recording;
 use crate::sim::trajectory::gravity_direction_body;
@@ -154,6 +154,7 @@ fn met(t: &Targets, poses: usize, s: (Option<f64>, Option<f64>)) -> bool {
 pub struct GuidedRun {
     pub spec: SensorSpec,
     pub person: PersonSpec,
+    pub planner: PlannerOptions,
     pub opts: CalibOptions,
     pub targets: Targets,
     /// Stop when the tracker's coverage is good, without assessing or calibrating (fast).
@@ -165,6 +166,7 @@ impl Default for GuidedRun {
         Self {
             spec: SensorSpec::mpu9250_like(),
             person: PersonSpec::default(),
+            planner: PlannerOptions::default(),
             opts: CalibOptions::default(),
             targets: Targets::default(),
             coverage_only: false,
@@ -190,7 +192,7 @@ pub fn run_guided(run: &GuidedRun, seed: u64) -> SessionResult {
     cfg.t_end_s = 0.0;
     let mut person = Person::new(run.person.clone(), seed);
     let mut tracker = poses::Session::new(tracker_config(&run.spec, &run.opts));
-    let mut planner = Planner::new();
+    let mut planner = Planner::with_options(run.planner);
     let mut moves: Vec<Move> = Vec::new();
     let mut fed = 0usize;
     let mut out: Option<SimOutput> = None;

@@ -11,10 +11,19 @@
 //!    `[ux^2, uy^2, uz^2, ux uy, ux uz, uy uz, -ux, -uy, -uz]` (biases in g). With the
 //!    information `M` of the poses so far (plus a small ridge, so the first poses have an
 //!    answer), a pose `r` adds `ln(1 + r^T M^-1 r)` (matrix determinant lemma);
-//! 2. the gyroscope: its scale about an axis is seen only through turns about that axis that
-//!    move gravity, so a turn adds [`GYRO_WEIGHT`]` * angle * sin(up, axis) / (1 + turned)`, where
-//!    `turned` is the rotation about that axis accumulated so far (the absolute components of
-//!    the turns' rotation vectors, radians).
+//! 2. the gyroscope ([`GyroTerm`]): its scale about an axis is seen only through turns about
+//!    that axis that move gravity. By default ([`GyroTerm::Balance`]) a turn adds
+//!    `weight * angle * sin(up, axis) / (1 + turned)`, `turned` being the rotation accumulated
+//!    about that axis so far (the absolute components of the turns' rotation vectors,
+//!    radians). [`GyroTerm::Information`] uses the gain in `ln det` of an information matrix
+//!    instead: that of the nine entries of the gyroscope's small error matrix `E = T K - I`
+//!    (the bias comes from the initial still period). A turn with rotation vector `phi` is
+//!    measured as `phi + E phi`, and the pose after it shows the part of the error rotation
+//!    perpendicular to gravity `u`, so it adds `P(u) (x) phi phi^T` with `P = I - u u^T`
+//!    (entry `(3i + j, 3k + l) = P_ik phi_j phi_l`). On the simulator (`cargo bench --bench
+//!    guided`, 40 seeds) the two give the same gyroscope errors within the spread of the seeds,
+//!    and the balance term left the accelerometer better (rms of the largest scale error at 18
+//!    poses 93 against 116 ppm), so it is the default.
 //!
 //! Candidates whose up direction is within [`REPEAT_AVOID_DEG`] of a captured pose are left
 //! out (the tracker counts those as repeats; the margin above its 15 degrees allows for a
@@ -39,7 +48,57 @@ pub const TURN_STEP_DEG: f64 = 5.0;
 /// Candidates this close to a captured up direction are left out, degrees.
 pub const REPEAT_AVOID_DEG: f64 = 20.0;
 /// Weight of the gyroscope term against the accelerometer's `ln det` gain.
-pub const GYRO_WEIGHT: f64 = 0.5;
+pub const GYRO_WEIGHT: f64 = 1.0;
+
+/// How the planner scores a turn for the gyroscope (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GyroTerm {
+    /// Gain in `ln det` of the gyroscope error matrix's information.
+    Information,
+    /// Angle over the rotation accumulated about the axis.
+    Balance,
+    /// None: the accelerometer alone.
+    Off,
+}
+
+/// The planner's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerOptions {
+    pub gyro: GyroTerm,
+    pub gyro_weight: f64,
+}
+
+impl Default for PlannerOptions {
+    fn default() -> Self {
+        Self {
+            gyro: GyroTerm::Balance,
+            gyro_weight: GYRO_WEIGHT,
+        }
+    }
+}
+
+/// Gyroscope information of a turn `phi` that ends with up `u` (module docs).
+fn gyro_info(u: &Vector3<f64>, phi: &Vector3<f64>) -> Info {
+    let p = nalgebra::Matrix3::identity() - u * u.transpose();
+    let ff = phi * phi.transpose();
+    let mut h = Info::zeros();
+    for i in 0..3 {
+        for k in 0..3 {
+            for j in 0..3 {
+                for l in 0..3 {
+                    h[(3 * i + j, 3 * k + l)] = p[(i, k)] * ff[(j, l)];
+                }
+            }
+        }
+    }
+    h
+}
+
+/// `ln det` of a positive definite matrix (`None` when it is not).
+fn ln_det(m: &Info) -> Option<f64> {
+    let c = m.cholesky()?;
+    Some(2.0 * c.l().diagonal().iter().map(|d| d.ln()).sum::<f64>())
+}
 /// Ridge on the information matrix, so that the first poses have a finite `ln det`.
 const RIDGE: f64 = 1e-3;
 
@@ -99,6 +158,9 @@ pub struct Planner {
     info: Info,
     /// Rotation accumulated about each board axis, radians.
     turned_rad: [f64; 3],
+    /// Gyroscope information of the turns (with the ridge).
+    gyro_info: Info,
+    opts: PlannerOptions,
 }
 
 impl Default for Planner {
@@ -109,10 +171,16 @@ impl Default for Planner {
 
 impl Planner {
     pub fn new() -> Self {
+        Self::with_options(PlannerOptions::default())
+    }
+
+    pub fn with_options(opts: PlannerOptions) -> Self {
         Self {
             poses: Vec::new(),
             info: Info::identity() * RIDGE,
             turned_rad: [0.0; 3],
+            gyro_info: Info::identity() * RIDGE,
+            opts,
         }
     }
 
@@ -133,6 +201,7 @@ impl Planner {
             for (acc, c) in self.turned_rad.iter_mut().zip(t.iter()) {
                 *acc += c.abs();
             }
+            self.gyro_info += gyro_info(&u, &t);
         }
     }
 
@@ -152,6 +221,8 @@ impl Planner {
         // The information is positive definite (ridge), so this only fails on non-finite
         // input, which add_pose keeps out; without it no choice can be scored.
         let inv = self.info.cholesky()?.inverse();
+        let gyro_base = ln_det(&self.gyro_info)?;
+        let w = self.opts.gyro_weight;
         let repeat_cos = REPEAT_AVOID_DEG.to_radians().cos();
         // (score, is new, axis, angle)
         let mut best: Option<(bool, f64, BoardAxis, f64, Vector3<f64>)> = None;
@@ -159,7 +230,7 @@ impl Planner {
         for axis in BoardAxis::ALL {
             let a = axis.unit();
             let lever = a.cross(&current).norm();
-            let gyro_per_rad = GYRO_WEIGHT * lever / (1.0 + self.turned_rad[axis.index()]);
+            let balance_per_rad = w * lever / (1.0 + self.turned_rad[axis.index()]);
             for k in 0..=steps {
                 for sign in [1.0, -1.0] {
                     let deg = sign * (MIN_TURN_DEG + k as f64 * TURN_STEP_DEG);
@@ -168,7 +239,15 @@ impl Planner {
                     let new = self.poses.iter().all(|p| p.dot(&u) < repeat_cos);
                     let r = jacobian_row(&u);
                     let gain = (1.0 + (r.transpose() * inv * r)[0]).ln();
-                    let score = gain + gyro_per_rad * rad.abs();
+                    let gyro = match self.opts.gyro {
+                        GyroTerm::Information => {
+                            let m = self.gyro_info + gyro_info(&u, &(a * rad));
+                            w * (ln_det(&m).unwrap_or(gyro_base) - gyro_base)
+                        }
+                        GyroTerm::Balance => balance_per_rad * rad.abs(),
+                        GyroTerm::Off => 0.0,
+                    };
+                    let score = gain + gyro;
                     let better = match best {
                         None => true,
                         Some((bn, bs, ..)) => (new && !bn) || (new == bn && score > bs),

@@ -15,7 +15,10 @@
 //! orientation checks wait for the ellipsoid. The rotation between poses is the gyroscope,
 //! bias-corrected with the initial interval's mean and scaled with `gyr_scale`, integrated with
 //! RK4 (`calib::rotation`); without a gyroscope scale it is the angle between the gravity
-//! directions (a lower bound). Both are approximate and shown as such.
+//! directions (a lower bound). Both are approximate and shown as such. Each pose also carries
+//! the rotation vector of its turn ([`Pose::turn_body`], body frame), from the same integrated
+//! gyroscope; without a gyroscope scale guess it is `None` rather than an axis of unknown
+//! angle, since the gravity change cannot tell the rotation about gravity.
 
 use std::collections::VecDeque;
 
