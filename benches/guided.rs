@@ -2,8 +2,9 @@
 //! session time until the live figures meet their targets, and the true errors at that stop.
 //!
 //! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS; and
-//! `info`, `balance` or `off` for the planner's gyroscope term, `w=WEIGHT` for its weight,
-//! `min=POSES` for the stop rule's least number of poses, to compare).
+//! `lndet` for the planner's all-parameter accelerometer term, `info`, `balance` or `off` for its
+//! gyroscope term, `w=WEIGHT` for its weight,
+//! `min=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, to compare).
 //!
 //! Guided: 50 s still, then a simulated person follows the pose guide (through the real pose
 //! tracker), 3 s holds; from the 10th pose on the session so far is assessed after each pose
@@ -14,7 +15,7 @@
 //! being improved separately, so the figures are reported as they are.
 
 use imu_dumper::eval::guided::{run_guided, run_unguided, GuidedRun, SessionResult, Stop, Targets};
-use imu_dumper::recorder::guide::GyroTerm;
+use imu_dumper::recorder::guide::{AccTerm, GyroTerm};
 use rayon::prelude::*;
 
 fn opt(v: Option<f64>) -> String {
@@ -40,9 +41,20 @@ fn main() {
             "balance" => run.planner.gyro = GyroTerm::Balance,
             "off" => run.planner.gyro = GyroTerm::Off,
             "info" => run.planner.gyro = GyroTerm::Information,
+            "lndet" => run.planner.acc = AccTerm::LnDet,
             m if m.starts_with("min=") => {
                 if let Ok(v) = m[4..].parse() {
                     run.targets.min_poses = v;
+                }
+            }
+            a if a.starts_with("acc=") => {
+                if let Ok(v) = a[4..].parse() {
+                    run.targets.acc_scale_ppm = v;
+                }
+            }
+            g if g.starts_with("gyr=") => {
+                if let Ok(v) = g[4..].parse() {
+                    run.targets.gyr_scale_ppm = v;
                 }
             }
             w if w.starts_with("w=") => {

@@ -33,7 +33,7 @@ pub mod words;
 
 pub use map::gravity_map;
 pub use planner::{
-    GyroTerm, Planner, PlannerOptions, Suggestion, GYRO_WEIGHT, MAX_TURN_DEG, MIN_TURN_DEG,
-    REPEAT_AVOID_DEG, TURN_STEP_DEG,
+    AccTerm, GyroTerm, Planner, PlannerOptions, Suggestion, GYRO_WEIGHT, MAX_TURN_DEG,
+    MIN_TURN_DEG, REPEAT_AVOID_DEG, TURN_STEP_DEG,
 };
 pub use words::{up_label, BoardAxis};

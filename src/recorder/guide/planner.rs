@@ -4,13 +4,18 @@
 //! or Z, both signs, [`MIN_TURN_DEG`]..=[`MAX_TURN_DEG`] in steps of [`TURN_STEP_DEG`]). Each is
 //! scored by
 //!
-//! 1. the accelerometer: the gain in `ln det` of the information matrix of its nine
-//!    parameters (three scales, three misalignments, three biases of `a = T K (raw - b)`),
-//!    linearised at the nominal sensor. A static pose with up direction `u` (in g) has the
-//!    residual `|a|^2 - g^2`, whose Jacobian row is, up to the factor `2 g^2`,
-//!    `[ux^2, uy^2, uz^2, ux uy, ux uz, uy uz, -ux, -uy, -uz]` (biases in g). With the
-//!    information `M` of the poses so far (plus a small ridge, so the first poses have an
-//!    answer), a pose `r` adds `ln(1 + r^T M^-1 r)` (matrix determinant lemma);
+//! 1. the accelerometer ([`AccTerm`]): the information matrix `M` of its nine parameters
+//!    (three scales, three misalignments, three biases of `a = T K (raw - b)`), linearised at
+//!    the nominal sensor. A static pose with up direction `u` (in g) has the residual
+//!    `|a|^2 - g^2`, whose Jacobian row is, up to the factor `2 g^2`,
+//!    `r = [ux^2, uy^2, uz^2, ux uy, ux uz, uy uz, -ux, -uy, -uz]` (biases in g); `M` is the
+//!    sum of `r r^T` over the poses plus a small ridge, so the first poses have an answer. By
+//!    default ([`AccTerm::Scales`]) a pose scores the log of the fall of the sum of the three
+//!    scale variances (the first three diagonal entries of `M^-1`, updated by
+//!    Sherman-Morrison), since the stop rule compares the largest scale sigma;
+//!    [`AccTerm::LnDet`] scores the gain in `ln det M`, `ln(1 + r^T M^-1 r)` (all nine
+//!    parameters alike). On the simulator with targets tight enough to bind (60 ppm / 90 ppm,
+//!    20 seeds), the scale term met them in 30 poses on average against 36 for `ln det`.
 //! 2. the gyroscope ([`GyroTerm`]): its scale about an axis is seen only through turns about
 //!    that axis that move gravity. By default ([`GyroTerm::Balance`]) a turn adds
 //!    `weight * angle * sin(up, axis) / (1 + turned)`, `turned` being the rotation accumulated
@@ -21,9 +26,10 @@
 //!    measured as `phi + E phi`, and the pose after it shows the part of the error rotation
 //!    perpendicular to gravity `u`, so it adds `P(u) (x) phi phi^T` with `P = I - u u^T`
 //!    (entry `(3i + j, 3k + l) = P_ik phi_j phi_l`). On the simulator (`cargo bench --bench
-//!    guided`, 40 seeds) the two give the same gyroscope errors within the spread of the seeds,
-//!    and the balance term left the accelerometer better (rms of the largest scale error at 18
-//!    poses 93 against 116 ppm), so it is the default.
+//!    guided`, 40 seeds, with the `ln det` accelerometer term) the two gave the same gyroscope
+//!    errors within the spread of the seeds, and the balance term left the accelerometer
+//!    better (rms of the largest scale error at 18 poses 93 against 116 ppm), so it is the
+//!    default.
 //!
 //! Candidates whose up direction is within [`REPEAT_AVOID_DEG`] of a captured pose are left
 //! out (the tracker counts those as repeats; the margin above its 15 degrees allows for a
@@ -66,6 +72,17 @@ pub enum GyroTerm {
 pub struct PlannerOptions {
     pub gyro: GyroTerm,
     pub gyro_weight: f64,
+    pub acc: AccTerm,
+}
+
+/// How the planner scores a pose for the accelerometer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AccTerm {
+    /// Gain in `ln det` of the information of all nine parameters (D-optimal).
+    LnDet,
+    /// Log of the fall of the sum of the three scale variances (`M^-1` diagonal; A-optimal
+    /// on the scales, which are what the stop rule compares).
+    Scales,
 }
 
 impl Default for PlannerOptions {
@@ -73,6 +90,7 @@ impl Default for PlannerOptions {
         Self {
             gyro: GyroTerm::Balance,
             gyro_weight: GYRO_WEIGHT,
+            acc: AccTerm::Scales,
         }
     }
 }
@@ -238,7 +256,17 @@ impl Planner {
                     let u = up_after_turn(&current, axis, rad);
                     let new = self.poses.iter().all(|p| p.dot(&u) < repeat_cos);
                     let r = jacobian_row(&u);
-                    let gain = (1.0 + (r.transpose() * inv * r)[0]).ln();
+                    let ir = inv * r;
+                    let q = 1.0 + r.dot(&ir);
+                    let gain = match self.opts.acc {
+                        AccTerm::LnDet => q.ln(),
+                        AccTerm::Scales => {
+                            // Sherman-Morrison: the new diagonal is the old minus ir_i^2 / q.
+                            let old: f64 = (0..3).map(|i| inv[(i, i)]).sum();
+                            let fall: f64 = (0..3).map(|i| ir[i] * ir[i]).sum::<f64>() / q;
+                            (old / (old - fall).max(f64::MIN_POSITIVE)).ln()
+                        }
+                    };
                     let gyro = match self.opts.gyro {
                         GyroTerm::Information => {
                             let m = self.gyro_info + gyro_info(&u, &(a * rad));
