@@ -4,7 +4,8 @@
 //! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS; and
 //! `lndet` for the planner's all-parameter accelerometer term, `info`, `balance` or `off` for its
 //! gyroscope term, `w=WEIGHT` for its weight,
-//! `min=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, to compare).
+//! `min=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, `perfect` for a person who follows
+//! every suggestion exactly, to compare).
 //!
 //! Guided: 50 s still, then a simulated person follows the pose guide (through the real pose
 //! tracker), 3 s holds; from the 10th pose on the session so far is assessed after each pose
@@ -42,6 +43,11 @@ fn main() {
             "off" => run.planner.gyro = GyroTerm::Off,
             "info" => run.planner.gyro = GyroTerm::Information,
             "lndet" => run.planner.acc = AccTerm::LnDet,
+            "perfect" => {
+                run.person.ignore_prob = 0.0;
+                run.person.axis_tilt_deg = 0.0;
+                run.person.angle_sd_deg = 0.0;
+            }
             m if m.starts_with("min=") => {
                 if let Ok(v) = m[4..].parse() {
                     run.targets.min_poses = v;
@@ -66,6 +72,7 @@ fn main() {
         }
     }
     println!("planner: {:?}", run.planner);
+    println!("person: {:?}", run.person);
     let t: Targets = run.targets;
     println!(
         "guided vs unguided over seeds 1..={seeds}, {} Hz, MPU-9250-like units (sim::unit_of_seed)",
