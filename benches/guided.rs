@@ -15,8 +15,11 @@
 //! The goal lines are printed, not asserted: the sigmas are stop criteria whose honesty is
 //! being improved separately, so the figures are reported as they are.
 
-use imu_dumper::eval::guided::{run_guided, run_unguided, GuidedRun, SessionResult, Stop, Targets};
+use imu_dumper::eval::guided::{
+    run_guided, run_unguided, GuidedRun, SessionResult, Stop, FIRST_ASSESS,
+};
 use imu_dumper::recorder::guide::{AccTerm, GyroTerm};
+use imu_dumper::recorder::target::Targets;
 use rayon::prelude::*;
 
 fn opt(v: Option<f64>) -> String {
@@ -80,7 +83,7 @@ fn main() {
     );
     println!(
         "targets: acc scale sigma <= {:.0} ppm, gyr scale sigma <= {:.0} ppm, at least {} poses, at most {} (assessed from pose {})",
-        t.acc_scale_ppm, t.gyr_scale_ppm, t.min_poses, t.max_poses, t.first_assess
+        t.acc_scale_ppm, t.gyr_scale_ppm, t.min_poses, t.max_poses, FIRST_ASSESS
     );
     let rows: Vec<(SessionResult, SessionResult, SessionResult)> = (1..=seeds)
         .into_par_iter()

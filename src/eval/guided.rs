@@ -21,36 +21,17 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::truth::{triad_errors, TriadErrors};
-use crate::calib::{self, live, CalibOptions};
+use crate::calib::live::{self, LiveFigures};
+use crate::calib::{self, CalibOptions};
 use crate::recorder::guide::{Planner, PlannerOptions};
+use crate::recorder::target::{self, Targets, Verdict};
 use crate::recorder::poses::{self, coverage, Event};
 use crate::sample::Recording;
 use crate::sim::trajectory::gravity_direction_body;
 use crate::sim::{self, Move, Person, PersonSpec, SensorSpec, SessionKind, SimOutput, Trajectory};
 
-/// The stop rule: both sensors' largest scale sigma within their targets, and at least
-/// `min_poses` poses; or `max_poses`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Targets {
-    pub acc_scale_ppm: f64,
-    pub gyr_scale_ppm: f64,
-    pub min_poses: usize,
-    pub max_poses: usize,
-    /// Poses before the first assessment (the figures are rarely determined before).
-    pub first_assess: usize,
-}
-
-impl Default for Targets {
-    fn default() -> Self {
-        Self {
-            acc_scale_ppm: 150.0,
-            gyr_scale_ppm: 500.0,
-            min_poses: 18,
-            max_poses: 60,
-            first_assess: 10,
-        }
-    }
-}
+/// Poses before the first live assessment (the figures are rarely determined before).
+pub const FIRST_ASSESS: usize = 10;
 
 /// Extra hold steps when a pose is not captured yet, seconds, and how many.
 const HOLD_MORE_S: f64 = 0.5;
@@ -136,17 +117,17 @@ impl SessionResult {
     }
 }
 
-/// The live figures of a recording: (acc, gyr) largest scale sigma, ppm.
-fn sigmas(rec: &Recording, opts: &CalibOptions) -> (Option<f64>, Option<f64>) {
+/// The live figures of a recording and its (acc, gyr) largest scale sigma, ppm.
+fn sigmas(rec: &Recording, opts: &CalibOptions) -> (LiveFigures, (Option<f64>, Option<f64>)) {
     let f = live::assess(rec, opts);
     let ppm = |s: &live::Figures| s.as_ref().ok().and_then(|s| s.scale_ppm);
-    (ppm(&f.acc), ppm(&f.gyr))
+    let s = (ppm(&f.acc), ppm(&f.gyr));
+    (f, s)
 }
 
-fn met(t: &Targets, poses: usize, s: (Option<f64>, Option<f64>)) -> bool {
-    poses >= t.min_poses
-        && s.0.is_some_and(|a| a <= t.acc_scale_ppm)
-        && s.1.is_some_and(|g| g <= t.gyr_scale_ppm)
+/// The recorder's stop rule (`recorder::target::decide`) at `poses`.
+fn met(t: &Targets, poses: usize, coverage_good: bool, f: &LiveFigures) -> bool {
+    target::decide(poses, coverage_good, Some((poses, f)), t) == Verdict::Met
 }
 
 /// How a guided session is run.
@@ -168,7 +149,10 @@ impl Default for GuidedRun {
             person: PersonSpec::default(),
             planner: PlannerOptions::default(),
             opts: CalibOptions::default(),
-            targets: Targets::default(),
+            targets: Targets {
+                max_poses: 60,
+                ..Targets::default()
+            },
             coverage_only: false,
         }
     }
@@ -271,10 +255,10 @@ pub fn run_guided(run: &GuidedRun, seed: u64) -> SessionResult {
                 return res;
             }
         }
-        if got && !run.coverage_only && res.poses >= t.first_assess {
-            let s = sigmas(&o.recording, &run.opts);
+        if got && !run.coverage_only && res.poses >= FIRST_ASSESS {
+            let (f, s) = sigmas(&o.recording, &run.opts);
             (res.acc_sigma_ppm, res.gyr_sigma_ppm) = s;
-            if met(&t, res.poses, s) {
+            if met(&t, res.poses, coverage(&captured).is_good(), &f) {
                 res.stop = Stop::TargetsMet;
                 break;
             }
@@ -352,16 +336,17 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
     stop.stop = Stop::OutOfPoses;
     for (k, end) in holds.iter().enumerate() {
         let poses = k + 1;
-        if poses < t.first_assess {
+        if poses < FIRST_ASSESS {
             continue;
         }
         let n = rec.t_s.partition_point(|x| *x <= *end);
         let cut = prefix(rec, n);
-        let s = sigmas(&cut, &run.opts);
+        let (f, s) = sigmas(&cut, &run.opts);
         (stop.acc_sigma_ppm, stop.gyr_sigma_ppm) = s;
         stop.poses = poses;
         stop.session_s = *end;
-        if met(&t, poses, s) {
+        let covered = stop.coverage_good_at.is_some_and(|at| poses >= at);
+        if met(&t, poses, covered, &f) {
             stop.stop = Stop::TargetsMet;
             stop.score(&cut, &out.truth, &run.opts);
             break;
@@ -370,9 +355,10 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
     if stop.stop != Stop::TargetsMet {
         stop.score(rec, &out.truth, &run.opts);
     }
-    let s = sigmas(rec, &run.opts);
+    let (f, s) = sigmas(rec, &run.opts);
     (full.acc_sigma_ppm, full.gyr_sigma_ppm) = s;
-    full.stop = if met(&t, full.poses, s) {
+    let covered = full.coverage_good_at.is_some();
+    full.stop = if met(&t, full.poses, covered, &f) {
         Stop::TargetsMet
     } else {
         Stop::OutOfPoses
