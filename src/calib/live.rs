@@ -77,7 +77,7 @@ pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
             LiveFigures {
                 acc: h
                     .acc
-                    .as_ref()
+                    .as_deref()
                     .map(|(std, scale)| SensorSigma::from_std(std, scale))
                     .ok_or_else(|| why.clone()),
                 gyr: Err(why),

@@ -26,6 +26,7 @@ pub mod options;
 pub mod quality;
 pub mod report;
 pub mod rotation;
+pub mod uncertainty;
 pub mod warning;
 
 use nalgebra::Vector3;
@@ -96,6 +97,10 @@ pub struct Outcome {
     /// The report's warnings (same sentences, same order), with their kind, place and size for
     /// [`warning::summarize`].
     pub warnings: Vec<Warning>,
+    /// The textbook standard deviations (accelerometer, gyroscope) that treat every residual as
+    /// independent and ignore what the gyroscope stage inherits; too small (see
+    /// [`uncertainty`]). Kept only to compare against the report's in the accuracy bench.
+    pub iid_std_dev: [report::StdDevJson; 2],
 }
 
 /// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
@@ -120,8 +125,9 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
 /// Why [`run`] stopped, with the accelerometer's figures when its stage got that far.
 pub(crate) struct Halt {
     pub error: CalibError,
-    /// The accelerometer stage's standard deviations and scales, when it was solved.
-    pub acc: Option<(report::StdDevJson, Vector3<f64>)>,
+    /// The accelerometer stage's standard deviations and scales, when it was solved (boxed:
+    /// they would make every `Result` of [`run`] several hundred bytes).
+    pub acc: Option<Box<(report::StdDevJson, Vector3<f64>)>>,
 }
 
 impl From<CalibError> for Halt {
@@ -361,10 +367,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         }
     }
     // From here on a failure still has the accelerometer's figures to give (live sessions).
-    let acc_figures = (report::acc_std(&acc_stage.report), acc_params.scale);
+    let acc_figures = (report::acc_std(&acc_stage.report.std_dev), acc_params.scale);
     let halt = |error: CalibError| Halt {
         error,
-        acc: Some(acc_figures.clone()),
+        acc: Some(Box::new(acc_figures.clone())),
     };
     if acc_stage.intervals.len() < options::RECOMMENDED_INTERVALS {
         warnings.push(Warning::plain(
@@ -617,6 +623,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         .map(|iv| (rec.t_s[iv.start] - t0, rec.t_s[iv.end] - t0))
         .collect();
     phase("quality");
+    let iid_std_dev = [
+        report::acc_std(&acc_stage.report.std_dev),
+        report::gyr_std(&fit.report.std_dev, &gyr_params.scale),
+    ];
     let report = report::build(report::Parts {
         rec,
         opts,
@@ -647,6 +657,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         static_intervals_s,
         still_cores_s,
         warnings,
+        iid_std_dev,
     })
 }
 

@@ -172,8 +172,10 @@ pub(crate) struct Parts<'a> {
     pub warnings: Vec<String>,
 }
 
-pub(crate) fn acc_std(r: &SolveReport) -> StdDevJson {
-    let s = |i: usize| r.std_dev.get(i).copied().flatten();
+/// The accelerometer's standard deviations from those of its solver vector (see
+/// [`super::acc::AccProblem`] for the layout).
+pub(crate) fn acc_std(sd: &[Option<f64>]) -> StdDevJson {
+    let s = |i: usize| sd.get(i).copied().flatten();
     StdDevJson {
         misalignment_rows: [
             [Some(0.0), s(0), s(1)],
@@ -186,8 +188,8 @@ pub(crate) fn acc_std(r: &SolveReport) -> StdDevJson {
 }
 
 /// Standard deviations of `T` and `K` from those of `M = T K` (first order: `T_ij = M_ij / K_j`).
-fn gyr_std(r: &SolveReport, scale: &Vector3<f64>) -> StdDevJson {
-    let s = |i: usize| r.std_dev.get(i).copied().flatten();
+pub(crate) fn gyr_std(sd: &[Option<f64>], scale: &Vector3<f64>) -> StdDevJson {
+    let s = |i: usize| sd.get(i).copied().flatten();
     let mut mis = [[Some(0.0); 3]; 3];
     for (a, row) in mis.iter_mut().enumerate() {
         for (b, v) in row.iter_mut().enumerate() {
@@ -245,7 +247,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         },
         accelerometer: AccJson {
             params: (&p.acc.params).into(),
-            std_dev: acc_std(&p.acc.report),
+            std_dev: acc_std(&p.acc.report.std_dev),
             threshold_multiplier: p.acc.multiplier,
             n_intervals: p.acc.intervals.len(),
             residual_rms_mps2: p.acc_rms,
@@ -258,7 +260,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         gyroscope: GyrJson {
             params: p.gyr_params.into(),
             g_rows_counts_per_mps2: rows(p.gyr_g),
-            std_dev: gyr_std(&p.gyr.report, &p.gyr_params.scale),
+            std_dev: gyr_std(&p.gyr.report.std_dev, &p.gyr_params.scale),
             bias_source: p.bias_source.to_string(),
             bias_samples: p.bias_fit.n_samples,
             n_pose_pairs: p.pairs.len(),

@@ -22,6 +22,12 @@ pub struct Case {
     pub drop_burst_max_samples: usize,
     /// Acceleration-sensitive gyroscope bias of the simulated unit, counts per m/s^2.
     pub gyr_g: Matrix3<f64>,
+    /// Number of poses and the range of the pose rotation angles, degrees.
+    pub n_poses: usize,
+    pub min_angle_deg: f64,
+    pub max_angle_deg: f64,
+    /// Gyroscope bias random walk relative to the MPU-9250-like preset's (1: the preset).
+    pub gyr_drift_factor: f64,
 }
 
 /// The ends of the supported rate range (100 Hz and 2 kHz), with the same defaults: no option
@@ -53,6 +59,10 @@ pub fn standard_cases() -> Vec<Case> {
         drop_bursts: 0,
         drop_burst_max_samples: 1,
         gyr_g: Matrix3::zeros(),
+        n_poses: 40,
+        min_angle_deg: 60.0,
+        max_angle_deg: 85.0,
+        gyr_drift_factor: 1.0,
     };
     vec![
         base.clone(),
@@ -95,16 +105,37 @@ pub struct CaseResult {
     pub error: Option<String>,
 }
 
-/// Simulate a calibration session and a separate closed-loop test of the same unit, calibrate
-/// with `opts` (plus `use_gyr_G` when the case has a `G`), and compare.
-pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
+/// The simulated unit and the calibration session of one case and seed.
+fn setup(case: &Case, seed: u64) -> (SensorSpec, SessionConfig) {
     let mut spec = SensorSpec::mpu9250_like();
     spec.gyr_g_counts_per_mps2 = case.gyr_g;
+    spec.gyr.bias_random_walk *= case.gyr_drift_factor;
     let mut cfg = SessionConfig::calibration(case.rate_hz, seed);
     cfg.jitter_s = case.jitter_s;
     cfg.drop_prob = case.drop_prob;
     cfg.drop_bursts = case.drop_bursts;
     cfg.drop_burst_max_samples = case.drop_burst_max_samples;
+    cfg.n_poses = case.n_poses;
+    cfg.min_angle_deg = case.min_angle_deg;
+    cfg.max_angle_deg = case.max_angle_deg;
+    (spec, cfg)
+}
+
+/// Options of a case: `opts` plus `use_gyr_G` (with the bias from all static intervals) when
+/// the simulated unit has a `G`.
+fn case_options(case: &Case, opts: &CalibOptions) -> CalibOptions {
+    let mut opts = opts.clone();
+    if case.gyr_g != Matrix3::zeros() {
+        opts.use_gyr_g = true;
+        opts.opt_gyr_b = true;
+    }
+    opts
+}
+
+/// Simulate a calibration session and a separate closed-loop test of the same unit, calibrate
+/// with `opts` (plus `use_gyr_G` when the case has a `G`), and compare.
+pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
+    let (spec, cfg) = setup(case, seed);
     let mut result = CaseResult {
         case: case.name.to_string(),
         seed,
@@ -132,11 +163,7 @@ pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
                 return result;
             }
         };
-    let mut opts = opts.clone();
-    if case.gyr_g != Matrix3::zeros() {
-        opts.use_gyr_g = true;
-        opts.opt_gyr_b = true;
-    }
+    let opts = case_options(case, opts);
     match calib::calibrate(&session.recording, &opts) {
         Ok(o) => {
             let c = o.calibration;
@@ -175,4 +202,147 @@ pub fn imu_tk2_like() -> CalibOptions {
         legacy_spans: true,
         ..CalibOptions::default()
     }
+}
+
+/// The configurations of the coverage sweep (does every reported standard deviation cover the
+/// true error as often as a 1-sigma should?): the rate range, short sessions with small and large
+/// steps, jitter with drops at 1 kHz, a non-zero `G` with `use_gyr_G`, and a gyroscope bias that
+/// drifts five times faster than the preset's.
+pub fn coverage_cases() -> Vec<Case> {
+    let std = standard_cases();
+    let base = std[0].clone();
+    vec![
+        Case {
+            name: "100 Hz",
+            rate_hz: 100.0,
+            ..base.clone()
+        },
+        Case {
+            name: "2 kHz",
+            rate_hz: 2000.0,
+            ..base.clone()
+        },
+        Case {
+            name: "24 poses, 20..85 deg",
+            n_poses: 24,
+            min_angle_deg: 20.0,
+            ..base.clone()
+        },
+        Case {
+            name: "1 kHz, jitter + drops",
+            rate_hz: 1000.0,
+            jitter_s: 0.05e-3,
+            drop_prob: 0.002,
+            drop_bursts: 6,
+            drop_burst_max_samples: 10,
+            ..base.clone()
+        },
+        Case {
+            name: "200 Hz, G",
+            ..std[3].clone()
+        },
+        Case {
+            name: "200 Hz, 5x gyro drift",
+            gyr_drift_factor: 5.0,
+            ..base
+        },
+    ]
+}
+
+/// Which triad and which kind of parameter a coverage entry is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Sensor {
+    Acc,
+    Gyr,
+}
+
+/// A scale or an off-diagonal misalignment entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Entry {
+    Scale,
+    Misalignment,
+}
+
+/// One parameter entry of one calibration: its true error over its reported standard deviation,
+/// for the sigmas of the report and for the textbook ones (independent residuals).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Normalised {
+    pub sensor: Sensor,
+    pub entry: Entry,
+    /// `(estimate - truth) / sigma` with the report's sigma.
+    pub z: f64,
+    /// The same with the independent-residual sigma.
+    pub z_iid: f64,
+}
+
+/// Normalised errors of every scale and free misalignment entry of both triads of one case and
+/// seed, or why the simulation or the calibration failed. Undetermined entries (no sigma) are
+/// left out.
+pub fn normalised_errors(
+    case: &Case,
+    seed: u64,
+    opts: &CalibOptions,
+) -> Result<Vec<Normalised>, String> {
+    let (spec, cfg) = setup(case, seed);
+    let session =
+        sim::simulate(&cfg, &spec, SessionKind::Calibration).map_err(|e| e.to_string())?;
+    let opts = case_options(case, opts);
+    let o = calib::calibrate(&session.recording, &opts).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    let triads = [
+        (
+            Sensor::Acc,
+            &o.calibration.acc,
+            &session.truth.acc,
+            &o.report.accelerometer.std_dev,
+            &o.iid_std_dev[0],
+        ),
+        (
+            Sensor::Gyr,
+            &o.calibration.gyr,
+            &session.truth.gyr,
+            &o.report.gyroscope.std_dev,
+            &o.iid_std_dev[1],
+        ),
+    ];
+    for (sensor, est, truth, sd, iid) in triads {
+        let mut push = |entry, err: f64, s: Option<f64>, s_iid: Option<f64>| {
+            if let (Some(s), Some(si)) = (s, s_iid) {
+                if s > 0.0 && si > 0.0 {
+                    out.push(Normalised {
+                        sensor,
+                        entry,
+                        z: err / s,
+                        z_iid: err / si,
+                    });
+                }
+            }
+        };
+        for a in 0..3 {
+            push(
+                Entry::Scale,
+                est.scale[a] - truth.scale[a],
+                sd.scale[a],
+                iid.scale[a],
+            );
+        }
+        for r in 0..3 {
+            for c in 0..3 {
+                // The accelerometer's T is upper triangular by definition: only r < c is free.
+                let free = match sensor {
+                    Sensor::Acc => r < c,
+                    Sensor::Gyr => r != c,
+                };
+                if free {
+                    push(
+                        Entry::Misalignment,
+                        est.t[(r, c)] - truth.t[(r, c)],
+                        sd.misalignment_rows[r][c],
+                        iid.misalignment_rows[r][c],
+                    );
+                }
+            }
+        }
+    }
+    Ok(out)
 }

@@ -1,0 +1,1 @@
+//! Honest uncertainties of the calibration (placeholder, filled in below).
