@@ -149,6 +149,25 @@ fn coverage(seeds: u64) {
         }
     }
     println!("targets: within 2 sigma 90-98 %, within 3 sigma >= 99 % (left: report's sigmas; right: independent residuals)");
+    let mut worst: Vec<(f64, String)> = results
+        .iter()
+        .filter_map(|(c, s, r)| r.as_ref().ok().map(|v| (cases[*c].name, s, v)))
+        .flat_map(|(name, s, v)| {
+            v.iter().map(move |z| {
+                (
+                    z.z.abs(),
+                    format!(
+                        "{} seed {s}: {:?} {:?} z = {:.2} (iid {:.2})",
+                        name, z.sensor, z.entry, z.z, z.z_iid
+                    ),
+                )
+            })
+        })
+        .collect();
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (_, w) in worst.iter().take(8) {
+        println!("largest: {w}");
+    }
     for f in &failed {
         println!("failed: {f}");
     }

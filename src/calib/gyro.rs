@@ -111,23 +111,39 @@ fn trapezoid_weight(dts: &[f64], k: usize) -> f64 {
     0.5 * (left + right)
 }
 
+/// The residual `R^T u0 - u1` of one pair with calibration matrix `m`, the integrated rotation
+/// `R`, and with `jac` the residual's Jacobian rows `d e_i / d vec(M)`.
+pub fn pair_residual(
+    m: &Matrix3<f64>,
+    pair: &PosePair,
+    jac: bool,
+) -> (Vector3<f64>, Matrix3<f64>, Option<[[f64; 9]; 3]>) {
+    let (q, dphi) = integrate_pair(m, pair, jac);
+    let r = rotation::to_matrix(&q);
+    let v = r.transpose() * pair.u0;
+    let e = v - pair.u1;
+    let rows = dphi.map(|d| {
+        // de/dphi = [v]x
+        let s = rotation::skew(&v);
+        let mut rows = [[0.0; 9]; 3];
+        for (i, row) in rows.iter_mut().enumerate() {
+            for (c, rv) in row.iter_mut().enumerate() {
+                *rv = s[(i, 0)] * d[0][c] + s[(i, 1)] * d[1][c] + s[(i, 2)] * d[2][c];
+            }
+        }
+        rows
+    });
+    (e, r, rows)
+}
+
 impl GyroProblem<'_> {
     fn pair_equations(&self, m: &Matrix3<f64>, pair: &PosePair, jac: bool) -> NormalEquations {
         let mut ne = NormalEquations::new(9);
-        let (q, dphi) = integrate_pair(m, pair, jac);
-        let r = rotation::to_matrix(&q);
-        let v = r.transpose() * pair.u0;
-        let e = v - pair.u1;
-        match dphi {
-            Some(d) => {
-                // de/dphi = [v]x
-                let s = rotation::skew(&v);
-                for i in 0..3 {
-                    let mut row = [0.0; 9];
-                    for (c, rv) in row.iter_mut().enumerate() {
-                        *rv = s[(i, 0)] * d[0][c] + s[(i, 1)] * d[1][c] + s[(i, 2)] * d[2][c];
-                    }
-                    ne.add_row(e[i], &row);
+        let (e, _, rows) = pair_residual(m, pair, jac);
+        match rows {
+            Some(rows) => {
+                for (i, row) in rows.iter().enumerate() {
+                    ne.add_row(e[i], row);
                 }
             }
             None => {

@@ -649,6 +649,72 @@ pub fn covariance_std_dev(
     (std_dev, condition_number)
 }
 
+/// The pseudo-inverse of `J^T J` over its determined directions, with the same scaling and
+/// the same test for undetermined parameters as [`covariance_std_dev`]: the matrix
+/// `D^-1/2 V L^+ V^T D^-1/2` of the Jacobi-scaled decomposition `V L V^T`, where `L^+` inverts
+/// only the eigenvalues above `rel_eps * max`, and a flag per parameter that is `true` when it is
+/// undetermined. It is the "bread" of a sandwich covariance ([`super::uncertainty`]).
+///
+/// Only the upper triangle of `jtj` is read. `None` when `jtj` is not square, not finite, has no
+/// positive eigenvalue or its decomposition fails; never NaN otherwise.
+pub fn pseudo_inverse(jtj: &DMatrix<f64>, rel_eps: f64) -> Option<(DMatrix<f64>, Vec<bool>)> {
+    let n = jtj.nrows();
+    if jtj.ncols() != n {
+        return None;
+    }
+    let upper = |i: usize, j: usize| jtj[(i.min(j), i.max(j))];
+    let s: Vec<f64> = (0..n)
+        .map(|i| {
+            let d = jtj[(i, i)];
+            if d > 0.0 && d.is_finite() {
+                1.0 / d.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[i] * s[j] * upper(i, j));
+    if !scaled.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let eig = SymmetricEigen::try_new(scaled, f64::EPSILON, 10_000)?;
+    let evals = &eig.eigenvalues;
+    let max_ev = evals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+    if !evals.iter().all(|v| v.is_finite()) || max_ev.is_nan() || max_ev <= 0.0 {
+        return None;
+    }
+    let rel_eps = if rel_eps.is_finite() && rel_eps > 0.0 {
+        rel_eps
+    } else {
+        0.0
+    };
+    let threshold = rel_eps * max_ev;
+    let vecs = &eig.eigenvectors;
+    let mut undetermined: Vec<bool> = s.iter().map(|&si| si == 0.0).collect();
+    for (k, &ev) in evals.iter().enumerate() {
+        if ev <= threshold {
+            for (i, u) in undetermined.iter_mut().enumerate() {
+                if vecs[(i, k)].abs() > UNDETERMINED_COMPONENT {
+                    *u = true;
+                }
+            }
+        }
+    }
+    let mut pinv = DMatrix::<f64>::zeros(n, n);
+    for (k, &ev) in evals.iter().enumerate() {
+        if ev > threshold {
+            for i in 0..n {
+                for j in 0..n {
+                    pinv[(i, j)] += s[i] * vecs[(i, k)] * vecs[(j, k)] * s[j] / ev;
+                }
+            }
+        }
+    }
+    pinv.iter()
+        .all(|v| v.is_finite())
+        .then_some((pinv, undetermined))
+}
+
 /// Step floor for [`numeric_jacobian`]: parameters near zero are stepped as if they had
 /// magnitude 1, since a step relative to a value of (nearly) zero would drown in rounding.
 const NUMERIC_STEP_FLOOR: f64 = 1.0;

@@ -366,8 +366,29 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
             return Err(CalibError::Implausible(why).into());
         }
     }
+    // The accelerometer's clustered covariance, one cluster per interval of its final fit
+    // (`uncertainty`); the textbook figures only when it cannot be computed.
+    let acc_clusters: &[Interval] = if acc_stage.refined_on_cores > 0 {
+        &valid_cores
+    } else {
+        &acc_stage.intervals
+    };
+    let acc_mid_s: Vec<f64> = acc_clusters
+        .iter()
+        .map(|iv| 0.5 * (rec.t_s[iv.start] + rec.t_s[iv.end]) - rec.t_s[0])
+        .collect();
+    let acc_cov = uncertainty::acc_covariance(
+        &acc_inputs,
+        acc_clusters,
+        &acc_mid_s,
+        &acc_stage.report.x,
+        lm_opts.undetermined_rel_eps,
+    );
+    let acc_std_dev = acc_cov
+        .as_ref()
+        .map_or_else(|| acc_stage.report.std_dev.clone(), |c| c.std_dev());
     // From here on a failure still has the accelerometer's figures to give (live sessions).
-    let acc_figures = (report::acc_std(&acc_stage.report.std_dev), acc_params.scale);
+    let acc_figures = (report::acc_std(&acc_std_dev), acc_params.scale);
     let halt = |error: CalibError| Halt {
         error,
         acc: Some(Box::new(acc_figures.clone())),
@@ -442,7 +463,16 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         let m = acc_params.tk() * (acc_stats.mean(sel) - acc_params.bias);
         m.normalize()
     };
+    let pose_mean = |iv: &Interval| -> Vector3<f64> {
+        let sel = if opts.legacy_spans && !derived.use_whole_intervals {
+            iv.first(derived.interval_n_samples)
+        } else {
+            *iv
+        };
+        acc_stats.mean(sel)
+    };
     let mut pose_dirs = Vec::new();
+    let mut pose_means = Vec::new();
     for w in cores.windows(2) {
         let (Some(c0), Some(c1)) = (w[0], w[1]) else {
             continue;
@@ -487,6 +517,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         };
         let (u0, u1) = (pose_dir(&c0), pose_dir(&c1));
         pose_dirs.push(u0);
+        pose_means.push((pose_mean(&c0), pose_mean(&c1)));
         pairs.push(gyro::PosePair {
             u0,
             u1,
@@ -623,6 +654,60 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         .map(|iv| (rec.t_s[iv.start] - t0, rec.t_s[iv.end] - t0))
         .collect();
     phase("quality");
+    let gyr_std_dev = {
+        let t_of = |i: usize| rec.t_s[i] - rec.t_s[0];
+        let var = sigma.component_mul(&sigma);
+        let sources: Vec<Interval> = if opts.opt_gyr_b || use_g {
+            valid_cores.clone()
+        } else {
+            vec![init.interval]
+        };
+        let bias = uncertainty::BiasModel {
+            noise_var: var / bias_fit.n_samples.max(1) as f64,
+            sources: sources
+                .iter()
+                .map(|iv| (t_of(iv.start), t_of(iv.end), iv.len()))
+                .collect(),
+            holds: valid_cores
+                .iter()
+                .map(|iv| {
+                    let a = acc_params.apply(&acc_stats.mean(*iv));
+                    let d = gyr_stats.mean(*iv) - gyr_bias - gyr_g * a;
+                    (
+                        0.5 * (t_of(iv.start) + t_of(iv.end)),
+                        d,
+                        var / iv.len() as f64,
+                    )
+                })
+                .collect(),
+            fitted_per_axis: match (use_g, opts.opt_gyr_b) {
+                (true, _) => 4,
+                (false, true) => 1,
+                (false, false) => 0,
+            },
+        };
+        let pair_mid_s: Vec<f64> = pair_times.iter().map(|(a, b)| 0.5 * (a + b)).collect();
+        let acc_problem = acc::AccProblem {
+            samples: &[],
+            g_mag: opts.g_mag,
+            bias_bound,
+        };
+        let gyr_cov = acc_cov.as_ref().and_then(|acc_cov| {
+            uncertainty::gyro_covariance(&uncertainty::GyroInputs {
+                pairs: &pairs,
+                m: &fit.m,
+                pose_means: &pose_means,
+                pair_mid_s: &pair_mid_s,
+                acc_x: &acc_stage.report.x,
+                acc_problem: &acc_problem,
+                acc_cov,
+                bias: &bias,
+                rel_eps: lm_opts.undetermined_rel_eps,
+            })
+        });
+        gyr_cov.map_or_else(|| fit.report.std_dev.clone(), |c| c.std_dev())
+    };
+    phase("uncertainty");
     let iid_std_dev = [
         report::acc_std(&acc_stage.report.std_dev),
         report::gyr_std(&fit.report.std_dev, &gyr_params.scale),
@@ -633,8 +718,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         derived: &derived,
         init: &init,
         acc: &acc_stage,
+        acc_std_dev: &acc_std_dev,
         acc_rms,
         gyr: &fit,
+        gyr_std_dev: &gyr_std_dev,
         gyr_params: &gyr_params,
         gyr_g: &gyr_g,
         gyr_rms,

@@ -157,8 +157,12 @@ pub(crate) struct Parts<'a> {
     pub derived: &'a Derived,
     pub init: &'a InitialInterval,
     pub acc: &'a AccStage,
+    /// Standard deviations of the accelerometer's solver vector ([`super::uncertainty`]).
+    pub acc_std_dev: &'a [Option<f64>],
     pub acc_rms: f64,
     pub gyr: &'a ScaleFit,
+    /// Standard deviations of `vec(M)`, row-major ([`super::uncertainty`]).
+    pub gyr_std_dev: &'a [Option<f64>],
     pub gyr_params: &'a TriadParams,
     pub gyr_g: &'a Matrix3<f64>,
     pub gyr_rms: f64,
@@ -247,7 +251,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         },
         accelerometer: AccJson {
             params: (&p.acc.params).into(),
-            std_dev: acc_std(&p.acc.report.std_dev),
+            std_dev: acc_std(p.acc_std_dev),
             threshold_multiplier: p.acc.multiplier,
             n_intervals: p.acc.intervals.len(),
             residual_rms_mps2: p.acc_rms,
@@ -260,7 +264,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         gyroscope: GyrJson {
             params: p.gyr_params.into(),
             g_rows_counts_per_mps2: rows(p.gyr_g),
-            std_dev: gyr_std(&p.gyr.report.std_dev, &p.gyr_params.scale),
+            std_dev: gyr_std(p.gyr_std_dev, &p.gyr_params.scale),
             bias_source: p.bias_source.to_string(),
             bias_samples: p.bias_fit.n_samples,
             n_pose_pairs: p.pairs.len(),
