@@ -119,3 +119,32 @@ fn g_is_recovered_with_the_model_sign() {
         r.gyr_g_error
     );
 }
+
+#[test]
+fn gyroscope_z_scale_sigma_covers_its_error_where_the_textbook_sigma_did_not() {
+    // Two seeds of the drifting-bias case (five times the preset's gyroscope bias random walk)
+    // whose z-scale error was more than 3 of the independent-residual sigmas (3.28 and 3.19):
+    // the bias drift shared by neighbouring pose changes is in the report's sigma.
+    use imu_dumper::eval::accuracy::{coverage_cases, normalised_errors, Entry, Sensor};
+    let case = coverage_cases()
+        .into_iter()
+        .find(|c| c.gyr_drift_factor > 1.0)
+        .expect("a drift case");
+    for seed in [8, 23] {
+        let zs = normalised_errors(&case, seed, &CalibOptions::default()).expect("calibration");
+        let z = zs
+            .iter()
+            .find(|z| z.sensor == Sensor::Gyr && z.entry == Entry::Scale && z.index == 2)
+            .expect("z scale determined");
+        assert!(
+            z.z_iid.abs() > 3.0,
+            "seed {seed}: the textbook sigma already covers it ({:.2})",
+            z.z_iid
+        );
+        assert!(
+            z.z.abs() < 3.0,
+            "seed {seed}: z-scale error is {:.2} of its sigma",
+            z.z
+        );
+    }
+}

@@ -204,3 +204,114 @@ fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
         &"rotation of 178 deg between poses at t = 147.7 s (keep rotations under 90 deg)"
     ));
 }
+
+/// The options of [`ARGS`], for calibrating in process.
+fn xsens_options() -> imu_dumper::calib::CalibOptions {
+    imu_dumper::calib::CalibOptions {
+        g_mag: 9.81744,
+        init_interval_duration_s: 50.0,
+        gyr_dt_s: None,
+        nominal_1g_norm: Some(4062.0),
+        min_num_intervals: 12,
+        interval_n_samples: Some(100),
+        max_iter: 500,
+        init_acc_bias: Some(32768.0),
+        ..Default::default()
+    }
+}
+
+/// The recording up to the end of its `n`-th static interval (1-based, the initial one first),
+/// as the full calibration found them: the same session as if the recording had stopped there.
+fn cut_after_interval(
+    rec: &imu_dumper::sample::Recording,
+    intervals_s: &[(f64, f64)],
+    n: usize,
+) -> imu_dumper::sample::Recording {
+    let (_, end_s) = intervals_s[n - 1];
+    let t_end = rec.t_s[0] + end_s;
+    let k = rec.t_s.partition_point(|t| *t <= t_end);
+    imu_dumper::sample::Recording {
+        t_s: rec.t_s[..k].to_vec(),
+        acc_raw: rec.acc_raw[..k].to_vec(),
+        gyr_raw: rec.gyr_raw[..k].to_vec(),
+    }
+}
+
+#[test]
+fn the_first_24_poses_agree_with_all_of_them_within_3_of_their_sigmas() {
+    let (rec, _) = imu_dumper::io::dumper::read_recording(
+        &data_dir().join("xsens_acc.mat.gz"),
+        &data_dir().join("xsens_gyro.mat.gz"),
+    )
+    .expect("read the Xsens files");
+    let opts = xsens_options();
+    let full = imu_dumper::calib::calibrate(&rec, &opts).expect("full calibration");
+    assert!(full.static_intervals_s.len() > 25);
+    // The initial interval and 24 poses.
+    let early_rec = cut_after_interval(&rec, &full.static_intervals_s, 25);
+    let early = imu_dumper::calib::calibrate(&early_rec, &opts).expect("calibration of 24 poses");
+    let worst = largest_normalised_difference(
+        &early,
+        &full,
+        [
+            &early.report.accelerometer.std_dev,
+            &early.report.gyroscope.std_dev,
+        ],
+    );
+    // The textbook sigmas (independent residuals), for the record: about 2-3.
+    let iid = largest_normalised_difference(
+        &early,
+        &full,
+        [&early.iid_std_dev[0], &early.iid_std_dev[1]],
+    );
+    eprintln!(
+        "largest |early - full| / sigma_early: {:.2} ({}); with the independent-residual sigmas {:.2} ({})",
+        worst.0, worst.1, iid.0, iid.1
+    );
+    assert!(worst.0 < 3.0, "{} differs by {:.2} sigma", worst.1, worst.0);
+}
+
+/// The largest `|early - full| / sigma` over the scale and free misalignment entries of both
+/// triads, and which entry it is.
+fn largest_normalised_difference(
+    early: &imu_dumper::calib::Outcome,
+    full: &imu_dumper::calib::Outcome,
+    sds: [&imu_dumper::calib::report::StdDevJson; 2],
+) -> (f64, String) {
+    let mut worst = (0.0f64, String::new());
+    let triads = [
+        (
+            "accelerometer",
+            &early.calibration.acc,
+            &full.calibration.acc,
+            sds[0],
+        ),
+        (
+            "gyroscope",
+            &early.calibration.gyr,
+            &full.calibration.gyr,
+            sds[1],
+        ),
+    ];
+    for (name, e, f, sd) in triads {
+        for a in 0..3 {
+            let s = sd.scale[a].expect("scale sigma");
+            let z = (e.scale[a] - f.scale[a]) / s;
+            if z.abs() > worst.0 {
+                worst = (z.abs(), format!("{name} scale {a}"));
+            }
+        }
+        for r in 0..3 {
+            for c in 0..3 {
+                let Some(s) = sd.misalignment_rows[r][c].filter(|s| *s > 0.0) else {
+                    continue;
+                };
+                let z = (e.t[(r, c)] - f.t[(r, c)]) / s;
+                if z.abs() > worst.0 {
+                    worst = (z.abs(), format!("{name} misalignment [{r}][{c}]"));
+                }
+            }
+        }
+    }
+    worst
+}

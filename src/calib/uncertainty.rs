@@ -18,7 +18,7 @@
 //! 1. **Clustered sandwich** per stage: `Cov = P (sum_c t_c t_c^T) P` with `P` the
 //!    pseudo-inverse of `J^T J` ([`super::lm::pseudo_inverse`]) and `t_c` the score
 //!    `J_c^T r_c` of cluster `c` at the solution, corrected for the cluster's leverage (CR2,
-//!    see [`sandwich`]). Clusters: the static intervals the accelerometer's final fit used; the
+//!    see `sandwich`). Clusters: the static intervals the accelerometer's final fit used; the
 //!    pose pairs of the gyroscope. The correction matters: the accelerometer's long initial
 //!    interval has a leverage near 1, its fitted residual is almost nothing, and the plain
 //!    sandwich (with the usual `c/(c-1) (n-1)/(n-p)` factor) gave smaller accelerometer sigmas

@@ -269,6 +269,8 @@ pub enum Entry {
 pub struct Normalised {
     pub sensor: Sensor,
     pub entry: Entry,
+    /// Which one: the axis of a scale, `3 row + column` of a misalignment.
+    pub index: usize,
     /// `(estimate - truth) / sigma` with the report's sigma.
     pub z: f64,
     /// The same with the independent-residual sigma.
@@ -306,12 +308,13 @@ pub fn normalised_errors(
         ),
     ];
     for (sensor, est, truth, sd, iid) in triads {
-        let mut push = |entry, err: f64, s: Option<f64>, s_iid: Option<f64>| {
+        let mut push = |entry, index, err: f64, s: Option<f64>, s_iid: Option<f64>| {
             if let (Some(s), Some(si)) = (s, s_iid) {
                 if s > 0.0 && si > 0.0 {
                     out.push(Normalised {
                         sensor,
                         entry,
+                        index,
                         z: err / s,
                         z_iid: err / si,
                     });
@@ -321,6 +324,7 @@ pub fn normalised_errors(
         for a in 0..3 {
             push(
                 Entry::Scale,
+                a,
                 est.scale[a] - truth.scale[a],
                 sd.scale[a],
                 iid.scale[a],
@@ -336,6 +340,7 @@ pub fn normalised_errors(
                 if free {
                     push(
                         Entry::Misalignment,
+                        3 * r + c,
                         est.t[(r, c)] - truth.t[(r, c)],
                         sd.misalignment_rows[r][c],
                         iid.misalignment_rows[r][c],
