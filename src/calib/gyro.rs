@@ -104,6 +104,64 @@ pub fn integrate_pair(
     (q, Some(out))
 }
 
+/// Everything the uncertainty of the stage needs from one pair, in one integration pass: the
+/// residual `e = R^T u0 - u1`, the rotation `R`, the Jacobian rows `d e / d vec(M)`, and
+/// `d e / d b`, the residual's derivative by the gyroscope bias.
+///
+/// A bias larger by `db` lowers the calibrated rate by `M db` all along the span, so
+/// `d phi / d b = -R^T (integral R(t) dt) M` (same right perturbation and trapezoid rule as the
+/// Jacobian by `M`, [`integrate_pair`]), and `d e / d b = [v]x d phi / d b` with `v = R^T u0`.
+pub fn pair_sensitivities(
+    m: &Matrix3<f64>,
+    pair: &PosePair,
+) -> (Vector3<f64>, Matrix3<f64>, [[f64; 9]; 3], Matrix3<f64>) {
+    let n = pair.rates.len();
+    let mut q = rotation::IDENTITY;
+    let mut p = [[0.0f64; 9]; 3];
+    let mut pint = Matrix3::<f64>::zeros();
+    if n >= 2 {
+        let mut w_prev = m * pair.rates[0];
+        for k in 0..n {
+            let wk = trapezoid_weight(&pair.dts, k);
+            let rmat = rotation::to_matrix(&q);
+            pint += rmat * wk;
+            let rp = pair.rates[k] * wk;
+            for a in 0..3 {
+                for b in 0..3 {
+                    let s = rp[b];
+                    for (row, acc) in p.iter_mut().enumerate() {
+                        acc[3 * a + b] += rmat[(row, a)] * s;
+                    }
+                }
+            }
+            if k + 1 < n {
+                let w_next = m * pair.rates[k + 1];
+                q = rotation::rk4_step(&q, &w_prev, &w_next, pair.dts[k]);
+                w_prev = w_next;
+            }
+        }
+    }
+    let r = rotation::to_matrix(&q);
+    let rt = r.transpose();
+    let v = rt * pair.u0;
+    let e = v - pair.u1;
+    let s = rotation::skew(&v);
+    let mut dphi = [[0.0f64; 9]; 3];
+    for (i, row) in dphi.iter_mut().enumerate() {
+        for (c, val) in row.iter_mut().enumerate() {
+            *val = rt[(i, 0)] * p[0][c] + rt[(i, 1)] * p[1][c] + rt[(i, 2)] * p[2][c];
+        }
+    }
+    let mut rows = [[0.0; 9]; 3];
+    for (i, row) in rows.iter_mut().enumerate() {
+        for (c, val) in row.iter_mut().enumerate() {
+            *val = s[(i, 0)] * dphi[0][c] + s[(i, 1)] * dphi[1][c] + s[(i, 2)] * dphi[2][c];
+        }
+    }
+    let de_db = -(s * rt * pint * m);
+    (e, r, rows, de_db)
+}
+
 #[inline]
 fn trapezoid_weight(dts: &[f64], k: usize) -> f64 {
     let left = if k > 0 { dts[k - 1] } else { 0.0 };

@@ -377,6 +377,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         .iter()
         .map(|iv| 0.5 * (rec.t_s[iv.start] + rec.t_s[iv.end]) - rec.t_s[0])
         .collect();
+    phase("accelerometer checks");
     let acc_cov = uncertainty::acc_covariance(
         &acc_inputs,
         acc_clusters,
@@ -384,6 +385,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         &acc_stage.report.x,
         lm_opts.undetermined_rel_eps,
     );
+    phase("accelerometer uncertainty");
     let acc_std_dev = acc_cov
         .as_ref()
         .map_or_else(|| acc_stage.report.std_dev.clone(), |c| c.std_dev());

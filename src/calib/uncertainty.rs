@@ -65,7 +65,7 @@
 //! - Never panics and never reports NaN: a failure gives `None`, and the caller keeps the
 //!   textbook figures.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use rayon::prelude::*;
 
 use super::acc::{self, AccInputs, AccProblem};
@@ -279,13 +279,26 @@ pub fn acc_covariance(
             }
             .params(x)
             .scale;
-            let qd = DMatrix::from_diagonal(&DVector::from_fn(3, |a, _| q / (k[a] * k[a])));
-            let s_b: Vec<DMatrix<f64>> =
-                parts.iter().map(|c| -(&pinv * &c.dscore_dshift)).collect();
+            let qd = Matrix3::from_diagonal(&Vector3::from_fn(|a, _| q / (k[a] * k[a])));
+            let s_b: Vec<SMatrix<f64, 9, 3>> = parts
+                .iter()
+                .map(|c| {
+                    let m = -(&pinv * &c.dscore_dshift);
+                    SMatrix::<f64, 9, 3>::from_fn(|r, col| m[(r, col)])
+                })
+                .collect();
+            // Fixed-size products: this double sum runs over every pair of clusters.
+            let mut drift = SMatrix::<f64, 9, 9>::zeros();
             for (i, si) in s_b.iter().enumerate() {
-                let left = si * &qd;
+                let mut weighted = SMatrix::<f64, 9, 3>::zeros();
                 for (j, sj) in s_b.iter().enumerate() {
-                    cov += &left * sj.transpose() * mid_s[i].min(mid_s[j]);
+                    weighted += sj * mid_s[i].min(mid_s[j]);
+                }
+                drift += si * qd * weighted.transpose();
+            }
+            for r in 0..9 {
+                for c in 0..9 {
+                    cov[(r, c)] += drift[(r, c)];
                 }
             }
         }
@@ -411,8 +424,7 @@ struct PairTerms {
 
 fn pair_terms(g: &GyroInputs<'_>, k: usize, acc_steps: &[Option<f64>]) -> Option<PairTerms> {
     let pair = &g.pairs[k];
-    let (e, rot, rows) = gyro::pair_residual(g.m, pair, true);
-    let rows = rows?;
+    let (e, rot, rows, de_db) = gyro::pair_sensitivities(g.m, pair);
     let j = DMatrix::from_fn(3, 9, |i, c| rows[i][c]);
     let ev = DVector::from_column_slice(e.as_slice());
     let score = j.transpose() * &ev;
@@ -437,31 +449,7 @@ fn pair_terms(g: &GyroInputs<'_>, k: usize, acc_steps: &[Option<f64>]) -> Option
             dr_da[(r, i)] = d[r];
         }
     }
-    // Bias: a bias larger by h lowers every corrected rate by h. The step turns about 1e-4 rad
-    // over the span: linear, and far above the integration's rounding.
-    let span: f64 = pair.dts.iter().sum();
-    let gain = g.m.abs().max();
-    let h = 1e-4 / (gain * span).max(f64::MIN_POSITIVE);
-    let mut dr_db = DMatrix::zeros(3, 3);
-    if h.is_finite() {
-        let mut shifted = pair.clone();
-        for a in 0..3 {
-            for (s, r) in shifted.rates.iter_mut().zip(&pair.rates) {
-                *s = *r;
-                s[a] -= h;
-            }
-            let (ep, _, _) = gyro::pair_residual(g.m, &shifted, false);
-            for (s, r) in shifted.rates.iter_mut().zip(&pair.rates) {
-                *s = *r;
-                s[a] += h;
-            }
-            let (em, _, _) = gyro::pair_residual(g.m, &shifted, false);
-            let d = (ep - em) / (2.0 * h);
-            for r in 0..3 {
-                dr_db[(r, a)] = d[r];
-            }
-        }
-    }
+    let dr_db = DMatrix::from_fn(3, 3, |r, c| de_db[(r, c)]);
     let ok = [&j, &dr_da, &dr_db]
         .iter()
         .all(|m| m.iter().all(|v| v.is_finite()))
@@ -536,14 +524,25 @@ pub fn gyro_covariance(g: &GyroInputs<'_>) -> Option<Covariance> {
     if q.iter().any(|v| *v > 0.0) {
         let mm = g.bias.mm();
         let ms: Vec<f64> = g.pair_mid_s.iter().map(|t| g.bias.m(*t)).collect();
-        let qd = DMatrix::from_diagonal(&DVector::from_column_slice(q.as_slice()));
-        for (c, sc) in s_b.iter().enumerate() {
-            let left = sc * &qd;
-            for (c2, sc2) in s_b.iter().enumerate() {
-                let t = g.pair_mid_s[c];
-                let t2 = g.pair_mid_s[c2];
-                let kern = t.min(t2) - ms[c] - ms[c2] + mm;
-                cov += &left * sc2.transpose() * kern;
+        // Fixed-size products: this double sum runs over every pair of pose pairs.
+        let fixed: Vec<SMatrix<f64, 9, 3>> = s_b
+            .iter()
+            .map(|m| SMatrix::<f64, 9, 3>::from_fn(|r, c| m[(r, c)]))
+            .collect();
+        let qd = Matrix3::from_diagonal(&q);
+        let mut drift = SMatrix::<f64, 9, 9>::zeros();
+        for (c, sc) in fixed.iter().enumerate() {
+            // sum_c' S_c' K(c, c'), then one product with S_c Q.
+            let mut weighted = SMatrix::<f64, 9, 3>::zeros();
+            for (c2, sc2) in fixed.iter().enumerate() {
+                let kern = g.pair_mid_s[c].min(g.pair_mid_s[c2]) - ms[c] - ms[c2] + mm;
+                weighted += sc2 * kern;
+            }
+            drift += sc * qd * weighted.transpose();
+        }
+        for r in 0..9 {
+            for c in 0..9 {
+                cov[(r, c)] += drift[(r, c)];
             }
         }
     }
