@@ -11,7 +11,11 @@
 //!    (`gyro`, `rotation`);
 //! 4. check coverage and plausibility (`quality`) and return the parameters with a [`Report`]
 //!    and its warnings, each with its kind, place and size (`warning`, which also summarises them
-//!    one line per kind for a terminal).
+//!    one line per kind for a terminal);
+//! 5. the report's standard deviations (`uncertainty`): a sandwich covariance clustered by
+//!    static interval (accelerometer) and by pose change (gyroscope), the accelerometer's bias
+//!    drift, and what the gyroscope stage inherits (the accelerometer's covariance, the error
+//!    and drift of the gyroscope bias) propagated into it. They never change a parameter.
 //!
 //! A result is returned only when every check passed; otherwise a [`CalibError`] says what to
 //! change in the recording or the options.

@@ -97,7 +97,10 @@ impl SolveJson {
     }
 }
 
-/// Standard deviations in the layout of the parameters; `None` marks an undetermined parameter.
+/// Standard deviations (1 sigma) in the layout of the parameters; `None` marks an undetermined
+/// parameter. They come from [`super::uncertainty`] (shared errors within a pose and inherited
+/// ones included), or from the textbook independent-residual covariance when that cannot be
+/// computed.
 #[derive(Debug, Clone, Serialize)]
 pub struct StdDevJson {
     pub misalignment_rows: [[Option<f64>; 3]; 3],
