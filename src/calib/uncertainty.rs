@@ -61,7 +61,9 @@
 //! - Deterministic: clusters are evaluated in parallel but every sum runs in cluster order.
 //! - Cost: one Jacobian pass and six integration passes over the pose pairs, three
 //!   accumulations over the accelerometer's residuals, and 9 x 9 algebra per cluster and per
-//!   pair of clusters.
+//!   pair of clusters. Measured on a simulated 10-minute 1 kHz session (600k samples, 122 pose
+//!   changes): about 3 ms for the accelerometer and 15-19 ms for the gyroscope, of an engine
+//!   time near 180 ms (the gyroscope's share is one more pass like a solver iteration's).
 //! - Never panics and never reports NaN: a failure gives `None`, and the caller keeps the
 //!   textbook figures.
 
