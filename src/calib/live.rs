@@ -77,8 +77,8 @@ pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
             LiveFigures {
                 acc: h
                     .acc
-                    .as_ref()
-                    .map(|b| SensorSigma::from_std(&b.0, &b.1))
+                    .as_deref()
+                    .map(|(std, scale)| SensorSigma::from_std(std, scale))
                     .ok_or_else(|| why.clone()),
                 gyr: Err(why),
             }

@@ -11,7 +11,11 @@
 //!    (`gyro`, `rotation`);
 //! 4. check coverage and plausibility (`quality`) and return the parameters with a [`Report`]
 //!    and its warnings, each with its kind, place and size (`warning`, which also summarises them
-//!    one line per kind for a terminal).
+//!    one line per kind for a terminal);
+//! 5. the report's standard deviations (`uncertainty`): a sandwich covariance clustered by
+//!    static interval (accelerometer) and by pose change (gyroscope), the accelerometer's bias
+//!    drift, and what the gyroscope stage inherits (the accelerometer's covariance, the error
+//!    and drift of the gyroscope bias) propagated into it. They never change a parameter.
 //!
 //! A result is returned only when every check passed; otherwise a [`CalibError`] says what to
 //! change in the recording or the options.
@@ -26,6 +30,7 @@ pub mod options;
 pub mod quality;
 pub mod report;
 pub mod rotation;
+pub mod uncertainty;
 pub mod warning;
 
 use nalgebra::Vector3;
@@ -96,6 +101,10 @@ pub struct Outcome {
     /// The report's warnings (same sentences, same order), with their kind, place and size for
     /// [`warning::summarize`].
     pub warnings: Vec<Warning>,
+    /// The textbook standard deviations (accelerometer, gyroscope) that treat every residual as
+    /// independent and ignore what the gyroscope stage inherits; too small (see
+    /// [`uncertainty`]). Kept only to compare against the report's in the accuracy bench.
+    pub iid_std_dev: [report::StdDevJson; 2],
 }
 
 /// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
@@ -120,8 +129,8 @@ pub fn calibrate(rec: &Recording, opts: &CalibOptions) -> Result<Outcome, CalibE
 /// Why [`run`] stopped, with the accelerometer's figures when its stage got that far.
 pub(crate) struct Halt {
     pub error: CalibError,
-    /// The accelerometer stage's standard deviations and scales, when it was solved.
-    /// Boxed: every `Err` would pay for its size otherwise.
+    /// The accelerometer stage's standard deviations and scales, when it was solved (boxed:
+    /// they would make every `Result` of [`run`] several hundred bytes).
     pub acc: Option<Box<(report::StdDevJson, Vector3<f64>)>>,
 }
 
@@ -361,8 +370,31 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
             return Err(CalibError::Implausible(why).into());
         }
     }
+    // The accelerometer's clustered covariance, one cluster per interval of its final fit
+    // (`uncertainty`); the textbook figures only when it cannot be computed.
+    let acc_clusters: &[Interval] = if acc_stage.refined_on_cores > 0 {
+        &valid_cores
+    } else {
+        &acc_stage.intervals
+    };
+    let acc_mid_s: Vec<f64> = acc_clusters
+        .iter()
+        .map(|iv| 0.5 * (rec.t_s[iv.start] + rec.t_s[iv.end]) - rec.t_s[0])
+        .collect();
+    phase("accelerometer checks");
+    let acc_cov = uncertainty::acc_covariance(
+        &acc_inputs,
+        acc_clusters,
+        &acc_mid_s,
+        &acc_stage.report.x,
+        lm_opts.undetermined_rel_eps,
+    );
+    phase("accelerometer uncertainty");
+    let acc_std_dev = acc_cov
+        .as_ref()
+        .map_or_else(|| acc_stage.report.std_dev.clone(), |c| c.std_dev());
     // From here on a failure still has the accelerometer's figures to give (live sessions).
-    let acc_figures = (report::acc_std(&acc_stage.report), acc_params.scale);
+    let acc_figures = (report::acc_std(&acc_std_dev), acc_params.scale);
     let halt = |error: CalibError| Halt {
         error,
         acc: Some(Box::new(acc_figures.clone())),
@@ -437,7 +469,16 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         let m = acc_params.tk() * (acc_stats.mean(sel) - acc_params.bias);
         m.normalize()
     };
+    let pose_mean = |iv: &Interval| -> Vector3<f64> {
+        let sel = if opts.legacy_spans && !derived.use_whole_intervals {
+            iv.first(derived.interval_n_samples)
+        } else {
+            *iv
+        };
+        acc_stats.mean(sel)
+    };
     let mut pose_dirs = Vec::new();
+    let mut pose_means = Vec::new();
     for w in cores.windows(2) {
         let (Some(c0), Some(c1)) = (w[0], w[1]) else {
             continue;
@@ -482,6 +523,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         };
         let (u0, u1) = (pose_dir(&c0), pose_dir(&c1));
         pose_dirs.push(u0);
+        pose_means.push((pose_mean(&c0), pose_mean(&c1)));
         pairs.push(gyro::PosePair {
             u0,
             u1,
@@ -618,14 +660,74 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         .map(|iv| (rec.t_s[iv.start] - t0, rec.t_s[iv.end] - t0))
         .collect();
     phase("quality");
+    let gyr_std_dev = {
+        let t_of = |i: usize| rec.t_s[i] - rec.t_s[0];
+        let var = sigma.component_mul(&sigma);
+        let sources: Vec<Interval> = if opts.opt_gyr_b || use_g {
+            valid_cores.clone()
+        } else {
+            vec![init.interval]
+        };
+        let bias = uncertainty::BiasModel {
+            noise_var: var / bias_fit.n_samples.max(1) as f64,
+            sources: sources
+                .iter()
+                .map(|iv| (t_of(iv.start), t_of(iv.end), iv.len()))
+                .collect(),
+            holds: valid_cores
+                .iter()
+                .map(|iv| {
+                    let a = acc_params.apply(&acc_stats.mean(*iv));
+                    let d = gyr_stats.mean(*iv) - gyr_bias - gyr_g * a;
+                    (
+                        0.5 * (t_of(iv.start) + t_of(iv.end)),
+                        d,
+                        var / iv.len() as f64,
+                    )
+                })
+                .collect(),
+            fitted_per_axis: match (use_g, opts.opt_gyr_b) {
+                (true, _) => 4,
+                (false, true) => 1,
+                (false, false) => 0,
+            },
+        };
+        let pair_mid_s: Vec<f64> = pair_times.iter().map(|(a, b)| 0.5 * (a + b)).collect();
+        let acc_problem = acc::AccProblem {
+            samples: &[],
+            g_mag: opts.g_mag,
+            bias_bound,
+        };
+        let gyr_cov = acc_cov.as_ref().and_then(|acc_cov| {
+            uncertainty::gyro_covariance(&uncertainty::GyroInputs {
+                pairs: &pairs,
+                m: &fit.m,
+                pose_means: &pose_means,
+                pair_mid_s: &pair_mid_s,
+                acc_x: &acc_stage.report.x,
+                acc_problem: &acc_problem,
+                acc_cov,
+                bias: &bias,
+                rel_eps: lm_opts.undetermined_rel_eps,
+            })
+        });
+        gyr_cov.map_or_else(|| fit.report.std_dev.clone(), |c| c.std_dev())
+    };
+    phase("uncertainty");
+    let iid_std_dev = [
+        report::acc_std(&acc_stage.report.std_dev),
+        report::gyr_std(&fit.report.std_dev, &gyr_params.scale),
+    ];
     let report = report::build(report::Parts {
         rec,
         opts,
         derived: &derived,
         init: &init,
         acc: &acc_stage,
+        acc_std_dev: &acc_std_dev,
         acc_rms,
         gyr: &fit,
+        gyr_std_dev: &gyr_std_dev,
         gyr_params: &gyr_params,
         gyr_g: &gyr_g,
         gyr_rms,
@@ -648,6 +750,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         static_intervals_s,
         still_cores_s,
         warnings,
+        iid_std_dev,
     })
 }
 

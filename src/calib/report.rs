@@ -97,7 +97,10 @@ impl SolveJson {
     }
 }
 
-/// Standard deviations in the layout of the parameters; `None` marks an undetermined parameter.
+/// Standard deviations (1 sigma) in the layout of the parameters; `None` marks an undetermined
+/// parameter. They come from [`super::uncertainty`] (shared errors within a pose and inherited
+/// ones included), or from the textbook independent-residual covariance when that cannot be
+/// computed.
 #[derive(Debug, Clone, Serialize)]
 pub struct StdDevJson {
     pub misalignment_rows: [[Option<f64>; 3]; 3],
@@ -157,8 +160,12 @@ pub(crate) struct Parts<'a> {
     pub derived: &'a Derived,
     pub init: &'a InitialInterval,
     pub acc: &'a AccStage,
+    /// Standard deviations of the accelerometer's solver vector ([`super::uncertainty`]).
+    pub acc_std_dev: &'a [Option<f64>],
     pub acc_rms: f64,
     pub gyr: &'a ScaleFit,
+    /// Standard deviations of `vec(M)`, row-major ([`super::uncertainty`]).
+    pub gyr_std_dev: &'a [Option<f64>],
     pub gyr_params: &'a TriadParams,
     pub gyr_g: &'a Matrix3<f64>,
     pub gyr_rms: f64,
@@ -172,8 +179,10 @@ pub(crate) struct Parts<'a> {
     pub warnings: Vec<String>,
 }
 
-pub(crate) fn acc_std(r: &SolveReport) -> StdDevJson {
-    let s = |i: usize| r.std_dev.get(i).copied().flatten();
+/// The accelerometer's standard deviations from those of its solver vector (see
+/// [`super::acc::AccProblem`] for the layout).
+pub(crate) fn acc_std(sd: &[Option<f64>]) -> StdDevJson {
+    let s = |i: usize| sd.get(i).copied().flatten();
     StdDevJson {
         misalignment_rows: [
             [Some(0.0), s(0), s(1)],
@@ -186,8 +195,8 @@ pub(crate) fn acc_std(r: &SolveReport) -> StdDevJson {
 }
 
 /// Standard deviations of `T` and `K` from those of `M = T K` (first order: `T_ij = M_ij / K_j`).
-fn gyr_std(r: &SolveReport, scale: &Vector3<f64>) -> StdDevJson {
-    let s = |i: usize| r.std_dev.get(i).copied().flatten();
+pub(crate) fn gyr_std(sd: &[Option<f64>], scale: &Vector3<f64>) -> StdDevJson {
+    let s = |i: usize| sd.get(i).copied().flatten();
     let mut mis = [[Some(0.0); 3]; 3];
     for (a, row) in mis.iter_mut().enumerate() {
         for (b, v) in row.iter_mut().enumerate() {
@@ -245,7 +254,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         },
         accelerometer: AccJson {
             params: (&p.acc.params).into(),
-            std_dev: acc_std(&p.acc.report),
+            std_dev: acc_std(p.acc_std_dev),
             threshold_multiplier: p.acc.multiplier,
             n_intervals: p.acc.intervals.len(),
             residual_rms_mps2: p.acc_rms,
@@ -258,7 +267,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
         gyroscope: GyrJson {
             params: p.gyr_params.into(),
             g_rows_counts_per_mps2: rows(p.gyr_g),
-            std_dev: gyr_std(&p.gyr.report, &p.gyr_params.scale),
+            std_dev: gyr_std(p.gyr_std_dev, &p.gyr_params.scale),
             bias_source: p.bias_source.to_string(),
             bias_samples: p.bias_fit.n_samples,
             n_pose_pairs: p.pairs.len(),
