@@ -13,7 +13,7 @@
 //!   dropping the [`LiveCalibrator`] sets; the drop then joins the thread (a cancelled solve
 //!   stops within a phase of the engine, milliseconds).
 //! - The options are those of the final calibration; only its refusals for too few poses or
-//!   poor coverage are lifted ([`calib::live::assess`]).
+//!   poor coverage are lifted ([`calib::live::assess`](crate::calib::live::assess)).
 
 use std::io;
 use std::sync::atomic::{AtomicBool, Ordering};
