@@ -230,7 +230,8 @@ pub struct RecordArgs {
     /// Target of the gyroscope's largest scale standard deviation [ppm] in the live calibration.
     #[arg(long = "target-gyr-ppm", default_value_t = target::DEFAULT_TARGET_GYR_PPM)]
     pub target_gyr_ppm: f64,
-    /// Least number of poses before the accuracy targets can end the session.
+    /// Least number of poses before the accuracy targets can end the session (at most
+    /// --poses).
     #[arg(long = "min-poses", default_value_t = target::DEFAULT_MIN_POSES)]
     pub min_poses: usize,
     /// Ring the terminal bell when a hold is complete and it is time to turn [true|false].

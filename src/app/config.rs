@@ -498,13 +498,6 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
     if a.poses == 0 {
         return Err("session.poses (--poses) must be at least 1, got 0".to_owned());
     }
-    if a.min_poses > a.poses {
-        return Err(format!(
-            "session.min_poses (--min-poses) is {}, more than session.poses (--poses), the most \
-             poses of a session, {}: lower it or raise session.poses",
-            a.min_poses, a.poses
-        ));
-    }
     if a.acc_file.is_some() != a.gyr_file.is_some() {
         return Err(
             "output.acc_file and output.gyr_file go together: set both, or neither \

@@ -341,7 +341,8 @@ async fn record_session(
     let goal = target::Targets {
         acc_scale_ppm: a.target_acc_ppm,
         gyr_scale_ppm: a.target_gyr_ppm,
-        min_poses: a.min_poses,
+        // `--poses 10` alone is a short session, not a contradiction with the default 18.
+        min_poses: a.min_poses.min(a.poses),
         max_poses: a.poses,
     };
     let guide = Guide::new(goal, (!a.no_calibrate).then_some(calib_opts));
