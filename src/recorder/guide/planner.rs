@@ -432,8 +432,13 @@ mod tests {
             let text = s.to_string();
             assert!(text.starts_with(&format!("next: turn about {} by about ", s.axis)));
             assert!(text.contains(&format!("{:+.0} deg", s.angle_deg)), "{text}");
+            let face = format!("until {} points up", s.up_label);
+            let edge = format!("until the {} edge points up", s.up_label);
+            let corner = format!("until the {} corner points up", s.up_label);
             assert!(
-                text.ends_with(&format!("until {} points up", s.up_label)),
+                [face, edge, corner]
+                    .iter()
+                    .any(|e| text.ends_with(e.as_str())),
                 "{text}"
             );
         }

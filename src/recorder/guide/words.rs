@@ -93,10 +93,16 @@ pub fn up_label(dir: &Vector3<f64>) -> String {
     s
 }
 
-/// The sentence of a suggestion: "next: turn about X by about +70 deg until +Y points up".
+/// The sentence of a suggestion: "next: turn about X by about +70 deg until +Y points up"
+/// (a face), "... until the +X-Z edge points up", "... until the -X+Y+Z corner points up".
 /// The angle is signed by the right-hand rule about the board's axis (module docs).
 pub fn sentence(axis: BoardAxis, angle_deg: f64, up_label: &str) -> String {
-    format!("next: turn about {axis} by about {angle_deg:+.0} deg until {up_label} points up")
+    let what = match up_label.chars().filter(|c| c.is_ascii_alphabetic()).count() {
+        2 => format!("the {up_label} edge"),
+        3 => format!("the {up_label} corner"),
+        _ => up_label.to_string(),
+    };
+    format!("next: turn about {axis} by about {angle_deg:+.0} deg until {what} points up")
 }
 
 #[cfg(test)]
@@ -148,7 +154,11 @@ mod tests {
         );
         assert_eq!(
             sentence(BoardAxis::Z, -45.0, "+X-Z"),
-            "next: turn about Z by about -45 deg until +X-Z points up"
+            "next: turn about Z by about -45 deg until the +X-Z edge points up"
+        );
+        assert_eq!(
+            sentence(BoardAxis::Y, 85.0, "-X+Y+Z"),
+            "next: turn about Y by about +85 deg until the -X+Y+Z corner points up"
         );
     }
 }
