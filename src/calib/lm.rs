@@ -554,6 +554,73 @@ pub fn solve<P: Problem>(problem: &P, x0: DVector<f64>, opts: &Options) -> Solve
     }
 }
 
+/// The Jacobi-scaled eigen decomposition `V L V^T` of `D^-1/2 JtJ D^-1/2` (only the upper
+/// triangle of `jtj` read) that [`covariance_std_dev`] and [`pseudo_inverse`] share: the
+/// scale `s_i = 1 / sqrt(jtj_ii)` (0 for zero curvature), the eigenvalues and vectors, the
+/// threshold `rel_eps * max` at or below which a direction is undetermined, and the flag per
+/// parameter with a component above [`UNDETERMINED_COMPONENT`] along such a direction.
+struct ScaledEigen {
+    s: Vec<f64>,
+    evals: DVector<f64>,
+    vecs: DMatrix<f64>,
+    threshold: f64,
+    undetermined: Vec<bool>,
+}
+
+/// `None` when `jtj` is not square, not finite, has no positive eigenvalue or its decomposition
+/// fails.
+fn scaled_eigen(jtj: &DMatrix<f64>, rel_eps: f64) -> Option<ScaledEigen> {
+    let n = jtj.nrows();
+    if jtj.ncols() != n {
+        return None;
+    }
+    let upper = |i: usize, j: usize| jtj[(i.min(j), i.max(j))];
+    let s: Vec<f64> = (0..n)
+        .map(|i| {
+            let d = jtj[(i, i)];
+            if d > 0.0 {
+                1.0 / d.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[i] * s[j] * upper(i, j));
+    if !scaled.iter().all(|v| v.is_finite()) || !(0..n).all(|i| jtj[(i, i)].is_finite()) {
+        return None;
+    }
+    let eig = SymmetricEigen::try_new(scaled, f64::EPSILON, 10_000)?;
+    let evals = eig.eigenvalues;
+    let max_ev = evals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+    if !evals.iter().all(|v| v.is_finite()) || max_ev <= 0.0 {
+        return None;
+    }
+    let rel_eps = if rel_eps.is_finite() && rel_eps > 0.0 {
+        rel_eps
+    } else {
+        0.0
+    };
+    let threshold = rel_eps * max_ev;
+    let vecs = eig.eigenvectors;
+    let mut undetermined: Vec<bool> = s.iter().map(|&si| si == 0.0).collect();
+    for (k, &ev) in evals.iter().enumerate() {
+        if ev <= threshold {
+            for (i, u) in undetermined.iter_mut().enumerate() {
+                if vecs[(i, k)].abs() > UNDETERMINED_COMPONENT {
+                    *u = true;
+                }
+            }
+        }
+    }
+    Some(ScaledEigen {
+        s,
+        evals,
+        vecs,
+        threshold,
+        undetermined,
+    })
+}
+
 /// Per-parameter standard deviations `sqrt(diag(sigma2 * (J^T J)^-1))` and the condition number
 /// of `J^T J` after Jacobi scaling to unit diagonal.
 ///
@@ -581,53 +648,23 @@ pub fn covariance_std_dev(
     if n == 0 {
         return (Vec::new(), 1.0);
     }
-    let upper = |i: usize, j: usize| jtj[(i.min(j), i.max(j))];
-    let s: Vec<f64> = (0..n)
-        .map(|i| {
-            let d = jtj[(i, i)];
-            if d > 0.0 {
-                1.0 / d.sqrt()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[i] * s[j] * upper(i, j));
-    if !scaled.iter().all(|v| v.is_finite()) || !(0..n).all(|i| jtj[(i, i)].is_finite()) {
-        return failed();
-    }
-    let Some(eig) = SymmetricEigen::try_new(scaled, f64::EPSILON, 10_000) else {
+    let Some(ScaledEigen {
+        s,
+        evals,
+        vecs,
+        threshold,
+        undetermined,
+    }) = scaled_eigen(jtj, rel_eps)
+    else {
         return failed();
     };
-    let evals = &eig.eigenvalues;
     let max_ev = evals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
     let min_ev = evals.iter().fold(f64::INFINITY, |m, &v| m.min(v));
-    if !evals.iter().all(|v| v.is_finite()) || max_ev <= 0.0 {
-        return failed();
-    }
     let condition_number = if min_ev > 0.0 {
         max_ev / min_ev
     } else {
         f64::INFINITY
     };
-
-    let rel_eps = if rel_eps.is_finite() && rel_eps > 0.0 {
-        rel_eps
-    } else {
-        0.0
-    };
-    let threshold = rel_eps * max_ev;
-    let vecs = &eig.eigenvectors;
-    let mut undetermined: Vec<bool> = s.iter().map(|&si| si == 0.0).collect();
-    for (k, &ev) in evals.iter().enumerate() {
-        if ev <= threshold {
-            for (i, u) in undetermined.iter_mut().enumerate() {
-                if vecs[(i, k)].abs() > UNDETERMINED_COMPONENT {
-                    *u = true;
-                }
-            }
-        }
-    }
     if !(sigma2.is_finite() && sigma2 >= 0.0) {
         return (vec![None; n], condition_number);
     }
@@ -662,44 +699,13 @@ pub fn pseudo_inverse(jtj: &DMatrix<f64>, rel_eps: f64) -> Option<(DMatrix<f64>,
     if jtj.ncols() != n {
         return None;
     }
-    let upper = |i: usize, j: usize| jtj[(i.min(j), i.max(j))];
-    let s: Vec<f64> = (0..n)
-        .map(|i| {
-            let d = jtj[(i, i)];
-            if d > 0.0 && d.is_finite() {
-                1.0 / d.sqrt()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[i] * s[j] * upper(i, j));
-    if !scaled.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    let eig = SymmetricEigen::try_new(scaled, f64::EPSILON, 10_000)?;
-    let evals = &eig.eigenvalues;
-    let max_ev = evals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
-    if !evals.iter().all(|v| v.is_finite()) || max_ev.is_nan() || max_ev <= 0.0 {
-        return None;
-    }
-    let rel_eps = if rel_eps.is_finite() && rel_eps > 0.0 {
-        rel_eps
-    } else {
-        0.0
-    };
-    let threshold = rel_eps * max_ev;
-    let vecs = &eig.eigenvectors;
-    let mut undetermined: Vec<bool> = s.iter().map(|&si| si == 0.0).collect();
-    for (k, &ev) in evals.iter().enumerate() {
-        if ev <= threshold {
-            for (i, u) in undetermined.iter_mut().enumerate() {
-                if vecs[(i, k)].abs() > UNDETERMINED_COMPONENT {
-                    *u = true;
-                }
-            }
-        }
-    }
+    let ScaledEigen {
+        s,
+        evals,
+        vecs,
+        threshold,
+        undetermined,
+    } = scaled_eigen(jtj, rel_eps)?;
     let mut pinv = DMatrix::<f64>::zeros(n, n);
     for (k, &ev) in evals.iter().enumerate() {
         if ev > threshold {

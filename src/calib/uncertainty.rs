@@ -289,20 +289,7 @@ pub fn acc_covariance(
                     SMatrix::<f64, 9, 3>::from_fn(|r, col| m[(r, col)])
                 })
                 .collect();
-            // Fixed-size products: this double sum runs over every pair of clusters.
-            let mut drift = SMatrix::<f64, 9, 9>::zeros();
-            for (i, si) in s_b.iter().enumerate() {
-                let mut weighted = SMatrix::<f64, 9, 3>::zeros();
-                for (j, sj) in s_b.iter().enumerate() {
-                    weighted += sj * mid_s[i].min(mid_s[j]);
-                }
-                drift += si * qd * weighted.transpose();
-            }
-            for r in 0..9 {
-                for c in 0..9 {
-                    cov[(r, c)] += drift[(r, c)];
-                }
-            }
+            add_walk(&mut cov, &s_b, &qd, |i, j| mid_s[i].min(mid_s[j]));
         }
     }
     cov.iter()
@@ -532,23 +519,37 @@ pub fn gyro_covariance(g: &GyroInputs<'_>) -> Option<Covariance> {
             .map(|m| SMatrix::<f64, 9, 3>::from_fn(|r, c| m[(r, c)]))
             .collect();
         let qd = Matrix3::from_diagonal(&q);
-        let mut drift = SMatrix::<f64, 9, 9>::zeros();
-        for (c, sc) in fixed.iter().enumerate() {
-            // sum_c' S_c' K(c, c'), then one product with S_c Q.
-            let mut weighted = SMatrix::<f64, 9, 3>::zeros();
-            for (c2, sc2) in fixed.iter().enumerate() {
-                let kern = g.pair_mid_s[c].min(g.pair_mid_s[c2]) - ms[c] - ms[c2] + mm;
-                weighted += sc2 * kern;
-            }
-            drift += sc * qd * weighted.transpose();
-        }
-        for r in 0..9 {
-            for c in 0..9 {
-                cov[(r, c)] += drift[(r, c)];
-            }
-        }
+        add_walk(&mut cov, &fixed, &qd, |c, c2| {
+            g.pair_mid_s[c].min(g.pair_mid_s[c2]) - ms[c] - ms[c2] + mm
+        });
     }
     cov.iter()
         .all(|v| v.is_finite())
         .then_some(Covariance { cov, undetermined })
+}
+
+/// Add a random walk's share to `cov`: `sum_c sum_c' S_c Q S_c'^T K(c, c')`, with `S_c` the
+/// sensitivities of the parameters to the walk at cluster `c`, `Q` its rate per axis and
+/// `kernel` the walk's covariance between two clusters per unit rate. In fixed-size products,
+/// since the double sum runs over every pair of clusters, and in cluster order (deterministic).
+fn add_walk(
+    cov: &mut DMatrix<f64>,
+    s: &[SMatrix<f64, 9, 3>],
+    q: &Matrix3<f64>,
+    kernel: impl Fn(usize, usize) -> f64,
+) {
+    let mut drift = SMatrix::<f64, 9, 9>::zeros();
+    for (c, sc) in s.iter().enumerate() {
+        // sum_c' S_c' K(c, c'), then one product with S_c Q.
+        let mut weighted = SMatrix::<f64, 9, 3>::zeros();
+        for (c2, sc2) in s.iter().enumerate() {
+            weighted += sc2 * kernel(c, c2);
+        }
+        drift += sc * q * weighted.transpose();
+    }
+    for r in 0..9 {
+        for c in 0..9 {
+            cov[(r, c)] += drift[(r, c)];
+        }
+    }
 }
