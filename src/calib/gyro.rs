@@ -63,6 +63,17 @@ pub fn integrate_pair(
     pair: &PosePair,
     jac: bool,
 ) -> (Quat, Option<[[f64; 9]; 3]>) {
+    integrate(m, pair, jac, None)
+}
+
+/// [`integrate_pair`]; with `jac` and `pint`, also the trapezoid integral of the rotation over
+/// the span (added to `pint`), in the same pass.
+fn integrate(
+    m: &Matrix3<f64>,
+    pair: &PosePair,
+    jac: bool,
+    mut pint: Option<&mut Matrix3<f64>>,
+) -> (Quat, Option<[[f64; 9]; 3]>) {
     let n = pair.rates.len();
     let mut q = rotation::IDENTITY;
     if n < 2 {
@@ -74,6 +85,9 @@ pub fn integrate_pair(
         if jac {
             let wk = trapezoid_weight(&pair.dts, k);
             let rmat = rotation::to_matrix(&q);
+            if let Some(pint) = pint.as_deref_mut() {
+                *pint += rmat * wk;
+            }
             let rp = pair.rates[k] * wk;
             for a in 0..3 {
                 for b in 0..3 {
@@ -115,51 +129,13 @@ pub fn pair_sensitivities(
     m: &Matrix3<f64>,
     pair: &PosePair,
 ) -> (Vector3<f64>, Matrix3<f64>, [[f64; 9]; 3], Matrix3<f64>) {
-    let n = pair.rates.len();
-    let mut q = rotation::IDENTITY;
-    let mut p = [[0.0f64; 9]; 3];
     let mut pint = Matrix3::<f64>::zeros();
-    if n >= 2 {
-        let mut w_prev = m * pair.rates[0];
-        for k in 0..n {
-            let wk = trapezoid_weight(&pair.dts, k);
-            let rmat = rotation::to_matrix(&q);
-            pint += rmat * wk;
-            let rp = pair.rates[k] * wk;
-            for a in 0..3 {
-                for b in 0..3 {
-                    let s = rp[b];
-                    for (row, acc) in p.iter_mut().enumerate() {
-                        acc[3 * a + b] += rmat[(row, a)] * s;
-                    }
-                }
-            }
-            if k + 1 < n {
-                let w_next = m * pair.rates[k + 1];
-                q = rotation::rk4_step(&q, &w_prev, &w_next, pair.dts[k]);
-                w_prev = w_next;
-            }
-        }
-    }
-    let r = rotation::to_matrix(&q);
+    let (q, dphi) = integrate(m, pair, true, Some(&mut pint));
+    let (e, r, rows) = residual_of(&q, dphi, pair);
     let rt = r.transpose();
-    let v = rt * pair.u0;
-    let e = v - pair.u1;
-    let s = rotation::skew(&v);
-    let mut dphi = [[0.0f64; 9]; 3];
-    for (i, row) in dphi.iter_mut().enumerate() {
-        for (c, val) in row.iter_mut().enumerate() {
-            *val = rt[(i, 0)] * p[0][c] + rt[(i, 1)] * p[1][c] + rt[(i, 2)] * p[2][c];
-        }
-    }
-    let mut rows = [[0.0; 9]; 3];
-    for (i, row) in rows.iter_mut().enumerate() {
-        for (c, val) in row.iter_mut().enumerate() {
-            *val = s[(i, 0)] * dphi[0][c] + s[(i, 1)] * dphi[1][c] + s[(i, 2)] * dphi[2][c];
-        }
-    }
+    let s = rotation::skew(&(rt * pair.u0));
     let de_db = -(s * rt * pint * m);
-    (e, r, rows, de_db)
+    (e, r, rows.unwrap_or([[0.0; 9]; 3]), de_db)
 }
 
 #[inline]
@@ -177,7 +153,17 @@ pub fn pair_residual(
     jac: bool,
 ) -> (Vector3<f64>, Matrix3<f64>, Option<[[f64; 9]; 3]>) {
     let (q, dphi) = integrate_pair(m, pair, jac);
-    let r = rotation::to_matrix(&q);
+    residual_of(&q, dphi, pair)
+}
+
+/// The residual, the rotation and (given `d phi / d vec(M)`) the Jacobian rows of a pair
+/// integrated to `q`.
+fn residual_of(
+    q: &Quat,
+    dphi: Option<[[f64; 9]; 3]>,
+    pair: &PosePair,
+) -> (Vector3<f64>, Matrix3<f64>, Option<[[f64; 9]; 3]>) {
+    let r = rotation::to_matrix(q);
     let v = r.transpose() * pair.u0;
     let e = v - pair.u1;
     let rows = dphi.map(|d| {
