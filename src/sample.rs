@@ -46,6 +46,16 @@ impl Recording {
         self.gyr_raw.push(s.gyr_raw);
     }
 
+    /// A copy of the first `n` samples (all of them when there are fewer).
+    pub fn prefix(&self, n: usize) -> Recording {
+        let n = n.min(self.len());
+        Recording {
+            t_s: self.t_s[..n].to_vec(),
+            acc_raw: self.acc_raw[..n].to_vec(),
+            gyr_raw: self.gyr_raw[..n].to_vec(),
+        }
+    }
+
     pub fn get(&self, i: usize) -> Sample {
         Sample {
             t_s: self.t_s[i],

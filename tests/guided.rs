@@ -74,6 +74,13 @@ fn wait(mut child: Child, limit: Duration) -> Output {
     );
 }
 
+/// Standard output and error of a run that must have exited 0.
+fn succeeded(out: &Output) -> (String, String) {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    (String::from_utf8_lossy(&out.stdout).into_owned(), stderr)
+}
+
 /// The captured poses of the final calibration (static intervals but the initial one) and the
 /// largest scale sigma of each sensor, ppm, from the JSON report.
 fn final_figures(dir: &Path) -> (usize, f64, f64) {
@@ -113,11 +120,7 @@ fn auto_stop_ends_the_session_once_the_targets_are_met() {
         Stdio::piped(),
         dir.path(),
     );
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let (stdout, stderr) = succeeded(&out);
     let met = stdout
         .lines()
         .find_map(|l| {
@@ -161,11 +164,7 @@ fn the_most_poses_end_the_session_with_the_missed_target_named() {
         Stdio::piped(),
         dir.path(),
     );
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let (stdout, stderr) = succeeded(&out);
     assert!(
         stdout.contains("14 poses, the most of a session, before the targets: gyro scale ±"),
         "{stdout}"
@@ -215,8 +214,7 @@ fn the_terminal_shows_the_live_accuracy_next_to_the_targets() {
     let screen = read_terminal(term_master);
     let out = session(33, &["--auto-stop"], Stdio::from(fd), dir.path());
     drop(term_slave);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let (_, stderr) = succeeded(&out);
     let screen = screen.join().expect("terminal reader");
     // The redraw moves the cursor up over the live lines: it is a terminal display.
     assert!(screen.contains("\x1b[J"), "{screen}");

@@ -229,12 +229,7 @@ fn cut_after_interval(
 ) -> imu_dumper::sample::Recording {
     let (_, end_s) = intervals_s[n - 1];
     let t_end = rec.t_s[0] + end_s;
-    let k = rec.t_s.partition_point(|t| *t <= t_end);
-    imu_dumper::sample::Recording {
-        t_s: rec.t_s[..k].to_vec(),
-        acc_raw: rec.acc_raw[..k].to_vec(),
-        gyr_raw: rec.gyr_raw[..k].to_vec(),
-    }
+    rec.prefix(rec.t_s.partition_point(|t| *t <= t_end))
 }
 
 #[test]

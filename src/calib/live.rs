@@ -120,12 +120,7 @@ mod tests {
     use crate::sim::{simulate, SensorSpec, SessionConfig, SessionKind};
 
     fn cut(rec: &Recording, t_end_s: f64) -> Recording {
-        let n = rec.t_s.partition_point(|t| *t <= t_end_s);
-        Recording {
-            t_s: rec.t_s[..n].to_vec(),
-            acc_raw: rec.acc_raw[..n].to_vec(),
-            gyr_raw: rec.gyr_raw[..n].to_vec(),
-        }
+        rec.prefix(rec.t_s.partition_point(|t| *t <= t_end_s))
     }
 
     #[test]

@@ -279,16 +279,6 @@ pub fn run_guided(run: &GuidedRun, seed: u64) -> SessionResult {
     res
 }
 
-/// The first `n` samples of a recording.
-fn prefix(rec: &Recording, n: usize) -> Recording {
-    let n = n.min(rec.len());
-    Recording {
-        t_s: rec.t_s[..n].to_vec(),
-        acc_raw: rec.acc_raw[..n].to_vec(),
-        gyr_raw: rec.gyr_raw[..n].to_vec(),
-    }
-}
-
 /// Today's random-pose protocol (`sim::SessionConfig::calibration`, 40 poses) of `seed`: the
 /// stop by the same rule (the recording cut after each hold and assessed), and the whole
 /// session. With `coverage_only`, only the pose count at good coverage is filled in (of both).
@@ -340,7 +330,7 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
             continue;
         }
         let n = rec.t_s.partition_point(|x| *x <= *end);
-        let cut = prefix(rec, n);
+        let cut = rec.prefix(n);
         let (f, s) = sigmas(&cut, &run.opts);
         (stop.acc_sigma_ppm, stop.gyr_sigma_ppm) = s;
         stop.poses = poses;

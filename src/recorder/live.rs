@@ -157,15 +157,7 @@ fn work(shared: &Shared, opts: &CalibOptions, tx: &mpsc::Sender<LiveResult>) {
                     .unwrap_or_else(PoisonError::into_inner);
             }
         };
-        let rec = {
-            let all = lock(&shared.recording);
-            let n = req.samples.min(all.len());
-            Recording {
-                t_s: all.t_s[..n].to_vec(),
-                acc_raw: all.acc_raw[..n].to_vec(),
-                gyr_raw: all.gyr_raw[..n].to_vec(),
-            }
-        };
+        let rec = lock(&shared.recording).prefix(req.samples);
         let started = Instant::now();
         let figures = live::assess(&rec, opts);
         if opts
