@@ -121,30 +121,36 @@ fn g_is_recovered_with_the_model_sign() {
 }
 
 #[test]
-fn gyroscope_z_scale_sigma_covers_its_error_where_the_textbook_sigma_did_not() {
-    // Two seeds of the drifting-bias case (five times the preset's gyroscope bias random walk)
-    // whose z-scale error was more than 3 of the independent-residual sigmas (3.28 and 3.19):
-    // the bias drift shared by neighbouring pose changes is in the report's sigma.
+fn a_drifting_gyroscope_bias_is_followed_and_its_sigma_covers_the_rest() {
+    // Two seeds of the drifting-bias case (five times the preset's gyroscope bias random walk).
+    // With the constant bias of the initial interval their z-scale errors were 3.28 and 3.19 of
+    // the independent-residual sigmas, and the case's largest scale error over 20 seeds was
+    // 1181 ppm; with the bias followed over the holds it is 215 ppm (these two: 101 and 37).
+    // What is left is within 3 of the report's sigmas.
     use imu_dumper::eval::accuracy::{coverage_cases, normalised_errors, Entry, Sensor};
     let case = coverage_cases()
         .into_iter()
         .find(|c| c.gyr_drift_factor > 1.0)
         .expect("a drift case");
     for seed in [8, 23] {
+        let r = run_case(&case, seed, &CalibOptions::default());
+        assert!(r.error.is_none(), "seed {seed}: {:?}", r.error);
+        let ppm = r.gyr.max_scale_ppm();
+        assert!(
+            ppm < 300.0,
+            "seed {seed}: gyroscope scale error {ppm:.0} ppm"
+        );
         let zs = normalised_errors(&case, seed, &CalibOptions::default()).expect("calibration");
-        let z = zs
+        for z in zs
             .iter()
-            .find(|z| z.sensor == Sensor::Gyr && z.entry == Entry::Scale && z.index == 2)
-            .expect("z scale determined");
-        assert!(
-            z.z_iid.abs() > 3.0,
-            "seed {seed}: the textbook sigma already covers it ({:.2})",
-            z.z_iid
-        );
-        assert!(
-            z.z.abs() < 3.0,
-            "seed {seed}: z-scale error is {:.2} of its sigma",
-            z.z
-        );
+            .filter(|z| z.sensor == Sensor::Gyr && z.entry == Entry::Scale)
+        {
+            assert!(
+                z.z.abs() < 3.0,
+                "seed {seed}: axis {} scale error is {:.2} of its sigma",
+                z.index,
+                z.z
+            );
+        }
     }
 }

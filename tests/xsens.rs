@@ -113,10 +113,13 @@ fn accelerometer_matches_the_cpp_reference_and_gyroscope_is_close() {
     for a in 0..3 {
         assert!((cal.gyr.bias[a] - bg_ref[a]).abs() < 1e-4, "gyr bias {a}");
         // Scale and misalignment come from the refined spans (whole rotations integrated, gravity
-        // from the whole still part of each pose): within 0.05 % of imu_tk2 on this recording.
+        // from the whole still part of each pose) and the bias followed over the holds (imu_tk2
+        // keeps the initial interval's): within 0.2 % of imu_tk2 on this recording (measured:
+        // up to 0.14 %, about 2 of the reported sigmas, with an 18 % lower residual than the
+        // constant bias gives, 0.00365 against 0.00444).
         let rel = (cal.gyr.scale[a] / kg_ref[a] - 1.0).abs();
         assert!(
-            rel <= 5e-4,
+            rel <= 2e-3,
             "gyr scale {a}: {} vs {} ({rel:e})",
             cal.gyr.scale[a],
             kg_ref[a]
@@ -153,15 +156,17 @@ fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
     // imu_tk2 with its defaults (16384 counts per g, bias 1) fails on this data; here the initial
     // guesses come from the data.
     let (_dir, cal) = calibrate_xsens(&["--g_mag=9.81744"]);
-    // Close to the reference with acc_use_means (same physics, all samples of each pose).
+    // Close to the reference with acc_use_means (same physics, all samples of each pose), and
+    // the gyroscope to imu_tk2's figures (the first test) within 0.2 %.
     let k_ref = [2.41302e-3, 2.42700e-3, 2.41184e-3];
+    let kg_ref = [0.0002092945259, 0.0002098985397, 0.0002094829842];
     for a in 0..3 {
         assert!(
             (cal.acc.scale[a] / k_ref[a] - 1.0).abs() < 2e-4,
             "acc scale {a}"
         );
         assert!(
-            (cal.gyr.scale[a] / 2.0955e-4 - 1.0).abs() < 2e-3,
+            (cal.gyr.scale[a] / kg_ref[a] - 1.0).abs() < 2e-3,
             "gyr scale {a}"
         );
     }
@@ -169,7 +174,7 @@ fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
 
 #[test]
 fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
-    // IMU-TK's authors turned the unit by up to 178 deg between poses: 29 of the 37 pose changes
+    // IMU-TK's authors turned the unit by up to 179 deg between poses: 30 of the 37 pose changes
     // exceed the 90 deg the integration is good for.
     let (dir, _, stderr) = calibrate_xsens_logged(&["--g_mag=9.81744"]);
     let warn_lines: Vec<&str> = stderr.lines().filter(|l| l.contains("WARN")).collect();
@@ -178,7 +183,7 @@ fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
     assert_eq!(rotation.len(), 1, "{stderr}");
     assert!(
         rotation[0].contains(
-            "29 of 37 pose changes rotate more than 90 deg (largest 178 deg at t = 147.7 s): keep rotations under 90 deg"
+            "30 of 37 pose changes rotate more than 90 deg (largest 179 deg at t = 147.7 s): keep rotations under 90 deg"
         ),
         "{stderr}"
     );
@@ -192,7 +197,7 @@ fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
         .iter()
         .filter_map(|w| w.as_str())
         .collect();
-    assert_eq!(warnings.len(), 29, "{warnings:?}");
+    assert_eq!(warnings.len(), 30, "{warnings:?}");
     // Each one worded as the engine found it.
     assert!(
         warnings.iter().all(|w| w.starts_with("rotation of ")
@@ -201,7 +206,7 @@ fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
         "{warnings:?}"
     );
     assert!(warnings.contains(
-        &"rotation of 178 deg between poses at t = 147.7 s (keep rotations under 90 deg)"
+        &"rotation of 179 deg between poses at t = 147.7 s (keep rotations under 90 deg)"
     ));
 }
 

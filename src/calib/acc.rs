@@ -62,43 +62,63 @@ impl AccProblem<'_> {
         ])
     }
 
-    fn accumulate(&self, x: &DVector<f64>, samples: &[Vector3<f64>], jac: bool) -> NormalEquations {
-        let p = self.params(x);
+    /// The residual of one raw reading `a` at `x`, its Jacobian row by `x` and its derivative by
+    /// `a` itself (`d r / d a`, per count): what a shift of the reading, such as a bias drift,
+    /// does to it. `db` is `d b / d x` of the bias coordinates ([`AccProblem::bias_slope`]).
+    pub fn linearise(
+        &self,
+        x: &DVector<f64>,
+        p: &TriadParams,
+        db: &Vector3<f64>,
+        a: &Vector3<f64>,
+    ) -> (f64, [f64; 9], Vector3<f64>) {
         let (t01, t02, t12) = (x[0], x[1], x[2]);
         let k = p.scale;
-        // d b / d p for the bounded parametrisation.
-        let db = match self.bias_bound {
+        let d = a - p.bias;
+        let y = k.component_mul(&d);
+        let z = Vector3::new(y.x + t01 * y.y + t02 * y.z, y.y + t12 * y.z, y.z);
+        let nz = z.norm();
+        let r = self.g_mag - nz;
+        // dr/dz = -z/|z|
+        let u = if nz > 0.0 { -z / nz } else { Vector3::zeros() };
+        // Columns of T: (1,0,0), (t01,1,0), (t02,t12,1).
+        let tc1 = u.x * t01 + u.y;
+        let tc2 = u.x * t02 + u.y * t12 + u.z;
+        let row = [
+            u.x * y.y,
+            u.x * y.z,
+            u.y * y.z,
+            u.x * d.x,
+            tc1 * d.y,
+            tc2 * d.z,
+            -u.x * k.x * db.x,
+            -tc1 * k.y * db.y,
+            -tc2 * k.z * db.z,
+        ];
+        (r, row, Vector3::new(u.x * k.x, tc1 * k.y, tc2 * k.z))
+    }
+
+    /// `d b / d x` of the three bias coordinates of `x` (ones unless the bias is bounded).
+    pub fn bias_slope(&self, x: &DVector<f64>) -> Vector3<f64> {
+        match self.bias_bound {
             None => Vector3::new(1.0, 1.0, 1.0),
             Some(b) => Vector3::new(b * x[6].cos(), b * x[7].cos(), b * x[8].cos()),
-        };
+        }
+    }
+
+    fn accumulate(&self, x: &DVector<f64>, samples: &[Vector3<f64>], jac: bool) -> NormalEquations {
+        let p = self.params(x);
+        let db = self.bias_slope(x);
         let mut ne = NormalEquations::new(9);
         for a in samples {
-            let d = a - p.bias;
-            let y = k.component_mul(&d);
-            let z = Vector3::new(y.x + t01 * y.y + t02 * y.z, y.y + t12 * y.z, y.z);
-            let nz = z.norm();
-            let r = self.g_mag - nz;
-            if !jac {
+            // The row costs a dozen products more than the residual: not worth a second copy
+            // of the model for the residual-only evaluations.
+            let (r, row, _) = self.linearise(x, &p, &db, a);
+            if jac {
+                ne.add_row(r, &row);
+            } else {
                 ne.add_residual_only(r);
-                continue;
             }
-            // dr/dz = -z/|z|
-            let u = if nz > 0.0 { -z / nz } else { Vector3::zeros() };
-            // Columns of T: (1,0,0), (t01,1,0), (t02,t12,1).
-            let tc1 = u.x * t01 + u.y;
-            let tc2 = u.x * t02 + u.y * t12 + u.z;
-            let row = [
-                u.x * y.y,
-                u.x * y.z,
-                u.y * y.z,
-                u.x * d.x,
-                tc1 * d.y,
-                tc2 * d.z,
-                -u.x * k.x * db.x,
-                -tc1 * k.y * db.y,
-                -tc2 * k.z * db.z,
-            ];
-            ne.add_row(r, &row);
         }
         ne
     }

@@ -27,10 +27,11 @@
 //!    moves each hold's residuals by `u . w(t)`; with `S_c = -P d t_c / d shift_c` (central
 //!    differences of the cluster's score by a shift of its raw readings) it adds
 //!    `sum_c sum_c' S_c Q S_c'^T min(t_c, t_c')`, `Q = diag(q / K_a^2)` in counts. `q` by
-//!    moments: the scatter of the hold means of the residuals beyond the white noise (pooled
-//!    within-hold scatter), over the variance a walk gives them after the constant bias is
-//!    fitted. The fit absorbs much of a walk, so this `q` is low (about 1/8 of the simulated
-//!    walk's in a spot check): the term is a floor, not the whole drift.
+//!    restricted maximum likelihood over the holds' mean residuals (`acc_drift_rate`), taken at
+//!    the upper end of its likelihood interval (deviance one above its minimum): one session
+//!    rarely pins the rate, and the point estimate alone is 0 in about a fifth of simulated
+//!    sessions whose part does drift. (A plain sum of squares of the hold means, the first
+//!    version, found about 1/8 of the simulated walk: the fit absorbs most of it.)
 //! 3. **Propagation into the gyroscope stage** through its sensitivities
 //!    `d theta_g / d z = -P sum_c J_c^T d r_c / d z` (first order, at the solution):
 //!    - `z` = the accelerometer's solver vector: `d r_c / d z` by central differences of the
@@ -38,23 +39,22 @@
 //!      `S_a Cov_a S_a^T` with `Cov_a` the accelerometer's covariance (items 1 and 2);
 //!    - `z` = the gyroscope bias, per pair (`d r_c / d b` by central differences of the pair's
 //!      integral with shifted rates): the white-noise error of the bias estimate
-//!      (`sigma^2 / n` per axis) is common to all pairs; its drift is a random walk `w(t)` with
-//!      rate `q` per axis, and the stage sees `d(t) = w(t) - (mean of w over the bias samples)`,
-//!      whose covariance between times `t`, `t'` is
-//!      `q (min(t, t') - m(t) - m(t') + E min(T, T'))`, `m(t) = E min(t, T)`, `T` a bias
-//!      sample's time (closed forms over the sample spans, uniform within each).
-//!      `q` is estimated by moments from the still cores: each core's mean gyroscope reading
-//!      minus `b + G a` has variance `q V_j + sigma^2 / n_j`, so
-//!      `q = max(0, sum_j (d_j^2 - sigma^2/n_j)) / sum_j V_j` (with the degrees of freedom of
-//!      a bias fitted on those cores taken out). The Earth's rate (about 7e-5 rad/s, in the body
-//!      frame a different offset in every pose) is not subtracted: the integration does not
-//!      model it either, so it is a bias error of the stage and belongs in `q`.
-//!      A pair's own share of the drift is also in its residual (item 1): counted twice, which
-//!      keeps the sum positive semi-definite and makes the gyroscope's sigmas slightly
-//!      conservative (measured: 98.3 % of the entries within 2 sigma).
+//!      (`sigma^2 / n` per axis) is common to all pairs.
+//! 4. **Gyroscope bias drift** is followed, not only allowed for: every hold measures the bias
+//!    (its mean reading minus `b + G a`), and [`track_drift`] smooths those measurements as a
+//!    random walk (rate `q` per axis by moments: each core's mean minus `b + G a` has variance
+//!    `q V_j + sigma^2 / n_j`, with the degrees of freedom of a bias fitted on those cores taken
+//!    out). The pairs are integrated with the followed bias, so what is left of the drift is the
+//!    smoother's error, local to each pair, and shows in the pair's own residual, which item 1
+//!    counts. An earlier version kept the constant bias and added the walk's full double sum
+//!    over the pairs: it counted each pair's own drift twice (98.3-99.1 % of the entries within
+//!    2 sigma instead of at most 98 %), and the followed bias is also more accurate (module doc
+//!    of [`super`]). The Earth's rate (about 7e-5 rad/s, a different offset in every pose) is
+//!    not subtracted: the integration does not model it either, so the holds see it as drift.
 //!
 //! Left out, as smaller than the terms kept: the dependence of `G a_cal` on the accelerometer's
-//! parameters and the white-noise error of a fitted `G`.
+//! parameters, the white-noise error of a fitted `G`, and the smoother's error of the followed
+//! bias beyond what the pairs' residuals show.
 //!
 //! # Invariants
 //!
@@ -67,7 +67,7 @@
 //! - Never panics and never reports NaN: a failure gives `None`, and the caller keeps the
 //!   textbook figures.
 
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use rayon::prelude::*;
 
 use super::acc::{self, AccInputs, AccProblem};
@@ -93,6 +93,10 @@ impl Covariance {
             .collect()
     }
 }
+
+/// How far above its minimum the restricted deviance of the accelerometer's drift rate may rise
+/// at the rate used (1: about one standard error above the estimate).
+const Q_RISE: f64 = 1.0;
 
 /// Leverages above this are clamped: a cluster that alone pins a direction would otherwise get
 /// an unbounded weight from a residual that is zero by construction.
@@ -150,6 +154,9 @@ struct AccCluster {
     ne: lm::NormalEquations,
     residual_sum: f64,
     dscore_dshift: DMatrix<f64>,
+    /// The mean Jacobian row `d r_mean / d x` and the mean `d r / d a` (per count).
+    mean_row: SVector<f64, 9>,
+    mean_dr_da: Vector3<f64>,
 }
 
 fn acc_cluster(inp: &AccInputs<'_>, iv: &Interval, x: &DVector<f64>) -> Option<AccCluster> {
@@ -161,11 +168,18 @@ fn acc_cluster(inp: &AccInputs<'_>, iv: &Interval, x: &DVector<f64>) -> Option<A
     };
     let ne = problem.evaluate(x, true)?;
     let p = problem.params(x);
-    let tk = p.tk();
-    let residual_sum: f64 = samples
-        .iter()
-        .map(|a| inp.g_mag - (tk * (a - p.bias)).norm())
-        .sum();
+    let db = problem.bias_slope(x);
+    let (mut residual_sum, mut mean_row, mut mean_dr_da) =
+        (0.0, SVector::<f64, 9>::zeros(), Vector3::zeros());
+    for a in &samples {
+        let (r, row, dr_da) = problem.linearise(x, &p, &db, a);
+        residual_sum += r;
+        mean_row += SVector::<f64, 9>::from_column_slice(&row);
+        mean_dr_da += dr_da;
+    }
+    let n = samples.len().max(1) as f64;
+    mean_row /= n;
+    mean_dr_da /= n;
     // A shift of a ten-thousandth of the reading: linear, and far above rounding.
     let level = samples.first().map_or(0.0, |a| (a - p.bias).abs().max());
     let h = 1e-4 * level;
@@ -197,6 +211,8 @@ fn acc_cluster(inp: &AccInputs<'_>, iv: &Interval, x: &DVector<f64>) -> Option<A
         ne,
         residual_sum,
         dscore_dshift,
+        mean_row,
+        mean_dr_da,
     })
 }
 
@@ -235,11 +251,49 @@ pub fn acc_covariance(
     let mut cov = sandwich(&pinv, &clusters)?;
 
     // Drift: an isotropic random walk of the bias, rate q per s, seen by each cluster's
-    // residuals as u . w(t). Its rate by moments: the scatter of the cluster means beyond their
-    // white noise (pooled within-cluster scatter), over the variance a walk gives them after a
-    // constant bias is fitted.
+    // residuals as u . w(t). Its rate by moments (module doc, item 2).
+    let k = AccProblem {
+        samples: &[],
+        g_mag: inp.g_mag,
+        bias_bound: inp.bias_bound,
+    }
+    .params(x)
+    .scale;
+    // Per unit rate, in raw counts (the walk is in the residuals' unit, m/s^2).
+    let per_unit = Matrix3::from_diagonal(&Vector3::from_fn(|a, _| 1.0 / (k[a] * k[a])));
+    let s_b: Vec<SMatrix<f64, 9, 3>> = parts
+        .iter()
+        .map(|c| {
+            let m = -(&pinv * &c.dscore_dshift);
+            SMatrix::<f64, 9, 3>::from_fn(|r, col| m[(r, col)])
+        })
+        .collect();
+    let q = acc_drift_rate(&parts, mid_s, &per_unit);
+    if q > 0.0 {
+        add_walk(&mut cov, &s_b, &(per_unit * q), |i, j| {
+            mid_s[i].min(mid_s[j])
+        });
+    }
+    cov.iter()
+        .all(|v| v.is_finite())
+        .then_some(Covariance { cov, undetermined })
+}
+
+/// The accelerometer's drift rate `q` ((m/s^2)^2 per s) by restricted maximum likelihood
+/// (module doc, item 2), from the clusters' mean residuals `m_c`. To first order at the
+/// solution they follow the linear model `m_c = j_c . dx + g_c . w(t_c) + e_c`: `j_c` the
+/// cluster's mean Jacobian row, `g_c` its `d r / d a` (a walk `w` in counts shifts its raw
+/// readings), `e_c` white noise of variance `sigma^2 / n_c` (`sigma^2` pooled from the scatter
+/// within the clusters, which a walk hardly moves). So `m` has covariance
+/// `W + q K`, `W = diag(sigma^2 / n_c)`, `K_cc' = min(t_c, t_c') g_c^T D g_c'` (`D` the walk
+/// per unit rate in counts), and a mean in the span of the `j_c` that the fit removes. The
+/// likelihood of what the fit leaves (REML) is maximised over `q >= 0`. Unlike a plain sum of
+/// squares it weighs the slow shapes a walk takes, across many holds, above the white noise
+/// that every shape sees alike: at the noise levels of these parts a sum of squares could not
+/// tell the walk from the noise in one session. 0 when the clusters show no drift.
+fn acc_drift_rate(parts: &[AccCluster], mid_s: &[f64], per_unit: &Matrix3<f64>) -> f64 {
     let (mut within, mut dof) = (0.0, 0usize);
-    for c in &parts {
+    for c in parts {
         let n = c.ne.n_residuals;
         if n >= 2 {
             let mean = c.residual_sum / n as f64;
@@ -247,54 +301,132 @@ pub fn acc_covariance(
             dof += n - 1;
         }
     }
-    let p = undetermined.iter().filter(|u| !**u).count();
     let nc = parts.len();
-    if dof > 0 && nc > p {
-        let white = within / dof as f64;
-        let walk = BiasModel {
-            noise_var: Vector3::zeros(),
-            sources: intervals
-                .iter()
-                .zip(mid_s)
-                .map(|(_, t)| (*t, *t, 1))
-                .collect(),
-            holds: Vec::new(),
-            fitted_per_axis: 0,
+    if dof == 0 || nc < 11 || within <= 0.0 {
+        return 0.0;
+    }
+    let white = within / dof as f64;
+    // Whitened: everything divided by the white noise's standard deviation of each mean.
+    let inv_sd: Vec<f64> = parts
+        .iter()
+        .map(|c| (c.ne.n_residuals.max(1) as f64 / white).sqrt())
+        .collect();
+    let dg: Vec<Vector3<f64>> = parts.iter().map(|c| per_unit * c.mean_dr_da).collect();
+    let k = DMatrix::from_fn(nc, nc, |i, j| {
+        mid_s[i].min(mid_s[j]) * parts[i].mean_dr_da.dot(&dg[j]) * inv_sd[i] * inv_sd[j]
+    });
+    let eig = k.symmetric_eigen();
+    let lambda: Vec<f64> = eig.eigenvalues.iter().map(|l| l.max(0.0)).collect();
+    let lmax = lambda.iter().cloned().fold(0.0, f64::max);
+    if !(lmax > 0.0 && lmax.is_finite()) {
+        return 0.0;
+    }
+    // An orthonormal basis of the fitted directions (whitened), in the eigenbasis.
+    let x = DMatrix::from_fn(nc, 9, |i, c| parts[i].mean_row[c] * inv_sd[i]);
+    let svd = x.svd(true, false);
+    let Some(u) = svd.u else {
+        return 0.0;
+    };
+    let smax = svd.singular_values.max();
+    let cols: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i] > 1e-9 * smax)
+        .collect();
+    if cols.is_empty() || cols.len() + 2 > nc {
+        return 0.0;
+    }
+    let basis = DMatrix::from_fn(nc, cols.len(), |i, c| u[(i, cols[c])]);
+    let xt = eig.eigenvectors.transpose() * basis;
+    let m = DVector::from_fn(nc, |i, _| {
+        parts[i].residual_sum / parts[i].ne.n_residuals.max(1) as f64 * inv_sd[i]
+    });
+    let mt = eig.eigenvectors.transpose() * m;
+    // -2 log of the restricted likelihood, up to a constant.
+    let deviance = |q: f64| -> f64 {
+        let d: Vec<f64> = lambda.iter().map(|l| 1.0 / (1.0 + q * l)).collect();
+        let logdet: f64 = lambda.iter().map(|l| (1.0 + q * l).ln()).sum();
+        let xdx = DMatrix::from_fn(xt.ncols(), xt.ncols(), |a, b| {
+            (0..nc).map(|i| xt[(i, a)] * d[i] * xt[(i, b)]).sum()
+        });
+        let xdm = DVector::from_fn(xt.ncols(), |a, _| {
+            (0..nc).map(|i| xt[(i, a)] * d[i] * mt[i]).sum()
+        });
+        let mdm: f64 = (0..nc).map(|i| mt[i] * d[i] * mt[i]).sum();
+        let Some(ch) = xdx.cholesky() else {
+            return f64::INFINITY;
         };
-        let mm = walk.mm();
-        let mut excess = 0.0;
-        let mut v = 0.0;
-        for (c, t) in parts.iter().zip(mid_s) {
-            let n = c.ne.n_residuals.max(1) as f64;
-            let mean = c.residual_sum / n;
-            excess += mean * mean - white / n;
-            v += walk.kernel(*t, *t, mm).max(0.0);
-        }
-        let v = v * (nc - p) as f64 / nc as f64;
-        let q = if v > 0.0 { (excess / v).max(0.0) } else { 0.0 };
-        if q.is_finite() && q > 0.0 {
-            // The walk is in the residuals' unit (m/s^2); the shifts in raw counts.
-            let k = AccProblem {
-                samples: &[],
-                g_mag: inp.g_mag,
-                bias_bound: inp.bias_bound,
-            }
-            .params(x)
-            .scale;
-            let qd = Matrix3::from_diagonal(&Vector3::from_fn(|a, _| q / (k[a] * k[a])));
-            let s_b: Vec<SMatrix<f64, 9, 3>> = parts
-                .iter()
-                .map(|c| {
-                    let m = -(&pinv * &c.dscore_dshift);
-                    SMatrix::<f64, 9, 3>::from_fn(|r, col| m[(r, col)])
-                })
-                .collect();
-            add_walk(&mut cov, &s_b, &qd, |i, j| mid_s[i].min(mid_s[j]));
+        let logdet_x: f64 = ch.l().diagonal().iter().map(|v: &f64| 2.0 * v.ln()).sum();
+        let fit = xdm.dot(&ch.solve(&xdm));
+        logdet + logdet_x + mdm - fit
+    };
+    // A grid over eight decades below and two above the rate at which the walk's largest shape
+    // equals the white noise, then golden-section refinement around the best point.
+    let grid: Vec<f64> = (-64..=16)
+        .map(|i| 10f64.powf(i as f64 / 8.0) / lmax)
+        .collect();
+    let (mut best_q, mut best) = (0.0, deviance(0.0));
+    let mut best_i = None;
+    for (i, &q) in grid.iter().enumerate() {
+        let d = deviance(q);
+        if d < best {
+            (best_q, best, best_i) = (q, d, Some(i));
         }
     }
-    cov.iter()
-        .all(|v| v.is_finite())
-        .then_some(Covariance { cov, undetermined })
+    let q_hat = match best_i {
+        None => 0.0,
+        Some(i) => {
+            let (mut lo, mut hi) = (
+                grid[i.saturating_sub(1)].ln(),
+                grid[(i + 1).min(grid.len() - 1)].ln(),
+            );
+            let phi = 0.5 * (5f64.sqrt() - 1.0);
+            for _ in 0..30 {
+                let a = hi - phi * (hi - lo);
+                let b = lo + phi * (hi - lo);
+                if deviance(a.exp()) < deviance(b.exp()) {
+                    hi = b;
+                } else {
+                    lo = a;
+                }
+            }
+            let q = (0.5 * (lo + hi)).exp();
+            if deviance(q) < best {
+                best = deviance(q);
+                q
+            } else {
+                best_q
+            }
+        }
+    };
+    // The upper end of the likelihood interval: the q above q_hat at which the deviance is
+    // Q_RISE above its minimum. One session rarely pins the rate (the point estimate is 0 in
+    // about a fifth of the simulated sessions whose parts all drift), and a sigma built on
+    // the point estimate alone then misses the drift it cannot see.
+    let target = best + Q_RISE;
+    let q = match grid.iter().position(|&g| g > q_hat && deviance(g) > target) {
+        Some(j) => {
+            let mut lo = if j == 0 {
+                q_hat.max(0.1 * grid[0])
+            } else {
+                grid[j - 1].max(q_hat)
+            };
+            let mut hi = grid[j];
+            for _ in 0..40 {
+                let mid = (lo * hi).sqrt();
+                if deviance(mid) > target {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            (lo * hi).sqrt()
+        }
+        None => grid.last().copied().unwrap_or(q_hat),
+    };
+    if q.is_finite() {
+        q
+    } else {
+        0.0
+    }
 }
 
 /// The gyroscope bias as the gyroscope stage used it, and what is known of its error.
@@ -385,6 +517,61 @@ impl BiasModel {
     }
 }
 
+/// The bias's drift at each hold (time, counts), by a random-walk smoother (Rauch-Tung-Striebel)
+/// over the holds' means minus `b + G a`, with the bias's own sources as one observation of
+/// zero drift at their mean time. Empty without holds.
+pub fn track_drift(bias: &BiasModel) -> Vec<(f64, Vector3<f64>)> {
+    let q = bias.drift_rate();
+    let mut obs: Vec<(f64, Vector3<f64>, Vector3<f64>)> = bias.holds.clone();
+    if bias.fitted_per_axis == 0 {
+        let n: usize = bias.sources.iter().map(|s| s.2).sum();
+        let t = bias
+            .sources
+            .iter()
+            .map(|s| 0.5 * (s.0 + s.1) * s.2 as f64)
+            .sum::<f64>()
+            / n.max(1) as f64;
+        obs.push((t, Vector3::zeros(), bias.noise_var));
+    }
+    obs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = obs.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut out = vec![(0.0, Vector3::zeros()); n];
+    for ax in 0..3 {
+        let (mut xf, mut pf, mut pp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut x, mut p) = (0.0, 1e12);
+        let mut t_prev = obs.first().map_or(0.0, |o| o.0);
+        for (k, o) in obs.iter().enumerate() {
+            p += q[ax] * (o.0 - t_prev).max(0.0);
+            pp[k] = p;
+            let r = o.2[ax].max(1e-18);
+            let g = p / (p + r);
+            x += g * (o.1[ax] - x);
+            p *= 1.0 - g;
+            xf[k] = x;
+            pf[k] = p;
+            t_prev = o.0;
+        }
+        let mut xs = xf[n - 1];
+        out[n - 1].1[ax] = xs;
+        for k in (0..n - 1).rev() {
+            let c = if pp[k + 1] > 0.0 {
+                pf[k] / pp[k + 1]
+            } else {
+                0.0
+            };
+            xs = xf[k] + c * (xs - xf[k]);
+            out[k].1[ax] = xs;
+        }
+    }
+    for (o, r) in out.iter_mut().zip(&obs) {
+        o.0 = r.0;
+    }
+    out
+}
+
 /// Everything the gyroscope's covariance needs besides the pairs.
 pub struct GyroInputs<'a> {
     pub pairs: &'a [PosePair],
@@ -392,8 +579,6 @@ pub struct GyroInputs<'a> {
     pub m: &'a Matrix3<f64>,
     /// Raw accelerometer means that gave each pair's `u0` and `u1`.
     pub pose_means: &'a [(Vector3<f64>, Vector3<f64>)],
-    /// Mid time of each pair's span, s from the first sample.
-    pub pair_mid_s: &'a [f64],
     /// The accelerometer's solver vector, its problem's parametrisation and its covariance.
     pub acc_x: &'a DVector<f64>,
     pub acc_problem: &'a AccProblem<'a>,
@@ -454,7 +639,7 @@ fn pair_terms(g: &GyroInputs<'_>, k: usize, acc_steps: &[Option<f64>]) -> Option
 /// The gyroscope's covariance over `vec(M)` (row-major), by the model of the module doc.
 pub fn gyro_covariance(g: &GyroInputs<'_>) -> Option<Covariance> {
     let n_pairs = g.pairs.len();
-    if g.pose_means.len() != n_pairs || g.pair_mid_s.len() != n_pairs {
+    if g.pose_means.len() != n_pairs {
         return None;
     }
     let acc_sd = g.acc_cov.std_dev();
@@ -498,31 +683,15 @@ pub fn gyro_covariance(g: &GyroInputs<'_>) -> Option<Covariance> {
     }
     cov += &s_a * cov_a * s_a.transpose();
 
-    // Bias: per-pair sensitivities.
-    let s_b: Vec<DMatrix<f64>> = terms
-        .iter()
-        .map(|t| -(&pinv * (t.j.transpose() * &t.dr_db)))
-        .collect();
+    // Bias: the white-noise error of its estimate, common to every pair. Its drift is followed
+    // over the holds before the pairs are integrated (`track_drift`); what is left of it is
+    // local to each pair and shows in the pair's own residual, which the sandwich counts.
     let mut s_total = DMatrix::<f64>::zeros(9, 3);
-    for s in &s_b {
-        s_total += s;
+    for t in &terms {
+        s_total -= &pinv * (t.j.transpose() * &t.dr_db);
     }
     let noise = DMatrix::from_diagonal(&DVector::from_column_slice(g.bias.noise_var.as_slice()));
     cov += &s_total * noise * s_total.transpose();
-    let q = g.bias.drift_rate();
-    if q.iter().any(|v| *v > 0.0) {
-        let mm = g.bias.mm();
-        let ms: Vec<f64> = g.pair_mid_s.iter().map(|t| g.bias.m(*t)).collect();
-        // Fixed-size products: this double sum runs over every pair of pose pairs.
-        let fixed: Vec<SMatrix<f64, 9, 3>> = s_b
-            .iter()
-            .map(|m| SMatrix::<f64, 9, 3>::from_fn(|r, c| m[(r, c)]))
-            .collect();
-        let qd = Matrix3::from_diagonal(&q);
-        add_walk(&mut cov, &fixed, &qd, |c, c2| {
-            g.pair_mid_s[c].min(g.pair_mid_s[c2]) - ms[c] - ms[c2] + mm
-        });
-    }
     cov.iter()
         .all(|v| v.is_finite())
         .then_some(Covariance { cov, undetermined })
