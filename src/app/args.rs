@@ -12,10 +12,19 @@ use clap::{Args, Parser, Subcommand};
 use imu_dumper::calib::CalibOptions;
 use imu_dumper::recorder::target;
 
+/// What `imu-dumper --version` prints after the name: the package version and the git commit
+/// the binary was built from (`unknown` outside a git checkout; see build.rs).
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (commit ",
+    env!("IMU_DUMPER_COMMIT"),
+    ")"
+);
+
 #[derive(Debug, Parser)]
 #[command(
     name = "imu-dumper",
-    version,
+    version = VERSION,
     about = "Record a MEMS IMU and calibrate it without special equipment (IMU-TK / imu_tk2 multi-position method)",
     long_about = None
 )]
@@ -53,6 +62,41 @@ pub enum Command {
     /// Check a configuration file of `record` and print the settings `record` would use (exit 3
     /// when it is not valid).
     CheckConfig(CheckConfigArgs),
+    /// Print the udev rule that gives the USB serial adapter at --port a stable name (/dev/imu0),
+    /// for /etc/udev/rules.d/99-imu-dumper.rules.
+    UdevRule(UdevRuleArgs),
+    /// Print the shell completions of imu-dumper (for a shell without the package's).
+    Completions(CompletionsArgs),
+    /// Write the man pages (imu-dumper.1 and one page per command) into a folder (for a system
+    /// without the package's).
+    Man(ManArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct UdevRuleArgs {
+    /// The adapter's serial port (/dev/ttyUSB0, a /dev/serial/by-id/ name, ...), plugged in.
+    #[arg(long, value_name = "PATH")]
+    pub port: PathBuf,
+    /// The stable name the rule gives it: /dev/<NAME> (imu-dumper.service reads /dev/imu0; the
+    /// template imu-dumper@NAME.service reads /dev/NAME).
+    #[arg(long, default_value = "imu0")]
+    pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell: bash (save as ~/.local/share/bash-completion/completions/imu-dumper), zsh (as
+    /// _imu-dumper in a folder of $fpath), fish (as ~/.config/fish/completions/imu-dumper.fish),
+    /// elvish or powershell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Debug, Args)]
+pub struct ManArgs {
+    /// The folder to write the pages into (created when missing).
+    #[arg(long = "out-dir", value_name = "DIR")]
+    pub out_dir: PathBuf,
 }
 
 #[derive(Debug, Args)]

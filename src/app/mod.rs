@@ -6,7 +6,8 @@
 //! - [`args`]: the clap definitions of every command and option.
 //! - Commands: [`calibrate`] (`calibrate`, `apply`), [`simulate`] (files, or a stream to a port
 //!   or pty), [`record`] (`record`, `recover`, `ports`, `demo`), [`evaluate`], [`noise`],
-//!   [`config`] (record's configuration file and `check-config`).
+//!   [`config`] (record's configuration file and `check-config`), [`install`] (`udev-rule`,
+//!   `completions`, and the hidden `man` that writes the packaged man pages).
 //! - Helpers: [`errors`] (exit codes and the errors that choose them), [`summary`] (what a
 //!   calibration prints), [`wire`] (the wire options as decoder, clock or stream encoding),
 //!   [`stream`] (paced writes of a simulated stream), [`logging`], [`progress`] (what a
@@ -22,6 +23,7 @@ pub mod config;
 pub mod errors;
 pub mod evaluate;
 pub mod guided;
+pub mod install;
 pub mod logging;
 pub mod noise;
 pub mod port;
@@ -38,6 +40,7 @@ use imu_dumper::calib::CalibError;
 use imu_dumper::io::FormatError;
 use imu_dumper::noise::figures::KalibrRefused;
 use imu_dumper::recorder::{RecordError, SaveError};
+use imu_dumper::serial::ports::UdevRuleError;
 use imu_dumper::shutdown::Shutdown;
 
 use args::{Cli, Command};
@@ -59,6 +62,9 @@ pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
         Command::Evaluate(a) => evaluate::evaluate(&a),
         Command::Noise(a) => noise::noise(&a),
         Command::CheckConfig(a) => config::check_config(&a),
+        Command::UdevRule(a) => install::udev_rule(&a),
+        Command::Completions(a) => install::completions(&a),
+        Command::Man(a) => install::man_pages(&a),
     }
 }
 
@@ -68,7 +74,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if cause.downcast_ref::<ConfigError>().is_some() {
             return exit::BAD_INPUT;
         }
-        if cause.downcast_ref::<InvalidOption>().is_some() {
+        if cause.downcast_ref::<InvalidOption>().is_some()
+            || cause.downcast_ref::<UdevRuleError>().is_some()
+        {
             return exit::BAD_INPUT;
         }
         if cause.downcast_ref::<DeviceMissing>().is_some() {

@@ -15,7 +15,8 @@
 //! - [`reader`]: [`spawn_reader`] runs a blocking read loop on a plain `std` thread over any
 //!   [`ByteSource`] ([`SerialSource`] for a port that can be reopened, [`ReadSource`] for files
 //!   and pipes) and hands every event to a sink closure that the caller chooses.
-//! - [`ports`]: [`list_ports`] from sysfs and `/dev/serial/by-id/` (no libudev needed).
+//! - [`ports`]: [`list_ports`] from sysfs and `/dev/serial/by-id/` (no libudev needed), and
+//!   [`ports::udev_rule`], the udev rule that gives one USB adapter a stable name.
 //! - [`lock`]: [`PortLock`], the session lock of a device in the UUCP lock-file convention
 //!   (`/run/lock/LCK..ttyUSB0`, as minicom, picocom and screen use it), so that only one
 //!   recorder reads a device; [`LockError`], why it could not be taken (busy: who holds it).

@@ -62,6 +62,9 @@ pub struct PortInfo {
     pub product: Option<String>,
     /// USB serial number string (not every adapter has one).
     pub serial_number: Option<String>,
+    /// The USB device's name in sysfs, its port path (`1-1.2`: bus 1, hub port 1, port 2), which
+    /// udev matches as `KERNELS==`; Linux only.
+    pub usb_path: Option<String>,
 }
 
 impl PortInfo {
@@ -76,6 +79,7 @@ impl PortInfo {
             manufacturer: None,
             product: None,
             serial_number: None,
+            usb_path: None,
         }
     }
 

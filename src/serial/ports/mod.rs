@@ -12,15 +12,21 @@
 //!   device from another behind the same path ([`DeviceIdentity`], [`identity_of`]).
 //! - `sysfs`: reading the Linux tree: [`list_ports_in`] and the attribute walk behind it.
 //! - `list`: [`list_ports`], sysfs on Linux and `serialport` elsewhere.
+//! - `udev`: [`udev_rule`], the udev rule that names one USB adapter, from what `sysfs` reads.
+//! - `fake_tree` (tests only): a fake `/sys` and `/dev` for the tests of `sysfs` and `udev`.
 //!
-//! Dependencies go one way: `sysfs` and `list` build on `info`, `list` on `sysfs`. This file only
-//! declares the parts and re-exports their public items, so every
+//! Dependencies go one way: `sysfs` and `list` build on `info`, `list` and `udev` on `sysfs`.
+//! This file only declares the parts and re-exports their public items, so every
 //! `imu_dumper::serial::ports::X` path names the item wherever it lives.
 
+#[cfg(all(test, unix))]
+mod fake_tree;
 mod info;
 mod list;
 mod sysfs;
+mod udev;
 
 pub use info::{identity_of, DeviceIdentity, PortInfo, PortKind};
 pub use list::list_ports;
 pub use sysfs::list_ports_in;
+pub use udev::{udev_rule, udev_rule_in, UdevRuleError};
