@@ -60,6 +60,13 @@ fn udev_rule_prints_a_rule_for_a_usb_adapter() {
             r#"TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1""#
         )
     );
+    // The example rule of systemd/ is the one the command writes for the same adapter.
+    let example = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("systemd/99-imu-dumper.rules"),
+    )
+    .expect("example rule");
+    let example: Vec<&str> = example.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(example, [lines[1]], "systemd/99-imu-dumper.rules");
     // Nothing but the rule on stdout: it is piped into the rules file.
     assert!(!text.contains("INFO") && !text.contains("WARN"), "{text}");
 

@@ -9,9 +9,13 @@
 //! `systemd-analyze` and `systemd-sysusers` (Debian package `systemd`) are required: without them
 //! these tests fail, they do not skip. `.ci/run` installs the package when it is missing.
 //!
+//! The units exist in two variants, and every unit test runs on both: the source in `systemd/`
+//! (the manual install of docs/service.md, binary in `/usr/local/bin`) and the Debian package's
+//! copies in `packaging/systemd/` (binary in `/usr/bin`), generated from the source
+//! (`tests/generated.rs` fails when they are stale).
+//!
 //! `verify` checks that every `ExecStart=` binary exists and is executable, so each unit is
-//! copied into a scratch folder with `/usr/local/bin/imu-dumper` replaced by the binary cargo
-//! just built. It does not look up `User=`/`Group=` (systemd 252 resolves them only when it
+//! copied into a scratch folder with its binary path replaced by the binary cargo just built. It does not look up `User=`/`Group=` (systemd 252 resolves them only when it
 //! starts the service), so the missing `imu-dumper` user is no problem here; the sysusers test
 //! covers creating it.
 
@@ -22,8 +26,24 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_imu-dumper");
-/// Where the units expect the binary (`cargo install --path . --root /usr/local`).
-const INSTALLED_BIN: &str = "/usr/local/bin/imu-dumper";
+/// One copy of the units: its folder and where its units expect the binary.
+#[derive(Debug, Clone, Copy)]
+struct Variant {
+    dir: &'static str,
+    bin: &'static str,
+}
+
+/// The source units (`cargo install --path . --root /usr/local`, docs/service.md).
+const SOURCE: Variant = Variant {
+    dir: "systemd",
+    bin: "/usr/local/bin/imu-dumper",
+};
+/// The Debian package's units, generated from the source ones.
+const PACKAGE: Variant = Variant {
+    dir: "packaging/systemd",
+    bin: "/usr/bin/imu-dumper",
+};
+const VARIANTS: [Variant; 2] = [SOURCE, PACKAGE];
 const UNIT: &str = "imu-dumper.service";
 const TEMPLATE: &str = "imu-dumper@.service";
 /// The instance verified and scored in place of the template.
@@ -33,13 +53,22 @@ const MAX_EXPOSURE: f64 = 3.0;
 /// `port.wait_device` of the shipped configuration when it cannot be read (see `wait_device`).
 const SHIPPED_WAIT_DEVICE_S: f64 = 600.0;
 
-fn systemd_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("systemd")
+impl Variant {
+    fn path(self, name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(self.dir)
+            .join(name)
+    }
+
+    fn read(self, name: &str) -> String {
+        let path = self.path(name);
+        fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
 }
 
+/// A file of `systemd/` that has one copy only (sysusers, tmpfiles, udev rule).
 fn read(name: &str) -> String {
-    let path = systemd_dir().join(name);
-    fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    SOURCE.read(name)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -126,19 +155,21 @@ fn is_about_another_unit(line: &str) -> bool {
 
 /// A scratch folder with `unit` copied in as `file_name`, its binary path pointing at the test
 /// binary, so that `verify`'s check that the binary exists passes.
-fn staged(unit: &str, file_name: &str) -> (tempfile::TempDir, PathBuf) {
+fn staged(variant: Variant, unit: &str, file_name: &str) -> (tempfile::TempDir, PathBuf) {
     assert!(
         !BIN.contains(char::is_whitespace),
         "the test binary path {BIN:?} has whitespace, which the unit syntax would split"
     );
-    let text = read(unit);
+    let text = variant.read(unit);
     assert!(
-        text.contains(INSTALLED_BIN),
-        "{unit} does not run {INSTALLED_BIN}"
+        text.contains(variant.bin),
+        "{}/{unit} does not run {}",
+        variant.dir,
+        variant.bin
     );
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join(file_name);
-    fs::write(&path, text.replace(INSTALLED_BIN, BIN)).expect("write unit");
+    fs::write(&path, text.replace(variant.bin, BIN)).expect("write unit");
     (dir, path)
 }
 
@@ -168,16 +199,20 @@ fn assert_verifies(path: &Path) {
 
 #[test]
 fn unit_verifies_without_warnings() {
-    let (_dir, path) = staged(UNIT, UNIT);
-    assert_verifies(&path);
+    for variant in VARIANTS {
+        let (_dir, path) = staged(variant, UNIT, UNIT);
+        assert_verifies(&path);
+    }
 }
 
 #[test]
 fn template_instance_verifies_without_warnings() {
     // verify loads imu-dumper@imu0.service from imu-dumper@.service in the same folder, with %i
     // and %I resolved.
-    let (dir, _template) = staged(TEMPLATE, TEMPLATE);
-    assert_verifies(&dir.path().join(INSTANCE));
+    for variant in VARIANTS {
+        let (dir, _template) = staged(variant, TEMPLATE, TEMPLATE);
+        assert_verifies(&dir.path().join(INSTANCE));
+    }
 }
 
 /// The check above is only worth something if verify reports what it should and the line
@@ -185,7 +220,7 @@ fn template_instance_verifies_without_warnings() {
 /// executable (a failure).
 #[test]
 fn verify_reports_broken_units() {
-    let (dir, path) = staged(UNIT, UNIT);
+    let (dir, path) = staged(SOURCE, UNIT, UNIT);
     let mut text = fs::read_to_string(&path).unwrap();
     text.push_str("\n[Service]\nNoSuchDirective=yes\n");
     fs::write(&path, &text).unwrap();
@@ -199,7 +234,7 @@ fn verify_reports_broken_units() {
     fs::create_dir(path.parent().unwrap()).unwrap();
     fs::write(
         &path,
-        read(UNIT).replace(INSTALLED_BIN, "/nonexistent/imu-dumper"),
+        read(UNIT).replace(SOURCE.bin, "/nonexistent/imu-dumper"),
     )
     .unwrap();
     let (out, lines) = verify(&path);
@@ -270,15 +305,19 @@ fn assert_exposure(path: &Path) {
 
 #[test]
 fn unit_exposure_is_at_most_3() {
-    assert_exposure(&systemd_dir().join(UNIT));
+    for variant in VARIANTS {
+        assert_exposure(&variant.path(UNIT));
+    }
 }
 
 #[test]
 fn template_exposure_is_at_most_3() {
     // Scored as an instance, as it runs (scoring the bare template works but names it
     // "imu-dumper@i.service").
-    let (dir, _template) = staged(TEMPLATE, TEMPLATE);
-    assert_exposure(&dir.path().join(INSTANCE));
+    for variant in VARIANTS {
+        let (dir, _template) = staged(variant, TEMPLATE, TEMPLATE);
+        assert_exposure(&dir.path().join(INSTANCE));
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -330,15 +369,23 @@ fn parse_unit(name: &str, text: &str) -> Vec<Entry> {
 }
 
 struct Unit {
+    /// `dir/file`, for messages.
     name: String,
+    text: String,
+    /// Where ExecStart= must find the binary.
+    bin: &'static str,
     entries: Vec<Entry>,
 }
 
 impl Unit {
-    fn load(name: &str) -> Unit {
+    fn load(variant: Variant, file: &str) -> Unit {
+        let name = format!("{}/{file}", variant.dir);
+        let text = variant.read(file);
         Unit {
-            name: name.to_owned(),
-            entries: parse_unit(name, &read(name)),
+            entries: parse_unit(&name, &text),
+            name,
+            text,
+            bin: variant.bin,
         }
     }
 
@@ -492,7 +539,7 @@ fn check_settings(unit: &Unit) {
     let exec = unit.all("Service", "ExecStart");
     assert_eq!(exec.len(), 1, "{name}: one ExecStart= expected: {exec:?}");
     let argv: Vec<&str> = exec[0].split_whitespace().collect();
-    assert_eq!(argv[0], INSTALLED_BIN, "{name}: ExecStart binary");
+    assert_eq!(argv[0], unit.bin, "{name}: ExecStart binary");
     assert_eq!(
         argv.get(1),
         Some(&"record"),
@@ -540,7 +587,8 @@ fn check_settings(unit: &Unit) {
         "{name}: exit 6 (port busy) must restart: {prevent:?}"
     );
     // The comments as one text, so that the wrapping of the lines does not matter.
-    let comments = read(name)
+    let comments = unit
+        .text
         .lines()
         .filter_map(|l| l.trim_start().strip_prefix('#'))
         .map(str::trim)
@@ -645,25 +693,30 @@ fn check_settings(unit: &Unit) {
 
 #[test]
 fn unit_settings() {
-    let unit = Unit::load(UNIT);
-    check_settings(&unit);
-    unit.expect("StateDirectory", "imu-dumper");
+    for variant in VARIANTS {
+        let unit = Unit::load(variant, UNIT);
+        check_settings(&unit);
+        unit.expect("StateDirectory", "imu-dumper");
+    }
 }
 
 #[test]
 fn template_settings() {
-    let unit = Unit::load(TEMPLATE);
-    check_settings(&unit);
-    unit.expect("StateDirectory", "imu-dumper/%i");
-    let exec = unit.all("Service", "ExecStart");
-    assert!(
-        exec[0]
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .windows(2)
-            .any(|w| w == ["--port", "/dev/%I"]),
-        "the instance names the device: {exec:?}"
-    );
+    for variant in VARIANTS {
+        let unit = Unit::load(variant, TEMPLATE);
+        check_settings(&unit);
+        unit.expect("StateDirectory", "imu-dumper/%i");
+        let exec = unit.all("Service", "ExecStart");
+        assert!(
+            exec[0]
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .windows(2)
+                .any(|w| w == ["--port", "/dev/%I"]),
+            "{}: the instance names the device: {exec:?}",
+            unit.name
+        );
+    }
 }
 
 /// The template is the plain unit with an instance: same policy and sandbox, so a change to one
@@ -678,17 +731,19 @@ fn template_matches_unit() {
             "ExecStart" | "StateDirectory" | "Description" | "DefaultInstance"
         )
     };
-    let plain: Vec<Entry> = Unit::load(UNIT)
-        .entries
-        .into_iter()
-        .filter(|e| !instance_specific(e))
-        .collect();
-    let template: Vec<Entry> = Unit::load(TEMPLATE)
-        .entries
-        .into_iter()
-        .filter(|e| !instance_specific(e))
-        .collect();
-    assert_eq!(plain, template);
+    for variant in VARIANTS {
+        let plain: Vec<Entry> = Unit::load(variant, UNIT)
+            .entries
+            .into_iter()
+            .filter(|e| !instance_specific(e))
+            .collect();
+        let template: Vec<Entry> = Unit::load(variant, TEMPLATE)
+            .entries
+            .into_iter()
+            .filter(|e| !instance_specific(e))
+            .collect();
+        assert_eq!(plain, template, "{}", variant.dir);
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -815,6 +870,7 @@ fn udev_rule_names_the_device() {
         r#"GROUP="dialout""#,
         r#"MODE="0660""#,
         r#"TAG+="systemd""#,
+        r#"ENV{ID_MM_DEVICE_IGNORE}="1""#,
     ] {
         assert!(keys.contains(&want), "{want} missing in {keys:?}");
     }
@@ -826,7 +882,7 @@ fn udev_rule_names_the_device() {
     }
     // The template's default instance is the device the rule creates.
     assert_eq!(
-        Unit::load(TEMPLATE).get("Install", "DefaultInstance"),
+        Unit::load(SOURCE, TEMPLATE).get("Install", "DefaultInstance"),
         Some("imu0")
     );
 }
