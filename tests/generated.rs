@@ -154,6 +154,23 @@ fn packaged_copies_are_up_to_date() {
     );
 }
 
+/// The package's changelog (packaging/debian/changelog, hand-written) starts with this
+/// version: cargo-deb takes the package version from Cargo.toml, and a changelog that lags
+/// behind it would describe another release.
+#[test]
+fn changelog_names_the_crate_version() {
+    let path = repo().join("packaging/debian/changelog");
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let first = text.lines().next().unwrap_or_default();
+    let want = format!("imu-dumper ({}-1) ", env!("CARGO_PKG_VERSION"));
+    assert!(
+        first.starts_with(&want),
+        "{}: the first entry is {first:?}, not version {}-1: add an entry for it",
+        path.display(),
+        env!("CARGO_PKG_VERSION")
+    );
+}
+
 /// The man pages cover the main command and every command, and the package's units differ
 /// from the source units in the binary path only.
 #[test]
