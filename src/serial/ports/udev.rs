@@ -24,8 +24,8 @@ use super::sysfs::list_ports_in;
 pub enum UdevRuleError {
     /// The path does not lead to a device node.
     #[error(
-        "{}: no such device ({source}); plug the adapter in and run `imu-dumper ports` to list \
-         the serial ports",
+        "{}: no such device; plug the adapter in and run `imu-dumper ports` to list the serial \
+         ports",
         path.display()
     )]
     Missing {
@@ -35,8 +35,8 @@ pub enum UdevRuleError {
     },
     /// The device has no USB vendor/product ids to match on.
     #[error(
-        "{}: {what}, without a USB identity (vendor id, product id, serial number) that a udev \
-         rule could match: {instead}",
+        "{}: {what}, with no USB identity (vendor id, product id, serial number) for a udev \
+         rule to match; {instead}",
         path.display()
     )]
     NoUsbIdentity {
@@ -109,7 +109,7 @@ pub fn udev_rule_in(
         }),
         None => Err(UdevRuleError::NoUsbIdentity {
             path: port.to_path_buf(),
-            what: "not a hardware serial port (a pseudo-terminal or a virtual tty)".to_owned(),
+            what: "a pseudo-terminal or another tty without hardware behind it".to_owned(),
             instead: format!(
                 "use the path directly (--port {}, or port.path in /etc/imu-dumper/config.toml)",
                 port.display()
