@@ -58,7 +58,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l use-
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l init-acc-bias -l init_acc_bias -d 'Initial accelerometer bias, every axis [counts]. Default: derived from the data (imu_tk2\'s default is 1)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l init-gyr-scale -l init_gyr_scale -d 'Initial gyroscope scale [rad/s per count]. Default: derived from the data (imu_tk2\'s default is 250*pi/(2*180*16384))' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l acc-bias-bound -l acc_bias_bound -d 'Bound each accelerometer bias to +-2*| ||mean(initial interval)|| - nominal_1g_norm | as imu_tk2\'s C++ code does [true|false]' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans (for comparison only: biased scale on hand-held data) [true|false]' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans and constant bias (for comparison only: biased scale on hand-held data) [true|false]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l suffix -d 'Suffix of the output files: <acc_file>.<suffix>, <gyr_file>.<suffix>, <acc_file>.<suffix>.json' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l out-dir -d 'Write the outputs into this folder instead of next to the input files (the file names stay <acc file name>.<suffix> and so on)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l ini -d 'Also write the robotology event-driven ini (ACC_BIAS, ACC_GAIN, ...) to this path' -r -F
@@ -139,7 +139,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l use-gyr
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l init-acc-bias -l init_acc_bias -d 'Initial accelerometer bias, every axis [counts]. Default: derived from the data (imu_tk2\'s default is 1)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l init-gyr-scale -l init_gyr_scale -d 'Initial gyroscope scale [rad/s per count]. Default: derived from the data (imu_tk2\'s default is 250*pi/(2*180*16384))' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l acc-bias-bound -l acc_bias_bound -d 'Bound each accelerometer bias to +-2*| ||mean(initial interval)|| - nominal_1g_norm | as imu_tk2\'s C++ code does [true|false]' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans (for comparison only: biased scale on hand-held data) [true|false]' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans and constant bias (for comparison only: biased scale on hand-held data) [true|false]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l suffix -d 'Suffix of the calibration outputs' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l plot -d 'SVG plot of the calibrated accelerometer norm (relative paths: in the session folder with --sessions-dir)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l ini -d 'Also write the robotology event-driven ini (relative paths as for --plot)' -r -F
@@ -185,7 +185,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l use-g
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l init-acc-bias -l init_acc_bias -d 'Initial accelerometer bias, every axis [counts]. Default: derived from the data (imu_tk2\'s default is 1)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l init-gyr-scale -l init_gyr_scale -d 'Initial gyroscope scale [rad/s per count]. Default: derived from the data (imu_tk2\'s default is 250*pi/(2*180*16384))' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l acc-bias-bound -l acc_bias_bound -d 'Bound each accelerometer bias to +-2*| ||mean(initial interval)|| - nominal_1g_norm | as imu_tk2\'s C++ code does [true|false]' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans (for comparison only: biased scale on hand-held data) [true|false]' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l legacy-spans -l legacy_spans -d 'IMU-TK\'s gyroscope integration spans and constant bias (for comparison only: biased scale on hand-held data) [true|false]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l beta -d 'Madgwick filter gain [rad/s]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l g -d 'Gravity removed from the world-frame acceleration [m/s^2]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l discard -d 'Seconds at the start of each test given to the filter to converge (the IMU is still); velocity is integrated after them' -r

@@ -420,8 +420,8 @@ pub struct CalibOptionArgs {
     /// imu_tk2's C++ code does [true|false].
     #[arg(long = "acc-bias-bound", visible_alias = "acc_bias_bound", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool)]
     pub acc_bias_bound: bool,
-    /// IMU-TK's gyroscope integration spans (for comparison only: biased scale on hand-held data)
-    /// [true|false].
+    /// IMU-TK's gyroscope integration spans and constant bias (for comparison only: biased scale
+    /// on hand-held data) [true|false].
     #[arg(long = "legacy-spans", visible_alias = "legacy_spans", num_args = 0..=1, default_value = "false", default_missing_value = "true", value_parser = parse_bool, hide_short_help = true)]
     pub legacy_spans: bool,
 }

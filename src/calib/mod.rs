@@ -493,9 +493,14 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         },
     };
     // The bias drifts over a session; each hold measures it (its mean reading minus `b + G a`).
-    // The pairs are integrated with the drift followed over the holds, linear between two; the
-    // bias of the parameter files stays the constant one (imu_tk2's meaning).
-    let tr = uncertainty::track_drift(&bias);
+    // The pairs are integrated with the drift followed over the holds, linear between two (not
+    // with `legacy_spans`, imu_tk2's stage); the bias of the parameter files stays the constant
+    // one (imu_tk2's meaning).
+    let tr = if opts.legacy_spans {
+        Vec::new()
+    } else {
+        uncertainty::track_drift(&bias)
+    };
     let drift_at = |i: usize| -> Vector3<f64> {
         let t = rec.t_s[i] - rec.t_s[0];
         let k = tr.partition_point(|p| p.0 <= t);

@@ -42,8 +42,9 @@ pub struct CalibOptions {
     pub init_gyr_scale: Option<f64>,
     /// imu_tk2's bound on the accelerometer biases (off by default; see the method doc, section 4).
     pub acc_bias_bound: bool,
-    /// IMU-TK's gyroscope spans (end of one accelerometer-static interval to the start of the
-    /// next, gravity from the whole interval), kept only to compare against the refined spans.
+    /// IMU-TK's gyroscope stage (end of one accelerometer-static interval to the start of the
+    /// next, gravity from the whole interval, the constant bias of the initial interval), kept
+    /// only to compare against the refined spans and the bias followed over the holds.
     pub legacy_spans: bool,
     /// Cancels the solvers between iterations (a second Ctrl-C, a stop timeout).
     pub cancel: Option<Arc<AtomicBool>>,
