@@ -4,7 +4,7 @@
 //! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS; and
 //! `lndet` for the planner's all-parameter accelerometer term, `info`, `balance` or `off` for its
 //! gyroscope term, `w=WEIGHT` for its weight,
-//! `min=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, `perfect` for a person who follows
+//! `min=POSES`, `max=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, `perfect` for a person who follows
 //! every suggestion exactly, to compare).
 //!
 //! Guided: 50 s still, then a simulated person follows the pose guide (through the real pose
@@ -50,6 +50,11 @@ fn main() {
                 run.person.ignore_prob = 0.0;
                 run.person.axis_tilt_deg = 0.0;
                 run.person.angle_sd_deg = 0.0;
+            }
+            m if m.starts_with("max=") => {
+                if let Ok(v) = m[4..].parse() {
+                    run.targets.max_poses = v;
+                }
             }
             m if m.starts_with("min=") => {
                 if let Ok(v) = m[4..].parse() {

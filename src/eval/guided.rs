@@ -44,7 +44,7 @@ pub const RATE_HZ: f64 = 200.0;
 pub enum Stop {
     /// The live figures met the targets.
     TargetsMet,
-    /// `max_poses` (guided) or the end of the recording (unguided) came first.
+    /// `max_poses` or the end of the recording (unguided, 40 poses) came first.
     OutOfPoses,
     /// Only coverage was asked for ([`GuidedRun::coverage_only`]) and it is good.
     CoverageGood,
@@ -324,6 +324,7 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
     }
     let t = run.targets;
     stop.stop = Stop::OutOfPoses;
+    let mut scored = false;
     for (k, end) in holds.iter().enumerate() {
         let poses = k + 1;
         if poses < FIRST_ASSESS {
@@ -338,11 +339,15 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
         let covered = stop.coverage_good_at.is_some_and(|at| poses >= at);
         if met(&t, poses, covered, &f) {
             stop.stop = Stop::TargetsMet;
+        }
+        // The same rule as the guided session: also out of poses at `max_poses`.
+        if stop.stop == Stop::TargetsMet || poses >= t.max_poses {
             stop.score(&cut, &out.truth, &run.opts);
+            scored = true;
             break;
         }
     }
-    if stop.stop != Stop::TargetsMet {
+    if !scored {
         stop.score(rec, &out.truth, &run.opts);
     }
     let (f, s) = sigmas(rec, &run.opts);
