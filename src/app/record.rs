@@ -449,13 +449,14 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let speed = a.speed;
     let writer_stop = shutdown.clone();
     let trigger = shutdown.clone();
-    let writer = std::thread::spawn(move || -> std::io::Result<()> {
+    let writer = std::thread::spawn(move || {
         let r = pace(&mut master, &s, speed, &|| writer_stop.count() > 0);
-        // Let the recorder drain what is in flight, then stop it as Ctrl-C would.
+        // Let the recorder drain what is in flight, then stop it as Ctrl-C would. Both ends of
+        // the pseudo-terminal stay open until the recorder has stopped (they are dropped after
+        // the join): closing them first would look like a pulled cable.
         std::thread::sleep(Duration::from_millis(700));
         trigger.trigger();
-        drop(slave);
-        r
+        (r, master, slave)
     });
     // On a terminal, the display `record` shows (with the live calibration); else log lines.
     let outcome = if std::io::stdout().is_terminal() {
@@ -480,10 +481,11 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     } else {
         record_with(source, opts, shutdown, log_progress())?
     };
-    writer
+    let (streamed, master, slave) = writer
         .join()
-        .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?
-        .context("streaming the simulated session")?;
+        .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?;
+    drop((master, slave));
+    streamed.context("streaming the simulated session")?;
     release_lock(Some(lock));
     report(&outcome, &acc, &gyr)?;
     if let Some(Ok(o)) = &outcome.calibration {
