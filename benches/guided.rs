@@ -3,9 +3,8 @@
 //!
 //! `cargo bench --bench guided` (optionally `-- SEEDS`, default 10; seeds 1..=SEEDS; and
 //! `lndet` for the planner's all-parameter accelerometer term, `info`, `balance` or `off` for its
-//! gyroscope term, `w=WEIGHT` for its weight,
-//! `min=POSES`, `max=POSES`, `acc=PPM`, `gyr=PPM` for the stop rule, `perfect` for a person who follows
-//! every suggestion exactly, to compare).
+//! gyroscope term, `w=WEIGHT` for its weight, `min=POSES`, `max=POSES`, `acc=PPM`, `gyr=PPM`
+//! for the stop rule, `perfect` for a person who follows every suggestion exactly, to compare).
 //!
 //! Guided: 50 s still, then a simulated person follows the pose guide (through the real pose
 //! tracker), 3 s holds; from the 10th pose on the session so far is assessed after each pose

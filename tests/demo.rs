@@ -4,15 +4,11 @@
 //! the stream never taken for a pulled cable. On a terminal it shows `record`'s live display.
 
 use std::fs;
-use std::io::Read;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-use serialport::TTYPort;
-
 mod common;
-use common::{pty, BIN};
+use common::{pty, read_terminal, stdout_on, BIN};
 
 fn demo(dir: &Path, stdout: Stdio) -> Output {
     Command::new(BIN)
@@ -96,25 +92,10 @@ fn demo_records_every_sample_and_recovers_the_simulated_unit() {
 #[test]
 fn demo_on_a_terminal_shows_the_guided_display() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let (mut term_master, term_slave) = pty();
-    // SAFETY: a fresh duplicate of a descriptor this test owns, handed to the child as stdout.
-    let fd = unsafe { OwnedFd::from_raw_fd(libc::dup(term_slave.as_raw_fd())) };
-    let reader = std::thread::spawn(move || {
-        let mut all = Vec::new();
-        let mut buf = [0u8; 4096];
-        loop {
-            match Read::read(&mut term_master, &mut buf) {
-                Ok(0) => break,
-                Ok(n) => all.extend_from_slice(&buf[..n]),
-                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-                // EIO: the last writer closed the slave.
-                Err(_) => break,
-            }
-        }
-        String::from_utf8_lossy(&all).into_owned()
-    });
-    let out = demo(dir.path(), Stdio::from(fd));
-    drop::<TTYPort>(term_slave);
+    let (term_master, term_slave) = pty();
+    let reader = read_terminal(term_master);
+    let out = demo(dir.path(), stdout_on(&term_slave));
+    drop(term_slave);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
     let screen = reader.join().expect("terminal reader");

@@ -4,18 +4,16 @@
 //! pseudo-terminal; the display's terminal is a second one.
 
 use std::fs;
-use std::io::Read;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use serialport::{SerialPort, TTYPort};
+use serialport::SerialPort;
 
 mod common;
-use common::{calibration_session, pty, stream_until, text_stream, BIN};
+use common::{calibration_session, pty, read_terminal, stdout_on, stream_until, text_stream, BIN};
 
 fn spawn_record(port: &str, dir: &Path, extra: &[&str], stdout: Stdio) -> Child {
     Command::new(BIN)
@@ -187,32 +185,12 @@ fn the_most_poses_end_the_session_with_the_missed_target_named() {
     );
 }
 
-/// Everything written to the terminal `master` until the child's side closes.
-fn read_terminal(mut master: TTYPort) -> std::thread::JoinHandle<String> {
-    std::thread::spawn(move || {
-        let mut all = Vec::new();
-        let mut buf = [0u8; 4096];
-        loop {
-            match master.read(&mut buf) {
-                Ok(0) => break,
-                Ok(n) => all.extend_from_slice(&buf[..n]),
-                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-                // EIO: the last writer closed the slave.
-                Err(_) => break,
-            }
-        }
-        String::from_utf8_lossy(&all).into_owned()
-    })
-}
-
 #[test]
 fn the_terminal_shows_the_live_accuracy_next_to_the_targets() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (term_master, term_slave) = pty();
-    // SAFETY: a fresh duplicate of a descriptor this test owns, handed to the child as stdout.
-    let fd = unsafe { OwnedFd::from_raw_fd(libc::dup(term_slave.as_raw_fd())) };
     let screen = read_terminal(term_master);
-    let out = session(33, &["--auto-stop"], Stdio::from(fd), dir.path());
+    let out = session(33, &["--auto-stop"], stdout_on(&term_slave), dir.path());
     drop(term_slave);
     let (_, stderr) = succeeded(&out);
     let screen = screen.join().expect("terminal reader");

@@ -324,7 +324,8 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
     }
     let t = run.targets;
     stop.stop = Stop::OutOfPoses;
-    let mut scored = false;
+    // The recording as it was at the stop; the whole of it when neither rule ended it.
+    let mut at_stop = None;
     for (k, end) in holds.iter().enumerate() {
         let poses = k + 1;
         if poses < FIRST_ASSESS {
@@ -342,14 +343,11 @@ pub fn run_unguided(run: &GuidedRun, seed: u64) -> (SessionResult, SessionResult
         }
         // The same rule as the guided session: also out of poses at `max_poses`.
         if stop.stop == Stop::TargetsMet || poses >= t.max_poses {
-            stop.score(&cut, &out.truth, &run.opts);
-            scored = true;
+            at_stop = Some(cut);
             break;
         }
     }
-    if !scored {
-        stop.score(rec, &out.truth, &run.opts);
-    }
+    stop.score(at_stop.as_ref().unwrap_or(rec), &out.truth, &run.opts);
     let (f, s) = sigmas(rec, &run.opts);
     (full.acc_sigma_ppm, full.gyr_sigma_ppm) = s;
     let covered = full.coverage_good_at.is_some();

@@ -29,6 +29,35 @@ pub fn pty() -> (TTYPort, TTYPort) {
     (m, s)
 }
 
+/// A duplicate of the terminal `slave` to hand to a child as its standard output.
+pub fn stdout_on(slave: &TTYPort) -> std::process::Stdio {
+    use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+    // SAFETY: dup of a descriptor the caller owns; the new descriptor is owned by the result.
+    let fd = unsafe { libc::dup(slave.as_raw_fd()) };
+    assert!(fd >= 0, "dup of the terminal");
+    // SAFETY: `fd` is a fresh descriptor nothing else owns.
+    std::process::Stdio::from(unsafe { OwnedFd::from_raw_fd(fd) })
+}
+
+/// Everything written to the terminal `master` until the child's side closes.
+pub fn read_terminal(mut master: TTYPort) -> std::thread::JoinHandle<String> {
+    use std::io::Read;
+    std::thread::spawn(move || {
+        let mut all = Vec::new();
+        let mut buf = [0u8; 4096];
+        loop {
+            match master.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => all.extend_from_slice(&buf[..n]),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                // EIO: the last writer closed the slave.
+                Err(_) => break,
+            }
+        }
+        String::from_utf8_lossy(&all).into_owned()
+    })
+}
+
 /// Write all of `data` to the master, retrying while the reader is behind; false when `stop`
 /// was set first (the recorder ended and reads no more).
 pub fn write_until(master: &mut TTYPort, mut data: &[u8], stop: &AtomicBool) -> bool {
