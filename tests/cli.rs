@@ -23,10 +23,17 @@ use serde_json::Value;
 const BIN: &str = env!("CARGO_BIN_EXE_imu-dumper");
 /// The default `g_mag` (imu_tk2's).
 const G_DEFAULT: f64 = 9.805622;
-/// Exit codes documented in `src/app/errors.rs`.
-const EXIT_USAGE: i32 = 2;
-const EXIT_BAD_INPUT: i32 = 3;
-const EXIT_NOT_POSSIBLE: i32 = 4;
+/// Exit codes documented in `src/app/errors.rs`. 2 is clap's (an unknown option, a value that
+/// does not parse); the others are the binary's, in the sysexits range.
+const EXIT_CLAP_USAGE: i32 = 2;
+/// EX_USAGE: an option value that parses but cannot be used.
+const EXIT_USAGE: i32 = 64;
+/// EX_DATAERR: a malformed or inconsistent data or parameter file.
+const EXIT_DATA_ERR: i32 = 65;
+/// EX_DATAERR as well: the data cannot support a calibration.
+const EXIT_NOT_POSSIBLE: i32 = 65;
+/// EX_CONFIG: the configuration file of `record` cannot be used.
+const EXIT_CONFIG: i32 = 78;
 
 /// What a run of the binary produced.
 #[derive(Debug)]
@@ -510,7 +517,7 @@ fn alternative_spellings_parse_and_do_what_they_say() {
             "gyr",
             "--acc_use_means=maybe",
         ],
-        Some(EXIT_USAGE),
+        Some(EXIT_CLAP_USAGE),
         "--acc_use_means=maybe",
     );
     assert!(r.stderr.contains("maybe"), "{r}");
@@ -598,8 +605,7 @@ fn malformed_number_is_bad_input_naming_file_line_and_field() {
     let mut lines = handmade(20);
     lines[4] = "1.0 2.0 abc 4.0".into();
     let args = bad_acc_case(d, "acc_bad", &join_lines(&lines));
-    let r =
-        expect_failure_without_output(d, &as_strs(&args), Some(EXIT_BAD_INPUT), "abc on line 5");
+    let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_DATA_ERR), "abc on line 5");
     assert!(r.stderr.contains("acc_bad"), "file not named\n{r}");
     assert!(names_line(&r.stderr, 5), "line 5 not named\n{r}");
     assert!(names_field(&r.stderr, "y"), "field y not named\n{r}");
@@ -613,7 +619,7 @@ fn nan_value_is_bad_input_naming_the_field() {
     let mut lines = handmade(20);
     lines[6] = "\t0.060000\t1.0e2\t-2.0e2\tNaN".into();
     let args = bad_acc_case(d, "acc_nan", &join_lines(&lines));
-    let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_BAD_INPUT), "NaN");
+    let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_DATA_ERR), "NaN");
     assert!(r.stderr.contains("acc_nan"), "file not named\n{r}");
     assert!(names_line(&r.stderr, 7), "line 7 not named\n{r}");
     assert!(names_field(&r.stderr, "z"), "field z not named\n{r}");
@@ -626,7 +632,7 @@ fn nan_value_is_bad_input_naming_the_field() {
     let r = expect_failure_without_output(
         d,
         &["calibrate", "--acc-file", "acc_ok", "--gyr-file", "gyr_nan"],
-        Some(EXIT_BAD_INPUT),
+        Some(EXIT_DATA_ERR),
         "NaN timestamp",
     );
     assert!(r.stderr.contains("gyr_nan"), "file not named\n{r}");
@@ -641,7 +647,7 @@ fn unsorted_timestamps_are_bad_input_naming_the_line() {
     let mut lines = handmade(20);
     lines.swap(6, 7); // line 8 now holds an earlier time than line 7
     let args = bad_acc_case(d, "acc_unsorted", &join_lines(&lines));
-    let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_BAD_INPUT), "unsorted");
+    let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_DATA_ERR), "unsorted");
     assert!(r.stderr.contains("acc_unsorted"), "file not named\n{r}");
     assert!(names_line(&r.stderr, 8), "line 8 not named\n{r}");
 }
@@ -652,8 +658,75 @@ fn empty_file_is_bad_input() {
     let d = dir.path();
     for (name, text) in [("acc_empty", ""), ("acc_blank", "\n\n# only a comment\n\n")] {
         let args = bad_acc_case(d, name, text);
-        let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_BAD_INPUT), name);
+        let r = expect_failure_without_output(d, &as_strs(&args), Some(EXIT_DATA_ERR), name);
         assert!(r.stderr.contains(name), "file not named\n{r}");
+    }
+}
+
+/// What used to be one "bad input" code is three sysexits codes, by what is wrong: an option
+/// value (64, EX_USAGE), a data file (65, EX_DATAERR) or the configuration file (78, EX_CONFIG).
+#[test]
+fn an_unusable_option_a_bad_data_file_and_a_bad_config_file_have_their_own_codes() {
+    let dir = tempdir();
+    let d = dir.path();
+    write(&d.join("acc"), &join_lines(&handmade(20)));
+    write(&d.join("gyr"), &join_lines(&handmade(20)));
+    let mut bad_acc = handmade(20);
+    bad_acc[4] = "1.0 2.0 abc 4.0".into();
+    write(&d.join("acc_bad"), &join_lines(&bad_acc));
+    write(&d.join("bad.toml"), "[port]\nbaud = 9600\nbad_key = 1\n");
+    let no_config = [("IMU_DUMPER_CONFIG", "/dev/null")];
+
+    // 64: values that parse but cannot be used, from `calibrate`, `noise` and `record`.
+    for args in [
+        &[
+            "calibrate",
+            "--acc-file",
+            "acc",
+            "--gyr-file",
+            "gyr",
+            "--win_n_samples",
+            "10",
+        ][..],
+        &["noise", "--acc-file", "acc", "--gyr-file", "gyr"][..],
+        &["record", "--port", "/dev/nonexistent-imu", "--poses", "0"][..],
+    ] {
+        let r = run_env(d, args, &no_config);
+        assert_eq!(r.code, Some(EXIT_USAGE), "{args:?}\n{r}");
+    }
+    // 65: a malformed acc file, and a malformed parameter file.
+    expect_failure_without_output(
+        d,
+        &["calibrate", "--acc-file", "acc_bad", "--gyr-file", "gyr"],
+        Some(EXIT_DATA_ERR),
+        "a malformed acc file",
+    );
+    write(&d.join("bad.params"), "1 0 0\n0 1\n");
+    let r = run(
+        d,
+        &[
+            "apply",
+            "--params",
+            "bad.params",
+            "bad.params",
+            "--acc-file",
+            "acc",
+            "--gyr-file",
+            "gyr",
+            "--out",
+            "o/cal_",
+        ],
+    );
+    assert_eq!(r.code, Some(EXIT_DATA_ERR), "a malformed params file\n{r}");
+    // 78: a bad configuration file, from `record --config`, `IMU_DUMPER_CONFIG` and `check-config`.
+    for (args, env) in [
+        (&["record", "--config", "bad.toml"][..], &no_config[..]),
+        (&["record"][..], &[("IMU_DUMPER_CONFIG", "bad.toml")][..]),
+        (&["check-config", "bad.toml"][..], &no_config[..]),
+    ] {
+        let r = run_env(d, args, env);
+        assert_eq!(r.code, Some(EXIT_CONFIG), "{args:?}\n{r}");
+        assert!(r.stderr.contains("bad_key"), "{args:?}\n{r}");
     }
 }
 
@@ -757,7 +830,7 @@ fn recording_without_a_still_start_is_not_possible_and_says_what_to_change() {
     );
 
     // A 20 s recording: `too_short_recording_says_what_to_change`.
-    // Three samples: exit 4 as well, not a crash.
+    // Three samples: not possible either (exit 65), not a crash.
     write(&d.join("acc3"), &join_lines(&handmade(3)));
     write(&d.join("gyr3"), &join_lines(&handmade(3)));
     expect_failure_without_output(
@@ -1362,7 +1435,7 @@ fn apply_rejects_a_malformed_params_file_naming_file_and_line() {
     ] {
         let mut a = args.to_vec();
         a.extend(["--acc-file", "acc", "--gyr-file", "gyr", "--out", "o/cal_"]);
-        let r = expect_failure_without_output(d, &a, Some(EXIT_BAD_INPUT), "malformed params");
+        let r = expect_failure_without_output(d, &a, Some(EXIT_DATA_ERR), "malformed params");
         assert!(r.stderr.contains("bad.params"), "file not named\n{r}");
         assert!(names_line(&r.stderr, 6), "line 6 not named\n{r}");
     }
@@ -1761,7 +1834,7 @@ fn cut_short_gzip_is_bad_input_naming_the_file_and_the_line() {
     let r = expect_failure_without_output(
         d,
         &["calibrate", "--acc-file", "cut.gz", "--gyr-file", "gyr"],
-        Some(EXIT_BAD_INPUT),
+        Some(EXIT_DATA_ERR),
         "a gzip file cut in the middle",
     );
     assert!(

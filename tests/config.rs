@@ -6,6 +6,11 @@ use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 
+/// EX_CONFIG: the configuration file cannot be read or used (src/app/errors.rs).
+const EXIT_CONFIG: i32 = 78;
+/// EX_USAGE: an option value that cannot be used, whatever the file says.
+const EXIT_USAGE: i32 = 64;
+
 struct Run {
     code: Option<i32>,
     stdout: String,
@@ -56,7 +61,7 @@ fn check_config_accepts_the_shipped_file_and_prints_its_service_values() {
     );
     for line in [
         "path = \"/dev/imu0\"",
-        "wait_device = 600",
+        "wait_device = inf",
         "auto_stop = true",
         "recover = \"auto\"",
         "plot = \"acc_norm.svg\"",
@@ -79,7 +84,7 @@ fn check_config_without_a_file_argument_reads_imu_dumper_config() {
 }
 
 #[test]
-fn an_unknown_key_is_bad_input_naming_the_file_the_key_and_the_line() {
+fn an_unknown_key_is_a_config_error_naming_the_file_the_key_and_the_line() {
     let f = config_file("[port]\nbaud = 9600\nbad_key = 1\n");
     let p = path_str(f.path());
     for r in [
@@ -91,7 +96,7 @@ fn an_unknown_key_is_bad_input_naming_the_file_the_key_and_the_line() {
         ),
         imu_dumper(&["record", "--config", p], None),
     ] {
-        assert_eq!(r.code, Some(3), "{}", r.stderr);
+        assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
         assert!(r.stderr.contains(p), "{}", r.stderr);
         assert!(r.stderr.contains("line 3"), "{}", r.stderr);
         assert!(r.stderr.contains("unknown field `bad_key`"), "{}", r.stderr);
@@ -103,7 +108,7 @@ fn an_unknown_key_is_bad_input_naming_the_file_the_key_and_the_line() {
 fn a_wrong_type_names_the_line() {
     let f = config_file("# serial\n[port]\nbaud = \"fast\"\n");
     let r = imu_dumper(&["check-config", path_str(f.path())], None);
-    assert_eq!(r.code, Some(3), "{}", r.stderr);
+    assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
     assert!(r.stderr.contains(path_str(f.path())), "{}", r.stderr);
     assert!(r.stderr.contains("line 3, column 8"), "{}", r.stderr);
     assert!(
@@ -129,7 +134,7 @@ fn check_config_rejects_values_that_are_parsed_later() {
     ] {
         let f = config_file(text);
         let r = imu_dumper(&["check-config", path_str(f.path())], None);
-        assert_eq!(r.code, Some(3), "{text}: {}", r.stderr);
+        assert_eq!(r.code, Some(EXIT_CONFIG), "{text}: {}", r.stderr);
         assert!(r.stderr.contains(says), "{text}: {}", r.stderr);
         assert!(
             r.stderr.contains(path_str(f.path())),
@@ -140,14 +145,14 @@ fn check_config_rejects_values_that_are_parsed_later() {
 }
 
 #[test]
-fn a_missing_explicit_file_is_bad_input() {
+fn a_missing_explicit_file_is_a_config_error() {
     let dir = tempfile::tempdir().expect("temp dir");
     let missing = dir.path().join("nope.toml");
     let r = imu_dumper(&["record", "--config", path_str(&missing)], None);
-    assert_eq!(r.code, Some(3), "{}", r.stderr);
+    assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
     assert!(r.stderr.contains(path_str(&missing)), "{}", r.stderr);
     let r = imu_dumper(&["check-config"], Some(&missing));
-    assert_eq!(r.code, Some(3), "{}", r.stderr);
+    assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
 }
 
 #[test]
@@ -161,4 +166,42 @@ fn record_logs_at_the_level_of_its_file_unless_the_command_line_says_otherwise()
     let r = imu_dumper(&["record", "--log-level", "info"], Some(f.path()));
     assert_ne!(r.code, Some(0));
     assert!(!r.stderr.contains(&read), "{}", r.stderr);
+}
+
+#[test]
+fn an_unusable_option_is_a_usage_error_and_a_file_value_a_config_error() {
+    let good = config_file("[port]\nbaud = 9600\n");
+    // Parses, but the merged settings are invalid (checked after the merge).
+    let bad = config_file("[calibration]\ng_mag = -1.0\n");
+    // The command line by itself is at fault: 64, with or without a file, whatever it says.
+    for (args, file) in [
+        (&["record", "--parity", "mark"][..], None),
+        (&["record", "--parity", "mark"][..], Some(good.path())),
+        (&["record", "--poses", "0"][..], Some(bad.path())),
+    ] {
+        let r = imu_dumper(args, file);
+        assert_eq!(r.code, Some(EXIT_USAGE), "{args:?}: {}", r.stderr);
+        let option = args[1];
+        assert!(r.stderr.contains(option), "{args:?}: {}", r.stderr);
+        assert!(
+            r.stderr.contains("invalid settings"),
+            "{args:?}: {}",
+            r.stderr
+        );
+    }
+    // The file's value is at fault: 78, from `record` and from `check-config`.
+    for r in [
+        imu_dumper(&["record"], Some(bad.path())),
+        imu_dumper(&["check-config", path_str(bad.path())], None),
+    ] {
+        assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
+        assert!(r.stderr.contains("g_mag"), "{}", r.stderr);
+        assert!(r.stderr.contains(path_str(bad.path())), "{}", r.stderr);
+    }
+    // A file that does not parse is reported first, even with a bad option beside it.
+    let broken = config_file("[port]\nparity = \"mark\"\n");
+    let r = imu_dumper(&["record", "--poses", "0"], Some(broken.path()));
+    assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
+    assert!(r.stderr.contains("invalid parity `mark`"), "{}", r.stderr);
+    assert!(r.stderr.contains("line 2"), "{}", r.stderr);
 }

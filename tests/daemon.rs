@@ -293,7 +293,7 @@ fn assert_session_complete(dir: &Path, sim: &SimOutput, all: bool) {
 }
 
 #[test]
-fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
+fn notify_protocol_in_order_with_ready_before_the_device_streams_and_auto_stop() {
     let _serial = one_at_a_time();
     let sim = calibration_session(21);
     let s = text_stream(&sim, 5.0);
@@ -312,14 +312,15 @@ fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
         &sock,
         &["--auto-stop", "--poses", "30", "--plot", "acc_norm.svg"],
     );
-    // The port is open but silent: the service is not ready yet.
+    // The port is open but silent: the service is ready all the same (a start job, and so the
+    // boot, never waits for the IMU), and its status says it waits for samples.
+    manager.wait_for("READY=1", |l| l == "READY=1", Duration::from_secs(10));
     std::thread::sleep(Duration::from_millis(1500));
+    let silent = manager.lines();
     assert!(
-        manager.first(|l| l == "READY=1").is_none(),
-        "READY before any sample: {:?}",
-        manager.lines()
+        !silent.iter().any(|l| l.starts_with("STATUS=failed")),
+        "a silent port is no failure: {silent:?}"
     );
-    let first_write = Instant::now();
     // Auto-stop ends the recording before the stream does: the writer stops with it.
     let done = Arc::new(AtomicBool::new(false));
     let writer_done = Arc::clone(&done);
@@ -327,16 +328,6 @@ fn notify_protocol_in_order_with_ready_after_the_first_sample_and_auto_stop() {
         stream_until(&mut master, &s.chunks, 25.0, &writer_done);
         master
     });
-    let ready = manager.wait_for("READY=1", |l| l == "READY=1", Duration::from_secs(10));
-    assert!(
-        ready >= first_write,
-        "READY only after the first sample was sent"
-    );
-    assert!(
-        ready - first_write < Duration::from_secs(2),
-        "READY soon after the first sample: {:?}",
-        ready - first_write
-    );
     let out = finish(child, Duration::from_secs(120));
     done.store(true, Ordering::Relaxed);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -523,7 +514,7 @@ fn a_device_that_never_returns_ends_the_session_with_everything_written() {
 }
 
 #[test]
-fn a_late_device_is_waited_for_and_a_missing_one_is_exit_code_5() {
+fn a_late_device_is_waited_for_and_a_missing_one_is_exit_code_69() {
     let _serial = one_at_a_time();
     let tmp = tempfile::tempdir().expect("temp dir");
     let sock = tmp.path().join("notify.sock");
@@ -536,7 +527,7 @@ fn a_late_device_is_waited_for_and_a_missing_one_is_exit_code_5() {
     let child = spawn_service(&dev, &state, &sock, &["--wait-device", "1"]);
     let out = finish(child, Duration::from_secs(120));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(5), "{err}");
+    assert_eq!(out.status.code(), Some(69), "{err}");
     assert!(
         err.contains(&dev.display().to_string()) && err.contains("no device"),
         "{err}"
@@ -611,7 +602,7 @@ fn under_journald_log_lines_carry_their_syslog_priority_and_no_timestamps() {
     let status = child.wait().expect("wait");
     let mut err = String::new();
     fs::File::from(r).read_to_string(&mut err).expect("read");
-    assert_eq!(status.code(), Some(5), "{err}");
+    assert_eq!(status.code(), Some(69), "{err}");
     let first = err.lines().next().expect("a log line");
     assert!(first.starts_with("<3>"), "error priority prefix: {err}");
     assert!(first.contains("no-such-device"), "{err}");

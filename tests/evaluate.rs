@@ -196,8 +196,8 @@ fn an_unknown_option_set_is_named() {
         .expect("run");
     assert_eq!(
         out.status.code(),
-        Some(3),
-        "an invalid option value is bad input"
+        Some(64),
+        "an invalid option value is a usage error (EX_USAGE)"
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("opt_gyr_c"), "{err}");

@@ -9,8 +9,8 @@ use std::process::{Command, Output};
 mod fake_tree;
 
 const BIN: &str = env!("CARGO_BIN_EXE_imu-dumper");
-/// Exit code 3, bad input (src/app/errors.rs).
-const EXIT_BAD_INPUT: i32 = 3;
+/// Exit code 64, EX_USAGE: a port or `--name` the rule cannot be written for (src/app/errors.rs).
+const EXIT_USAGE: i32 = 64;
 
 fn run(args: &[&str]) -> Output {
     Command::new(BIN)
@@ -57,7 +57,8 @@ fn udev_rule_prints_a_rule_for_a_usb_adapter() {
         concat!(
             r#"SUBSYSTEM=="tty", ATTRS{idVendor}=="10c4", ATTRS{idProduct}=="ea60", "#,
             r#"ATTRS{serial}=="0001", SYMLINK+="imu0", GROUP="dialout", MODE="0660", "#,
-            r#"TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1""#
+            r#"TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1", "#,
+            r#"ENV{SYSTEMD_WANTS}+="imu-dumper.service""#
         )
     );
     // The example rule of systemd/ is the one the command writes for the same adapter.
@@ -75,6 +76,8 @@ fn udev_rule_prints_a_rule_for_a_usb_adapter() {
     let out = udev_rule(&root, &by_id, &["--name", "imu_left"]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stdout(&out).contains(r#"SYMLINK+="imu_left""#));
+    // Another name is recorded by the template's instance for it.
+    assert!(stdout(&out).contains(r#"ENV{SYSTEMD_WANTS}+="imu-dumper@imu_left.service""#));
 }
 
 #[test]
@@ -102,7 +105,7 @@ fn udev_rule_refuses_ports_without_usb_identity() {
     let root = fake_tree::fake_machine().expect("fake tree");
     let uart = root.dev().join("ttyS0");
     let out = udev_rule(&root, &uart, &[]);
-    assert_eq!(out.status.code(), Some(EXIT_BAD_INPUT), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(EXIT_USAGE), "{}", stderr(&out));
     assert!(stdout(&out).is_empty(), "no rule on stdout");
     let err = stderr(&out);
     assert!(
@@ -115,7 +118,7 @@ fn udev_rule_refuses_ports_without_usb_identity() {
     // Anything without a sysfs tty device (a pseudo-terminal; here a plain file): not listed.
     let pty = tempfile::NamedTempFile::new().expect("temp file");
     let out = udev_rule(&root, pty.path(), &[]);
-    assert_eq!(out.status.code(), Some(EXIT_BAD_INPUT));
+    assert_eq!(out.status.code(), Some(EXIT_USAGE));
     let err = stderr(&out);
     assert!(
         err.contains(&pty.path().display().to_string()) && err.contains("pseudo-terminal"),
@@ -123,7 +126,7 @@ fn udev_rule_refuses_ports_without_usb_identity() {
     );
 
     let out = udev_rule(&root, &root.dev().join("ttyUSB0"), &["--name", "imu 0"]);
-    assert_eq!(out.status.code(), Some(EXIT_BAD_INPUT));
+    assert_eq!(out.status.code(), Some(EXIT_USAGE));
     assert!(stderr(&out).contains("--name"), "{}", stderr(&out));
 }
 

@@ -311,8 +311,9 @@ fn no_axis_with_the_random_walk_slope_refuses_with_an_estimate_of_the_length_nee
     still(d, "short", "600", "7", 0.0, 0.0);
     let out = noise_kalibr(d, "short");
     let err = String::from_utf8_lossy(&out.stderr);
-    // The data cannot give the file (exit 4, as a calibration they cannot support), and no file.
-    assert_eq!(out.status.code(), Some(4), "{err}");
+    // The data cannot give the file (exit 65, EX_DATAERR, as a calibration they cannot
+    // support), and no file.
+    assert_eq!(out.status.code(), Some(65), "{err}");
     assert!(!d.join("short.yaml").exists());
     assert!(err.contains("imu.yaml not written"), "{err}");
     let doc = read_json(&d.join("short.json"));

@@ -2,7 +2,7 @@
 //! `LCK..pts_N` that `record` holds for its session (in a per-test `--lock-dir`, so that tests
 //! running in parallel, and pty numbers reused between them, never meet in /run/lock).
 //!
-//! - a second `record` on the same pty exits 6 at once, naming the port and the first one's
+//! - a second `record` on the same pty exits 75 at once, naming the port and the first one's
 //!   PID, without taking a byte from the first, whose recording is complete;
 //! - a symlink to the pty and the pty itself are one lock;
 //! - stale lock files (a dead PID, garbage, a `kill -9`ed recorder's) are taken over;
@@ -31,7 +31,7 @@ use common::{
 };
 
 /// The documented exit code of a busy port.
-const PORT_BUSY: i32 = 6;
+const PORT_BUSY: i32 = 75;
 /// The longest a second recorder may take to give up.
 const BUSY_WITHIN: Duration = Duration::from_secs(5);
 
@@ -205,7 +205,7 @@ fn slave_path(slave: &TTYPort) -> PathBuf {
     PathBuf::from(slave.name().expect("slave name"))
 }
 
-/// A second recorder must have been refused: exit 6 within [`BUSY_WITHIN`], saying why and
+/// A second recorder must have been refused: exit 75 within [`BUSY_WITHIN`], saying why and
 /// naming `port`, `holder` and the lock file; it created no recording.
 fn assert_busy(e: &Exit, port: &Path, holder: u32, file: &Path, out: &Path) {
     let all = format!("{}{}", e.stdout, e.stderr);

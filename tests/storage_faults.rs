@@ -1,8 +1,8 @@
 //! Storage faults through the real binary: a recording into a real, small file system (a tmpfs
 //! the test mounts) that is full. The journal fails early and the recording goes on; the stop
 //! keeps every sample in memory and waits; freeing the space lets it finish as a clean stop
-//! does, a second signal writes the recording into the fallback folder instead (exit 7), and a
-//! fallback that cannot be written either counts the lost samples (exit 8).
+//! does, a second signal writes the recording into the fallback folder instead (exit 73), and a
+//! fallback that cannot be written either counts the lost samples (exit 74).
 //!
 //! Mounting needs root (CI runs as root); elsewhere each test says why it is skipped.
 
@@ -279,7 +279,7 @@ fn a_second_signal_while_waiting_writes_everything_to_the_fallback() {
     signal(&r.child, "-INT");
     r.wait_for("cannot write the recording");
     signal(&r.child, "-INT");
-    assert_eq!(r.exit_code(), Some(7), "{}", r.stderr());
+    assert_eq!(r.exit_code(), Some(73), "{}", r.stderr());
 
     let sessions: Vec<PathBuf> = fs::read_dir(fallback.path())
         .expect("fallback folder")
@@ -328,7 +328,7 @@ fn when_the_fallback_fails_too_the_lost_samples_are_counted() {
     r.feed(&s);
     r.wait_for("crash protection is off");
     signal(&r.child, "-INT");
-    assert_eq!(r.exit_code(), Some(8), "{}", r.stderr());
+    assert_eq!(r.exit_code(), Some(74), "{}", r.stderr());
 
     let kept = read_journal(&fs_.mnt.join("s/acc.txt.journal"))
         .expect("the journal stays")

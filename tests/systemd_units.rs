@@ -2,7 +2,7 @@
 //! without a warning, stay at or below an exposure of 3.0 in `systemd-analyze security`, and
 //! carry the settings the service depends on (notify protocol, SIGTERM on watchdog, serial
 //! device access, a readable state directory, a writable lock folder for the port lock, no
-//! network, exit 6 "port busy" restarted). The sysusers file is applied to a
+//! network, exit 75 "port busy" restarted, boot not waiting for the IMU). The sysusers file is applied to a
 //! scratch root with `systemd-sysusers`, and the udev rule is checked for the names the units
 //! rely on.
 //!
@@ -50,8 +50,6 @@ const TEMPLATE: &str = "imu-dumper@.service";
 const INSTANCE: &str = "imu-dumper@imu0.service";
 /// Highest acceptable "Overall exposure level" (0 = fully locked down, 10 = no sandbox).
 const MAX_EXPOSURE: f64 = 3.0;
-/// `port.wait_device` of the shipped configuration when it cannot be read (see `wait_device`).
-const SHIPPED_WAIT_DEVICE_S: f64 = 600.0;
 
 impl Variant {
     fn path(self, name: &str) -> PathBuf {
@@ -487,24 +485,18 @@ fn fallback_dir() -> String {
         .to_owned()
 }
 
-/// `port.wait_device` of the shipped configuration, `config/imu-dumper.toml`, or the documented
-/// 600 s where the file has no such key yet.
+/// `port.wait_device` of the shipped configuration, `config/imu-dumper.toml` (the built-in
+/// default, 0, when the key is left out).
 fn wait_device() -> f64 {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/imu-dumper.toml");
-    let Ok(text) = fs::read_to_string(&path) else {
-        eprintln!(
-            "{} not readable: assuming wait_device = {SHIPPED_WAIT_DEVICE_S}",
-            path.display()
-        );
-        return SHIPPED_WAIT_DEVICE_S;
-    };
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let doc: toml::Table = text
         .parse()
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     doc.get("port")
         .and_then(|p| p.get("wait_device"))
         .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-        .unwrap_or(SHIPPED_WAIT_DEVICE_S)
+        .unwrap_or(0.0)
 }
 
 /// `port.lock_dir` of the shipped configuration, or the built-in default when the file leaves
@@ -551,13 +543,27 @@ fn check_settings(unit: &Unit) {
         "{name}: ExecStart must read /etc/imu-dumper/config.toml: {argv:?}"
     );
 
-    // Waiting for a late device is not a start timeout; stopping is bounded but extended by the
-    // process itself.
-    let start = timespan_s(unit.service("TimeoutStartSec").expect("TimeoutStartSec"));
+    // Boot never waits for the IMU: the shipped config waits for the device as long as it
+    // takes (so the unit does not fail while the IMU is away), READY=1 comes before that wait,
+    // and the start timeout bounds only the set-up. No ordering after multi-user.target, which
+    // would not keep the start job out of the boot transaction anyway.
     let wait = wait_device();
     assert!(
-        start >= wait + 60.0,
-        "{name}: TimeoutStartSec {start} s must exceed port.wait_device {wait} s with a margin"
+        wait.is_infinite(),
+        "{name}: the shipped port.wait_device must be inf, not {wait} s: a finite wait ends in \
+         exit 69 and a degraded system on a boot without the IMU"
+    );
+    let start = timespan_s(unit.service("TimeoutStartSec").expect("TimeoutStartSec"));
+    assert!(
+        (60.0..=900.0).contains(&start),
+        "{name}: TimeoutStartSec {start} s bounds the set-up before READY=1"
+    );
+    assert!(
+        !unit
+            .words("Unit", "After")
+            .iter()
+            .any(|u| u == "multi-user.target"),
+        "{name}: After=multi-user.target does not keep the boot from waiting for a start job"
     );
     let stop = timespan_s(unit.service("TimeoutStopSec").expect("TimeoutStopSec"));
     assert!(
@@ -568,9 +574,10 @@ fn check_settings(unit: &Unit) {
     // Restart restartable failures only.
     unit.expect("Restart", "on-failure");
     let prevent = unit.words("Service", "RestartPreventExitStatus");
-    // 7: the recording went to the fallback folder (move it first); 8: samples were lost
-    // (fix the storage first). A restart would only start the next session on the same fault.
-    for code in ["2", "3", "4", "5", "7", "8"] {
+    // sysexits codes: 64 usage, 65 data, 69 device never appeared, 73 written to the fallback
+    // folder (move it first), 74 samples lost (fix the storage first), 78 configuration. A
+    // restart would only start the next session on the same fault.
+    for code in ["2", "64", "65", "69", "73", "74", "78", "130"] {
         assert!(
             prevent.iter().any(|c| c == code),
             "{name}: exit {code} must not restart: {prevent:?}"
@@ -580,11 +587,11 @@ fn check_settings(unit: &Unit) {
         !prevent.iter().any(|c| c == "1"),
         "{name}: exit 1 must restart"
     );
-    // Exit 6, port busy: the other recorder or serial monitor may end, so a later attempt is
+    // Exit 75, port busy: the other recorder or serial monitor may end, so a later attempt is
     // worth it; the unit says so where a reader of the restart policy looks.
     assert!(
-        !prevent.iter().any(|c| c == "6"),
-        "{name}: exit 6 (port busy) must restart: {prevent:?}"
+        !prevent.iter().any(|c| c == "75"),
+        "{name}: exit 75 (port busy) must restart: {prevent:?}"
     );
     // The comments as one text, so that the wrapping of the lines does not matter.
     let comments = unit
@@ -595,10 +602,10 @@ fn check_settings(unit: &Unit) {
         .collect::<Vec<_>>()
         .join(" ");
     assert!(
-        comments.contains("Exit 6 (port busy")
+        comments.contains("Exit 75/TEMPFAIL (port busy")
             && comments
                 .contains("restarted on purpose and must stay out of RestartPreventExitStatus="),
-        "{name}: a comment must state that exit 6 (port busy) is restarted on purpose"
+        "{name}: a comment must state that exit 75 (port busy) is restarted on purpose"
     );
     assert!(unit.get("Unit", "StartLimitIntervalSec").is_some());
     assert!(unit.get("Unit", "StartLimitBurst").is_some());
@@ -871,6 +878,9 @@ fn udev_rule_names_the_device() {
         r#"MODE="0660""#,
         r#"TAG+="systemd""#,
         r#"ENV{ID_MM_DEVICE_IGNORE}="1""#,
+        // Plugging the adapter in starts the unit that records /dev/imu0 (the shipped config's
+        // port), a no-op when it already runs and waits for the device.
+        r#"ENV{SYSTEMD_WANTS}+="imu-dumper.service""#,
     ] {
         assert!(keys.contains(&want), "{want} missing in {keys:?}");
     }
@@ -885,4 +895,26 @@ fn udev_rule_names_the_device() {
         Unit::load(SOURCE, TEMPLATE).get("Install", "DefaultInstance"),
         Some("imu0")
     );
+}
+
+/// The unit a rule for another name wants is the template's instance for that name, spelled as
+/// systemd spells it (`systemd-escape --template`, the real program): the instance unescapes to
+/// the device name, which is what `--port /dev/%I` opens.
+#[test]
+fn udev_rule_wants_the_instance_systemd_escape_names() {
+    use imu_dumper::serial::ports::service_for;
+    assert_eq!(service_for("imu0"), "imu-dumper.service");
+    for name in ["imu1", "imu_left", "imu-left", "imu.a-b"] {
+        let out = Command::new("systemd-escape")
+            .args(["--template", "imu-dumper@.service", name])
+            .output()
+            .expect("systemd-escape (package systemd)");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let want = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+        assert_eq!(service_for(name), want, "{name}");
+    }
 }

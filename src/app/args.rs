@@ -59,8 +59,8 @@ pub enum Command {
     /// density, bias random walk and bias instability in SI units, a log-log plot, and Kalibr's
     /// imu.yaml.
     Noise(NoiseArgs),
-    /// Check a configuration file of `record` and print the settings `record` would use (exit 3
-    /// when it is not valid).
+    /// Check a configuration file of `record` and print the settings `record` would use (exit
+    /// 78 when it is not valid).
     CheckConfig(CheckConfigArgs),
     /// Print the udev rule that gives the USB serial adapter at --port a stable name (/dev/imu0),
     /// for /etc/udev/rules.d/99-imu-dumper.rules.
@@ -179,8 +179,8 @@ pub struct PortArgs {
     /// Flow control: none, software or hardware.
     #[arg(long, default_value = "none")]
     pub flow: String,
-    /// Wait up to this long [s] for the device to appear before giving up (0: fail at once). A
-    /// service started at boot may come up before the IMU is plugged in.
+    /// Wait up to this long [s] for the device to appear before giving up (0: fail at once; inf:
+    /// as long as it takes). A service started at boot may come up before the IMU is plugged in.
     #[arg(long = "wait-device", default_value_t = 0.0)]
     pub wait_device: f64,
     /// A device unplugged for longer than this [s] ends the session: everything recorded is
@@ -189,7 +189,7 @@ pub struct PortArgs {
     pub unplugged_timeout: f64,
     /// Folder of the UUCP lock files (LCK..ttyUSB0) that keep a second recorder, and serial
     /// tools such as minicom, picocom and screen, off the device while it is recorded (a busy
-    /// device: exit 6). Default: /run/lock (/var/lock where /run/lock does not exist).
+    /// device: exit 75). Default: /run/lock (/var/lock where /run/lock does not exist).
     #[arg(long = "lock-dir", value_name = "DIR")]
     pub lock_dir: Option<PathBuf>,
 }

@@ -454,8 +454,15 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
     }
     check::<LogFilter>(&a.log_level, "log.level (--log-level)")?;
     // These become Durations (which panic on NaN, infinity and negatives) or drive the timer.
+    // inf: wait for the device as long as it takes (the service's setting).
+    if p.wait_device.is_nan() || p.wait_device < 0.0 {
+        return Err(format!(
+            "port.wait_device (--wait-device) must be a number of seconds >= 0, or inf for no \
+             limit, got {}",
+            p.wait_device
+        ));
+    }
     for (v, key, positive) in [
-        (p.wait_device, "port.wait_device (--wait-device)", false),
         (
             p.unplugged_timeout,
             "port.unplugged_timeout (--unplugged-timeout)",
@@ -527,13 +534,20 @@ fn resolve_from(
             _ => Some(system.to_path_buf()),
         },
     };
-    if let Some(path) = &file {
-        merge(&mut args, load(path)?, m);
+    // The command line with the built-in defaults alone: if that is invalid, an option is at
+    // fault (exit 64) whatever the file says; otherwise an invalid merge is the file's (exit 78).
+    // A file that cannot be read or parsed is reported first, as before any check of the
+    // settings.
+    let options = validate(&args);
+    let loaded = file.as_deref().map(load).transpose()?;
+    options.map_err(|message| ConfigError::Options { message })?;
+    if let (Some(path), Some(loaded)) = (&file, loaded) {
+        merge(&mut args, loaded, m);
+        validate(&args).map_err(|message| ConfigError::Invalid {
+            file: path.clone(),
+            message,
+        })?;
     }
-    validate(&args).map_err(|message| ConfigError::Invalid {
-        file: file.clone(),
-        message,
-    })?;
     args.config = file;
     Ok(args)
 }
@@ -909,7 +923,10 @@ level = "debug"
     fn the_shipped_file_sets_the_service_values_and_otherwise_the_defaults() {
         let a = resolve(SHIPPED, &[]).expect("the shipped file is valid");
         assert_eq!(a.port.port.as_deref(), Some(Path::new("/dev/imu0")));
-        assert_eq!(a.port.wait_device, 600.0);
+        assert!(
+            a.port.wait_device.is_infinite(),
+            "the service waits as long as it takes"
+        );
         assert!(a.auto_stop);
         assert_eq!(a.recover, RecoverPolicy::Auto);
         assert_eq!(a.plot.as_deref(), Some(Path::new("acc_norm.svg")));
@@ -1073,9 +1090,17 @@ level = "debug"
         assert!(msg.contains("g_mag must be a positive number"), "{msg}");
         let msg = format!(
             "{:#}",
-            resolve("[port]\nwait_device = inf\n", &[]).expect_err("inf")
+            resolve("[port]\nwait_device = -1\n", &[]).expect_err("negative")
         );
         assert!(msg.contains("port.wait_device"), "{msg}");
+        let msg = format!(
+            "{:#}",
+            resolve("[port]\nunplugged_timeout = inf\n", &[]).expect_err("inf")
+        );
+        assert!(msg.contains("port.unplugged_timeout"), "{msg}");
+        // No limit on the wait for the device: the service's setting.
+        let a = resolve("[port]\nwait_device = inf\n", &[]).expect("inf is no limit");
+        assert!(a.port.wait_device.is_infinite());
         let e = resolve("", &["--parity", "mark"]).expect_err("command line parity");
         assert!(format!("{e:#}").contains("--parity"), "{e:#}");
         let e = resolve("", &["--win_n_samples", "10"]).expect_err("window");

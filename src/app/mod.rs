@@ -71,13 +71,16 @@ pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
 /// Map an error chain to the documented exit codes.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
-        if cause.downcast_ref::<ConfigError>().is_some() {
-            return exit::BAD_INPUT;
+        if let Some(c) = cause.downcast_ref::<ConfigError>() {
+            return match c {
+                ConfigError::Options { .. } => exit::USAGE,
+                _ => exit::CONFIG,
+            };
         }
         if cause.downcast_ref::<InvalidOption>().is_some()
             || cause.downcast_ref::<UdevRuleError>().is_some()
         {
-            return exit::BAD_INPUT;
+            return exit::USAGE;
         }
         if cause.downcast_ref::<DeviceMissing>().is_some() {
             return exit::DEVICE_MISSING;
@@ -100,14 +103,14 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if let Some(c) = cause.downcast_ref::<CalibError>() {
             return match c {
                 CalibError::Cancelled => exit::CANCELLED,
-                CalibError::InvalidOptions(_) => exit::BAD_INPUT,
+                CalibError::InvalidOptions(_) => exit::USAGE,
                 _ => exit::NOT_POSSIBLE,
             };
         }
         if let Some(f) = cause.downcast_ref::<FormatError>() {
             return match f {
                 FormatError::Io { .. } | FormatError::Write { .. } => exit::FAILURE,
-                _ => exit::BAD_INPUT,
+                _ => exit::DATA_ERR,
             };
         }
     }

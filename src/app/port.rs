@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 
 use imu_dumper::daemon::notify::Service;
+use imu_dumper::heartbeat::Beat;
 use imu_dumper::serial::lock::{LockError, PortLock};
 use imu_dumper::serial::reader::SerialSource;
 use imu_dumper::serial::{PortSettings, SerialError};
@@ -66,7 +67,7 @@ pub(super) fn relock(
 }
 
 /// [`relock`] on a blocking thread: `Ok(Err(message))` when the path does not resolve yet; a
-/// busy device is [`PortBusy`](super::errors::PortBusy) (exit 6).
+/// busy device is [`PortBusy`](super::errors::PortBusy) (exit 75).
 pub(super) async fn relock_async(
     port: &Path,
     dir: &Path,
@@ -93,22 +94,30 @@ pub(super) fn release_lock(lock: Option<PortLock>) {
     }
 }
 
-/// Lock the device and open the port, waiting up to `wait` for it to appear (polled every half
-/// second); `None` when a stop was requested first. The device is locked in `lock_dir` before
-/// every open, into `lock`, which the session keeps (reopens after a replug included); a device
-/// another process holds is an error at once ([`PortBusy`](super::errors::PortBusy), exit 6),
-/// never waited for.
+/// How often a wait for the device that goes on is logged again.
+const WAIT_LOG_EVERY: Duration = Duration::from_secs(60);
+
+/// Lock the device and open the port, waiting up to `wait` (`None`: as long as it takes) for it
+/// to appear, polled every half second; `None` when a stop was requested first. Each turn stamps
+/// `beat` (the watchdog follows it while waiting). The wait is an info line when it starts and
+/// at most one a minute after: an absent device is not an error until the wait runs out. The
+/// device is locked in `lock_dir` before every open, into `lock`, which the session keeps
+/// (reopens after a replug included); a device another process holds is an error at once
+/// ([`PortBusy`](super::errors::PortBusy), exit 75), never waited for.
 pub(super) async fn open_when_present(
     settings: &PortSettings,
-    wait: Duration,
+    wait: Option<Duration>,
     shutdown: &Shutdown,
     service: &Service,
+    beat: &Beat,
     lock_dir: &Path,
     lock: &mut Option<PortLock>,
 ) -> Result<Option<SerialSource>> {
     let start = Instant::now();
-    let mut said: Option<String> = None;
+    let mut said_at: Option<Instant> = None;
+    let path = settings.path.display();
     loop {
+        beat.beat();
         let attempt = match relock_async(&settings.path, lock_dir, lock).await? {
             Err(not_there) => Err(not_there),
             Ok(()) => {
@@ -119,26 +128,42 @@ pub(super) async fn open_when_present(
             }
         };
         match attempt {
-            Ok(s) => return Ok(Some(s)),
+            Ok(s) => {
+                if said_at.is_some() {
+                    tracing::info!(
+                        "{path} appeared after {:.0} s",
+                        start.elapsed().as_secs_f64()
+                    );
+                }
+                return Ok(Some(s));
+            }
             Err(msg) => {
-                if start.elapsed() >= wait {
+                if wait.is_some_and(|w| start.elapsed() >= w) {
                     return Err(DeviceMissing {
-                        path: settings.path.display().to_string(),
+                        path: path.to_string(),
                         waited_s: start.elapsed().as_secs_f64(),
                         last: msg,
                     }
                     .into());
                 }
-                if said.as_deref() != Some(msg.as_str()) {
-                    tracing::warn!(
-                        "waiting up to {:.0} s for the device: {msg}",
-                        wait.as_secs_f64()
-                    );
-                    service.status_now(&format!(
-                        "waiting for {} to appear",
-                        settings.path.display()
-                    ));
-                    said = Some(msg);
+                match said_at {
+                    None => {
+                        let limit = match wait {
+                            Some(w) => format!("up to {:.0} s", w.as_secs_f64()),
+                            None => "with no time limit".to_owned(),
+                        };
+                        tracing::info!("waiting {limit} for the device: {msg}");
+                        service.status_now(&format!("waiting for {path} to appear"));
+                        said_at = Some(Instant::now());
+                    }
+                    Some(t) if t.elapsed() >= WAIT_LOG_EVERY => {
+                        tracing::info!(
+                            "still waiting for the device after {:.0} min: {msg}",
+                            start.elapsed().as_secs_f64() / 60.0
+                        );
+                        said_at = Some(Instant::now());
+                    }
+                    Some(_) => {}
                 }
             }
         }

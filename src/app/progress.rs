@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use imu_dumper::calib::live;
+use imu_dumper::calib::{live, CalibError};
 use imu_dumper::daemon::notify::Service;
 use imu_dumper::recorder::poses::{Event, Session, SessionConfig};
 use imu_dumper::recorder::target::{self, Targets, Verdict};
@@ -116,6 +116,14 @@ pub(super) fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<
             print_summary(&o.report);
             Ok(())
         }
+        // A cancel (a second stop signal) stays a cancel: exit 130, not "not possible".
+        Some(Err(CalibError::Cancelled)) => {
+            Err(anyhow::Error::new(CalibError::Cancelled).context(format!(
+                "the recording is kept in {} and {}; the calibration was cancelled",
+                acc.display(),
+                gyr.display()
+            )))
+        }
         Some(Err(e)) => Err(
             anyhow::Error::new(CalibFailed(e.to_string())).context(format!(
                 "the recording is kept in {} and {}; the calibration failed",
@@ -181,7 +189,6 @@ pub(super) fn tracker_progress(
         Progress::FirstSample => {
             tracing::info!("receiving samples");
             service.status(&session.status().summary());
-            service.first_sample();
         }
         Progress::Samples(batch) => {
             guide.samples(batch);

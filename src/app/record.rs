@@ -272,12 +272,30 @@ async fn record_session(
         Dest::Files(acc, gyr) => handle_journal(acc, gyr, policy),
     })
     .await??;
-    let wait = Duration::from_secs_f64(a.port.wait_device.max(0.0));
-    let Some(source) =
-        open_when_present(&settings, wait, &shutdown, service, lock_dir, lock).await?
+    // Set up: from here on nothing a start job should wait for remains (the device may never
+    // come), so the service is ready; STATUS= says what it waits for.
+    service.status_now(&format!("opening {}", settings.path.display()));
+    service.ready(&beats);
+    // Validated with the configuration: finite and >= 0, or infinite for "no limit".
+    let wait = a
+        .port
+        .wait_device
+        .is_finite()
+        .then(|| Duration::from_secs_f64(a.port.wait_device.max(0.0)));
+    let Some(source) = open_when_present(
+        &settings,
+        wait,
+        &shutdown,
+        service,
+        &beats.waiting,
+        lock_dir,
+        lock,
+    )
+    .await?
     else {
         return Ok(None);
     };
+    service.recording(&beats);
     tracing::info!("recording from {}", source.describe());
     let targets = match dest {
         Dest::Files(acc, gyr) => Targets {

@@ -1,14 +1,19 @@
 //! The service side of the systemd notify protocol, and the supervisor that pets the watchdog.
 //!
 //! Invariants:
-//! - `READY=1` is sent once, and only by [`Service::first_sample`]: the port is open and a valid
-//!   sample was decoded, so `systemctl start` returning means the IMU is really streaming.
+//! - `READY=1` is sent once, by [`Service::ready`], when the process has checked its settings
+//!   and dealt with interrupted sessions, and before it waits for the device: a start job (and
+//!   so the boot) never waits for an IMU that is absent or sends nothing decodable. `STATUS=`
+//!   says from then on what the session waits for.
 //! - `STOPPING=1` is sent once, before the first `EXTEND_TIMEOUT_USEC`; from then on the
 //!   supervisor re-sends `EXTEND_TIMEOUT_USEC` every [`EXTEND_EVERY`], each covering
 //!   [`EXTEND_BY`] from the moment it is sent, until the process exits.
-//! - `WATCHDOG=1` is sent only while every beat the current phase depends on is fresh: the reader
-//!   thread and the pipeline while recording (an unplugged device still has a looping reader), the
-//!   supervisor itself while writing and calibrating (that work ends by itself).
+//! - `WATCHDOG=1` is sent only while every beat the current phase depends on is fresh: the wait
+//!   loop while waiting for the device, the reader thread and the pipeline while recording (an
+//!   unplugged device still has a looping reader), the supervisor itself while starting, writing
+//!   and calibrating (that work ends by itself).
+//! - A loop that stopped turning is logged at error priority once, when its beat goes stale, and
+//!   once more when it turns again; nothing is logged while every loop turns.
 //! - The environment is never unset: later messages must still reach the manager.
 //! - `STATUS=` is sent when its text changes, at most once a second, the last one always.
 
@@ -31,17 +36,21 @@ const STATUS_EVERY: Duration = Duration::from_secs(1);
 /// Where the service is, as far as the watchdog is concerned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
-    /// Before the port is open and streaming.
+    /// Checking the settings and recovering interrupted sessions: bounded work, before READY.
     Starting,
-    /// The reader and the pipeline must both be alive.
+    /// READY was sent; waiting for the device to appear: the wait loop must keep turning.
+    Waiting,
+    /// The port is open: the reader and the pipeline must both be alive.
     Recording,
     /// Writing the files and calibrating: bounded work on blocking threads.
     Stopping,
 }
 
-/// The beats the supervisor checks while recording.
+/// The beats the supervisor checks.
 #[derive(Debug, Clone, Default)]
 pub struct Beats {
+    /// Stamped by the loop that waits for the device, on every turn.
+    pub waiting: Beat,
     /// Stamped by the serial reader thread on every turn of its loop.
     pub reader: Beat,
     /// Stamped by the recorder's async loop after it got hold of the pipeline.
@@ -56,6 +65,8 @@ struct State {
     status: String,
     status_sent: String,
     status_at: Option<Instant>,
+    /// A beat was stale at the last supervisor turn (said once, not every turn).
+    stale: bool,
 }
 
 /// The notify protocol for one process. Cloning shares the state.
@@ -85,6 +96,7 @@ impl Service {
                 status: String::new(),
                 status_sent: String::new(),
                 status_at: None,
+                stale: false,
             })),
             sent: Arc::new(Mutex::new(Vec::new())),
             stale_after: STALE_AFTER,
@@ -136,15 +148,17 @@ impl Service {
         self.lock().phase
     }
 
-    /// The first valid sample was decoded: `READY=1` (once) with the current status.
-    pub fn first_sample(&self) {
+    /// Set up and about to wait for the device: `READY=1` (once) with the current status. The
+    /// wait loop's beat is stamped, since it is what the watchdog follows from now on.
+    pub fn ready(&self, beats: &Beats) {
+        beats.waiting.beat();
         let mut st = self.lock();
         if st.ready_sent {
             return;
         }
         st.ready_sent = true;
         if st.phase == Phase::Starting {
-            st.phase = Phase::Recording;
+            st.phase = Phase::Waiting;
         }
         let status = st.status.clone();
         if !status.is_empty() {
@@ -156,6 +170,17 @@ impl Service {
             self.send(&[NotifyState::Ready]);
         } else {
             self.send(&[NotifyState::Ready, NotifyState::Status(&status)]);
+        }
+    }
+
+    /// The port is open: from now on the reader thread and the pipeline must keep turning.
+    /// Both beats are stamped here, since neither loop has run yet.
+    pub fn recording(&self, beats: &Beats) {
+        beats.reader.beat();
+        beats.pipeline.beat();
+        let mut st = self.lock();
+        if matches!(st.phase, Phase::Starting | Phase::Waiting) {
+            st.phase = Phase::Recording;
         }
     }
 
@@ -227,12 +252,18 @@ impl Service {
         if let Some(s) = pending {
             self.send(&[NotifyState::Status(&s)]);
         }
-        let alive = match phase {
-            Phase::Starting | Phase::Recording => {
-                beats.reader.age() < self.stale_after && beats.pipeline.age() < self.stale_after
-            }
-            Phase::Stopping => true,
-        };
+        let stale: Vec<(&str, Duration)> = match phase {
+            Phase::Starting | Phase::Stopping => Vec::new(),
+            Phase::Waiting => vec![("device wait loop", beats.waiting.age())],
+            Phase::Recording => vec![
+                ("reader", beats.reader.age()),
+                ("pipeline", beats.pipeline.age()),
+            ],
+        }
+        .into_iter()
+        .filter(|(_, age)| *age >= self.stale_after)
+        .collect();
+        let alive = stale.is_empty();
         if phase == Phase::Stopping && extend_due {
             self.extend();
         }
@@ -240,12 +271,23 @@ impl Service {
         let pet = alive && (ready || phase == Phase::Stopping);
         if pet {
             self.send(&[NotifyState::Watchdog]);
-        } else if !alive {
+        }
+        let was_stale = std::mem::replace(&mut self.lock().stale, !alive);
+        if !alive && !was_stale {
+            let what: Vec<String> = stale
+                .iter()
+                .map(|(name, age)| format!("{name} beat {:.1} s ago", age.as_secs_f64()))
+                .collect();
+            let doing = match phase {
+                Phase::Waiting => "waiting for the device",
+                _ => "recording",
+            };
             tracing::error!(
-                "watchdog not petted: reader beat {:?} ago, pipeline beat {:?} ago",
-                beats.reader.age(),
-                beats.pipeline.age()
+                "watchdog not petted while {doing}: {} (a loop is stuck)",
+                what.join(", ")
             );
+        } else if alive && was_stale {
+            tracing::info!("watchdog petted again: every loop turns");
         }
         pet
     }
@@ -284,33 +326,35 @@ mod tests {
     #[test]
     fn ready_comes_once_and_carries_the_status() {
         let s = Service::new(false);
-        s.status("initial still period: 31 s left");
-        s.first_sample();
-        s.first_sample();
+        let beats = Beats::default();
+        s.status("waiting for /dev/imu0 to appear");
+        s.ready(&beats);
+        s.ready(&beats);
         let sent = s.sent();
-        assert_eq!(sent[0], "STATUS=initial still period: 31 s left");
+        assert_eq!(sent[0], "STATUS=waiting for /dev/imu0 to appear");
         assert_eq!(
             &sent[1..],
-            ["READY=1", "STATUS=initial still period: 31 s left"]
+            ["READY=1", "STATUS=waiting for /dev/imu0 to appear"]
         );
+        assert_eq!(s.phase(), Phase::Waiting);
+        s.recording(&beats);
         assert_eq!(s.phase(), Phase::Recording);
     }
 
     #[test]
     fn statuses_are_rate_limited_and_the_latest_is_sent_later() {
         let s = Service::new(false);
-        s.first_sample();
+        let beats = Beats::default();
+        s.ready(&beats);
         s.status("pose 1/40");
         s.status("pose 2/40");
         s.status("pose 3/40");
         assert_eq!(s.sent(), ["READY=1", "STATUS=pose 1/40"]);
-        let beats = Beats::default();
         // Within the second the held-back status waits.
         s.supervise_once(&beats, false);
         assert!(!s.sent().iter().any(|m| m == "STATUS=pose 3/40"));
         std::thread::sleep(STATUS_EVERY + Duration::from_millis(20));
-        beats.reader.beat();
-        beats.pipeline.beat();
+        beats.waiting.beat();
         s.supervise_once(&beats, false);
         let sent = s.sent();
         assert!(sent.iter().any(|m| m == "STATUS=pose 3/40"), "{sent:?}");
@@ -318,14 +362,27 @@ mod tests {
     }
 
     #[test]
-    fn the_watchdog_follows_the_beats_not_the_data() {
-        let s = Service::new(false).with_stale_after(Duration::from_millis(40));
+    fn the_watchdog_follows_the_beats_of_the_phase_not_the_data() {
+        let stale = Duration::from_millis(40);
+        let s = Service::new(false).with_stale_after(stale);
         let beats = Beats::default();
-        // Not READY yet: nothing to pet.
+        // Not READY yet: nothing to pet, and nothing is stale while setting up.
+        std::thread::sleep(stale + Duration::from_millis(10));
         assert!(!s.supervise_once(&beats, false));
-        s.first_sample();
+        assert!(!s.lock().stale);
+        // Waiting for the device: only the wait loop counts (no reader exists yet).
+        s.ready(&beats);
         assert!(s.supervise_once(&beats, false));
-        // No data is needed, only loops that keep turning.
+        for _ in 0..3 {
+            std::thread::sleep(Duration::from_millis(25));
+            beats.waiting.beat();
+            assert!(s.supervise_once(&beats, false));
+        }
+        std::thread::sleep(stale + Duration::from_millis(10));
+        assert!(!s.supervise_once(&beats, false), "a stuck wait loop");
+        // The port opens: the reader and the pipeline count, the wait loop no longer does.
+        s.recording(&beats);
+        assert!(s.supervise_once(&beats, false));
         for _ in 0..3 {
             std::thread::sleep(Duration::from_millis(25));
             beats.reader.beat();
@@ -333,26 +390,28 @@ mod tests {
             assert!(s.supervise_once(&beats, false));
         }
         // A reader that stopped turning is not petted for, even with a live pipeline.
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(stale + Duration::from_millis(10));
         beats.pipeline.beat();
         assert!(!s.supervise_once(&beats, false));
+        assert!(s.lock().stale);
         beats.reader.beat();
         assert!(s.supervise_once(&beats, false));
+        assert!(!s.lock().stale);
         // While stopping the recording beats no longer matter.
         s.stopping("calibrating");
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(stale + Duration::from_millis(10));
         assert!(s.supervise_once(&beats, false));
         let pets = s.sent().iter().filter(|m| *m == "WATCHDOG=1").count();
-        assert_eq!(pets, 6);
+        assert_eq!(pets, 10);
     }
 
     #[test]
     fn stopping_comes_before_any_extension_and_only_once() {
         let s = Service::new(false);
-        s.first_sample();
+        let beats = Beats::default();
+        s.ready(&beats);
         s.stopping("stopping: writing the files");
         s.stopping("calibrating");
-        let beats = Beats::default();
         // Stopping: petted whatever the recording beats say, and extended when due.
         assert!(s.supervise_once(&beats, true));
         let sent = s.sent();

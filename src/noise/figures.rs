@@ -11,7 +11,7 @@
 //! is there nothing to write; for the random walk, [`longer_recording`] then estimates from the
 //! curve how long a recording would have to be. [`MissingFigure`] says so in words, and
 //! [`KalibrRefused`] is the error of an imu.yaml that cannot be written (the binary maps it to
-//! exit code 4).
+//! exit code 65, EX_DATAERR, as a calibration the data cannot support).
 
 use serde::Serialize;
 

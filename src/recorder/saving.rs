@@ -11,8 +11,8 @@
 //!    (0.5 s doubling, at most [`MAX_BACKOFF`]) for up to [`SavePolicy::retry_timeout`]: disks
 //!    usually get freed. A success ends the session as a clean stop does.
 //! 3. A further stop request while waiting, or the timeout running out, writes the recording into
-//!    a new folder under [`SavePolicy::fallback_dir`] ([`SaveError::Fallback`], exit code 7).
-//! 4. If even that fails, [`SaveError::Lost`] (exit code 8) says how many samples are lost and
+//!    a new folder under [`SavePolicy::fallback_dir`] ([`SaveError::Fallback`], exit code 73).
+//! 4. If even that fails, [`SaveError::Lost`] (exit code 74) says how many samples are lost and
 //!    how many the journal still holds for `imu-dumper recover`.
 //!
 //! Problems that no retry can fix (a target that exists, the same path twice, a value the files

@@ -275,9 +275,10 @@ impl fmt::Display for Status {
                     "initial still period: moving, hold still for {:.0} s",
                     self.t_init_s
                 ),
+                // The same words as `Event::InitialStarted`, which is logged at the same moment.
                 None => write!(
                     f,
-                    "initial still period: hold still for {:.0} s",
+                    "initial still period: hold the IMU still for {:.0} s",
                     self.t_init_s
                 ),
             },

@@ -29,4 +29,4 @@ mod udev;
 pub use info::{identity_of, DeviceIdentity, PortInfo, PortKind};
 pub use list::list_ports;
 pub use sysfs::list_ports_in;
-pub use udev::{udev_rule, udev_rule_in, UdevRuleError};
+pub use udev::{service_for, udev_rule, udev_rule_in, UdevRuleError};

@@ -5,10 +5,11 @@
 //! the serial number, read from sysfs as [`list_ports_in`] reads them. An adapter without a
 //! serial number is matched on the USB port it is plugged into instead (`KERNELS==`, the USB
 //! device's sysfs name). The rule keeps the ownership the service relies on
-//! (`GROUP="dialout"`, `MODE="0660"`), makes the device visible to systemd (`TAG+="systemd"`)
-//! and keeps ModemManager from probing it (`ENV{ID_MM_DEVICE_IGNORE}="1"`: its probe writes AT
+//! (`GROUP="dialout"`, `MODE="0660"`), makes the device visible to systemd (`TAG+="systemd"`),
+//! keeps ModemManager from probing it (`ENV{ID_MM_DEVICE_IGNORE}="1"`: its probe writes AT
 //! commands to every new tty, which an IMU would take as garbage, and holds the port for
-//! seconds).
+//! seconds) and starts the unit that records the name when the adapter is plugged in
+//! (`ENV{SYSTEMD_WANTS}`, see [`service_for`]).
 //!
 //! A port without a USB identity (a pseudo-terminal, a built-in UART) is refused with what to
 //! use instead: its path as it is, or a rule on the kernel name.
@@ -168,6 +169,23 @@ fn match_value(text: &str) -> String {
         .collect()
 }
 
+/// The unit that records `/dev/<name>`: `imu-dumper.service` for `imu0` (its configuration's
+/// port), else the template's instance `imu-dumper@<name>.service`, with `-` escaped as
+/// `systemd-escape` does (the template unescapes the instance name for the port).
+pub fn service_for(name: &str) -> String {
+    if name == "imu0" {
+        return "imu-dumper.service".to_owned();
+    }
+    let instance: String = name
+        .chars()
+        .map(|c| match c {
+            '-' => "\\x2d".to_owned(),
+            c => c.to_string(),
+        })
+        .collect();
+    format!("imu-dumper@{instance}.service")
+}
+
 fn usb_rule(info: &PortInfo, vid: u16, pid: u16, name: &str) -> String {
     let mut what = format!("{vid:04x}:{pid:04x}");
     for text in [&info.manufacturer, &info.product].into_iter().flatten() {
@@ -214,6 +232,7 @@ fn usb_rule(info: &PortInfo, vid: u16, pid: u16, name: &str) -> String {
         r#"MODE="0660""#.to_owned(),
         r#"TAG+="systemd""#.to_owned(),
         r#"ENV{ID_MM_DEVICE_IGNORE}="1""#.to_owned(),
+        format!(r#"ENV{{SYSTEMD_WANTS}}+="{}""#, service_for(name)),
     ];
     let rule: Vec<String> = matches.into_iter().chain(actions).collect();
     writeln!(out, "{}", rule.join(", ")).ok();
@@ -254,7 +273,8 @@ mod tests {
             [concat!(
                 r#"SUBSYSTEM=="tty", ATTRS{idVendor}=="10c4", "#,
                 r#"ATTRS{idProduct}=="ea60", ATTRS{serial}=="0001", SYMLINK+="imu0", "#,
-                r#"GROUP="dialout", MODE="0660", TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1""#
+                r#"GROUP="dialout", MODE="0660", TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1", "#,
+                r#"ENV{SYSTEMD_WANTS}+="imu-dumper.service""#
             )]
         );
         assert!(text.ends_with('\n'));
@@ -292,7 +312,8 @@ mod tests {
             [concat!(
                 r#"SUBSYSTEM=="tty", KERNELS=="1-3", "#,
                 r#"ATTRS{idVendor}=="2341", ATTRS{idProduct}=="0043", SYMLINK+="imu1", "#,
-                r#"GROUP="dialout", MODE="0660", TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1""#
+                r#"GROUP="dialout", MODE="0660", TAG+="systemd", ENV{ID_MM_DEVICE_IGNORE}="1", "#,
+                r#"ENV{SYSTEMD_WANTS}+="imu-dumper@imu1.service""#
             )]
         );
         Ok(())
