@@ -773,7 +773,9 @@ fn the_service_under_a_real_systemd() {
     );
     c.ok(&format!("systemctl stop {UNIT} other-recorder"));
     c.unplug(&sim);
-    eprintln!("7. busy port: status=75/TEMPFAIL, the holder named, restarted after RestartSec=");
+    eprintln!(
+        "7. busy port: status=75/TEMPFAIL, the message says why, restarted after RestartSec="
+    );
 
     // 8. An IMU that sends nothing decodable (text lines, the configuration says WitMotion
     // frames): the start does not wait for it.
@@ -833,6 +835,9 @@ fn the_service_under_a_real_systemd() {
         .map(|s| s.split(':').next().unwrap_or_default().to_owned())
         .collect();
     eprintln!("STATUS= texts seen (first words): {distinct:?}");
+    if let Some(example) = seen.iter().find(|s| s.contains("next:")) {
+        eprintln!("a STATUS= of the poses: {example:?}");
+    }
     eprintln!("all scenarios: {:.0} s", t_all.elapsed().as_secs_f64());
 }
 
