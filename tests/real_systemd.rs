@@ -26,6 +26,7 @@
 
 use std::collections::BTreeSet;
 use std::fs;
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -36,6 +37,26 @@ const INCLUDE: &str = "systemd,dbus,systemd-sysv,udev";
 const WATCHDOG_S: u64 = 6;
 const DROP_IN: &str = "[Service]\nWatchdogSec=6s\nRestartSec=2s\n";
 const UNIT: &str = "imu-dumper.service";
+/// The simulated IMU of the third boot: started before the service, as its user, and linked as
+/// /dev/imu0 by [`BOOT_SIM_LINK`] once its pseudo-terminal exists (ExecStartPost= ends before
+/// the service starts).
+const BOOT_SIM: &str = "[Unit]
+Before=imu-dumper.service
+[Service]
+User=imu-dumper
+ExecStart=/usr/bin/imu-dumper simulate --pty --rate 100 --seed 12 --speed 1
+ExecStartPost=+/usr/local/sbin/imu-sim-link
+[Install]
+WantedBy=multi-user.target
+";
+const BOOT_SIM_LINK: &str = "#!/bin/sh
+for i in $(seq 100); do
+    p=$(journalctl -u imu-sim-boot -o cat | grep -m1 '^/dev/pts/')
+    if [ -n \"$p\" ]; then ln -sfn \"$p\" /dev/imu0; exit 0; fi
+    sleep 0.1
+done
+exit 1
+";
 const STATE: &str = "/var/lib/imu-dumper";
 
 /// Why the test cannot run here: fails under CI, passes with the reason elsewhere.
@@ -498,7 +519,7 @@ fn the_service_under_a_real_systemd() {
     }
 
     // --- boot 2 ---------------------------------------------------------------------------
-    let c = match Container::boot(&tree.0, &name) {
+    let mut c = match Container::boot(&tree.0, &name) {
         Ok(c) => c,
         Err(e) => return unavailable(&e),
     };
@@ -590,6 +611,36 @@ fn the_service_under_a_real_systemd() {
         "2. plugged in: session to auto-stop in {:.1} s, {poses} poses, {n_auto} samples, exit 0, latest -> {dir}",
         t.elapsed().as_secs_f64()
     );
+
+    // 2b. A second IMU, /dev/imu1: the unit its rule wants (the template's instance, as
+    // `imu-dumper udev-rule --name imu1` writes it) records it into its own folder.
+    let instance = imu_dumper::serial::ports::service_for("imu1");
+    assert_eq!(instance, "imu-dumper@imu1.service");
+    let sim = c.plug(13, 10.0, "");
+    c.ok("ln -sfn $(readlink /dev/imu0) /dev/imu1 && rm /dev/imu0");
+    c.ok(&format!("systemctl start {instance}"));
+    c.wait("the instance's session", Duration::from_secs(90), || {
+        let s = c.show(&instance, "StatusText");
+        s.split("pose ")
+            .nth(1)
+            .and_then(|r| r.split('/').next()?.parse::<usize>().ok())
+            .is_some_and(|p| p >= 10)
+            .then_some(())
+    });
+    c.ok(&format!("systemctl stop {instance}"));
+    c.ok(&format!("rm -f /dev/imu1; systemctl stop {sim}"));
+    assert_eq!(c.show(&instance, "ExecMainStatus"), "0");
+    let inst_dir = c.ok(&format!("readlink -f {STATE}/imu1/latest"));
+    assert!(
+        inst_dir.starts_with(&format!("{STATE}/imu1/2")),
+        "{inst_dir}"
+    );
+    c.ok(&format!("test -s {inst_dir}/acc.txt.params"));
+    assert_eq!(
+        c.ok(&format!("stat -c '%U %a' {STATE}/imu1 {inst_dir}")),
+        "imu-dumper 750\nimu-dumper 750"
+    );
+    eprintln!("2b. {instance} on /dev/imu1: stopped at pose 10, exit 0, {inst_dir}");
 
     // 3. `systemctl stop` in the middle of a session: flushed, calibrated, exit 0.
     let sim = c.plug(2, 5.0, "");
@@ -777,30 +828,57 @@ fn the_service_under_a_real_systemd() {
         "7. busy port: status=75/TEMPFAIL, the message says why, restarted after RestartSec="
     );
 
-    // 8. An IMU that sends nothing decodable (text lines, the configuration says WitMotion
-    // frames): the start does not wait for it.
+    // 8. A boot with an IMU present that sends nothing decodable (text lines, where the
+    // configuration says WitMotion frames): the boot does not wait for it either. The simulated
+    // IMU starts at boot before the service, as a unit of the test's, and links /dev/imu0.
     c.ok(&format!("systemctl reset-failed {UNIT}"));
     c.ok("sed -i 's/^format = \"auto\"/format = \"witmotion\"/' /etc/imu-dumper/config.toml");
     c.ok("grep -q '^format = \"witmotion\"' /etc/imu-dumper/config.toml");
-    let sim = c.plug(9, 5.0, "");
-    let t = Instant::now();
-    c.ok(&format!("systemctl start {UNIT}"));
-    let took_start = t.elapsed();
-    c.wait_status("no sample", Duration::from_secs(60));
-    assert_eq!(c.active(), "active");
-    assert_eq!(c.ok("systemctl list-jobs --no-legend"), "");
-    c.stop();
-    c.unplug(&sim);
-    c.ok("sed -i 's/^format = \"witmotion\"/format = \"auto\"/' /etc/imu-dumper/config.toml");
-    eprintln!(
-        "8. nothing decodable: systemctl start returned in {:.2} s, unit active, {:?}",
-        took_start.as_secs_f64(),
-        c.statuses
-            .borrow()
-            .iter()
-            .rev()
-            .find(|s| s.contains("no sample"))
+    // Written from outside: the tree is the container's root.
+    fs::write(
+        tree.0.join("etc/systemd/system/imu-sim-boot.service"),
+        BOOT_SIM,
+    )
+    .expect("the boot-time IMU's unit");
+    let link = tree.0.join("usr/local/sbin/imu-sim-link");
+    fs::write(&link, BOOT_SIM_LINK).expect("the boot-time IMU's link script");
+    fs::set_permissions(&link, fs::Permissions::from_mode(0o755)).expect("chmod");
+    c.ok("systemctl enable imu-sim-boot");
+    c.poweroff();
+    let seen_before = c.statuses.take();
+    let c = match Container::boot(&tree.0, &name) {
+        Ok(c) => c,
+        Err(e) => panic!("the third boot: {e}"),
+    };
+    c.statuses.replace(seen_before);
+    let t_boot = Instant::now();
+    let state = c.wait("the end of the boot", Duration::from_secs(90), || {
+        let s = text(&c.sh("systemctl is-system-running").stdout);
+        (!matches!(s.as_str(), "starting" | "initializing" | "")).then_some(s)
+    });
+    let booted = t_boot.elapsed();
+    assert_eq!(
+        state,
+        "running",
+        "{}",
+        c.ok("systemctl --failed --no-pager")
     );
+    assert_eq!(c.show("imu-sim-boot", "ActiveState"), "active");
+    assert!(c.ok("systemctl list-jobs --no-legend").is_empty());
+    let diagnosis = c.wait_status("no sample", Duration::from_secs(60));
+    std::thread::sleep(Duration::from_secs(2 * WATCHDOG_S));
+    assert_eq!(text(&c.sh("systemctl is-system-running").stdout), "running");
+    assert_eq!(c.active(), "active");
+    assert_eq!(c.restarts(), 0);
+    eprintln!(
+        "8. boot with an IMU sending nothing decodable: is-system-running = {state} {:.1} s after \
+         boot, still running {} s later; {diagnosis:?}",
+        booted.as_secs_f64(),
+        2 * WATCHDOG_S
+    );
+    c.stop();
+    c.ok("systemctl disable --now imu-sim-boot && rm -f /dev/imu0");
+    c.ok("sed -i 's/^format = \"witmotion\"/format = \"auto\"/' /etc/imu-dumper/config.toml");
 
     // 9. dpkg -r during a session stops and calibrates it; dpkg -P keeps sessions and user.
     c.ok(&format!("systemctl reset-failed {UNIT}"));

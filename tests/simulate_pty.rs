@@ -1,6 +1,7 @@
 //! `simulate --pty`, the simulated IMU that scripts and the systemd scenarios plug in as a
 //! device, stops on SIGINT and SIGTERM at once, whether or not anyone reads the
-//! pseudo-terminal: a writer blocked on a full pty buffer still looks at the stop request.
+//! pseudo-terminal: a writer blocked on a full pty buffer still looks at the stop request. The
+//! `demo`, which streams the same way into its own recorder, stops at once too.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -56,4 +57,46 @@ fn simulate_pty_stops_on_sigterm_and_sigint_though_nobody_reads() {
             "{sig}: took {took:?}\n{stderr}"
         );
     }
+}
+
+/// `demo` on SIGTERM in the middle of its session: the simulated IMU stops at once, the
+/// recorder keeps what it has, and the too-short recording ends in exit 65 (not possible),
+/// long before the replay would have ended.
+#[test]
+fn demo_stops_on_sigterm_and_keeps_the_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut child = Command::new(BIN)
+        .args(["demo", "--speed", "5"])
+        .arg("--out-dir")
+        .arg(dir.path())
+        .arg("--lock-dir")
+        .arg(dir.path())
+        .env("IMU_DUMPER_CONFIG", "/dev/null")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start demo");
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut first = String::new();
+    stdout.read_line(&mut first).expect("the demo's first line");
+    assert!(first.starts_with("demo: simulated IMU on "), "{first:?}");
+    // The replay takes 232 s / 5 = 46 s: a second in, it is streaming.
+    std::thread::sleep(Duration::from_secs(1));
+    let sent = Instant::now();
+    signal(&child, "-TERM");
+    let status = child.wait().expect("wait");
+    let took = sent.elapsed();
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        std::io::Read::read_to_string(&mut e, &mut stderr).ok();
+    }
+    assert_eq!(status.code(), Some(65), "{stderr}");
+    assert!(stderr.contains("the recording is kept"), "{stderr}");
+    let acc = std::fs::read_to_string(dir.path().join("acc.txt")).expect("acc.txt");
+    assert!(
+        acc.lines().filter(|l| !l.starts_with('#')).count() > 100,
+        "the samples of the first second are kept"
+    );
+    // Generous: the stop takes about 0.1 s; the replay would take 45 s more.
+    assert!(took < Duration::from_secs(10), "took {took:?}\n{stderr}");
 }

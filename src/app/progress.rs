@@ -221,7 +221,10 @@ pub(super) fn tracker_progress(
                 }
             }
             let st = session.status();
-            if let Some(hz) = st.rate_hz.filter(|hz| *hz < timebase::DEFAULT_MIN_RATE_HZ) {
+            if let Some(hz) = st
+                .rate_hz
+                .filter(|hz| timebase::below_min_rate(*hz, timebase::DEFAULT_MIN_RATE_HZ))
+            {
                 if !rate_warned {
                     rate_warned = true;
                     display.message(&format!(

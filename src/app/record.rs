@@ -469,11 +469,14 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let trigger = shutdown.clone();
     let writer = std::thread::spawn(move || {
         let r = pace(&mut master, &s, speed, &|| writer_stop.count() > 0);
-        // Let the recorder drain what is in flight, then stop it as Ctrl-C would. Both ends of
-        // the pseudo-terminal stay open until the recorder has stopped (they are dropped after
-        // the join): closing them first would look like a pulled cable.
-        std::thread::sleep(Duration::from_millis(700));
-        trigger.trigger();
+        // At the end of the stream, let the recorder drain what is in flight, then stop it as
+        // Ctrl-C would (a stop request already stops it: no pause then). Both ends of the
+        // pseudo-terminal stay open until the recorder has stopped (they are dropped after the
+        // join): closing them first would look like a pulled cable.
+        if writer_stop.count() == 0 {
+            std::thread::sleep(Duration::from_millis(700));
+            trigger.trigger();
+        }
         (r, master, slave)
     });
     // On a terminal, the display `record` shows (with the live calibration); else log lines.

@@ -69,6 +69,6 @@ pub mod stamper;
 
 pub use device::{DeviceClock, DeviceClockConfig, Smoothing, MICROS_WRAP_S, MILLIS_WRAP_S};
 pub use host::{HostClock, HostClockConfig};
-pub use rate::{RateCheck, RateVerdict, DEFAULT_MIN_RATE_HZ};
+pub use rate::{below_min_rate, RateCheck, RateVerdict, DEFAULT_MIN_RATE_HZ};
 pub use shared::{ClockStats, GAP_PERIODS};
 pub use stamper::{Clock, Stamped, Stamper};

@@ -12,6 +12,17 @@ use super::shared::median;
 /// Below this rate a calibration recording is too coarse (the accuracy figures of the README
 /// start at 100 Hz; hand rotations are badly integrated below).
 pub const DEFAULT_MIN_RATE_HZ: f64 = 100.0;
+/// How far below its minimum a rate may measure and still count as that rate: a module set to
+/// 100 Hz whose clock runs a little slow (crystals are good to a few hundred ppm, RC clocks to a
+/// percent or two; a host clock measures its own error too) measures 99.99 Hz, which is 100 Hz,
+/// not too slow.
+pub const RATE_TOLERANCE: f64 = 0.02;
+
+/// Whether `rate_hz` is too slow for a calibration at `min_rate_hz` (with [`RATE_TOLERANCE`]).
+pub fn below_min_rate(rate_hz: f64, min_rate_hz: f64) -> bool {
+    rate_hz < min_rate_hz * (1.0 - RATE_TOLERANCE)
+}
+
 /// Steps kept for the live rate estimate.
 const RATE_RING: usize = 255;
 
@@ -118,7 +129,7 @@ impl RateCheck {
         let Some(rate_hz) = self.rate_hz() else {
             return RateVerdict::Measuring;
         };
-        if rate_hz < self.min_rate_hz {
+        if below_min_rate(rate_hz, self.min_rate_hz) {
             return RateVerdict::TooSlow {
                 rate_hz,
                 min_rate_hz: self.min_rate_hz,
@@ -170,5 +181,16 @@ mod tests {
             dropping.verdict().to_string(),
             "200.0 Hz, 10 % of the samples missing"
         );
+    }
+
+    #[test]
+    fn a_nominal_rate_on_a_slightly_slow_clock_is_not_too_slow() {
+        for (period_s, too_slow) in [(0.010_001, false), (0.0101, false), (0.0103, true)] {
+            let mut r = RateCheck::new(DEFAULT_MIN_RATE_HZ);
+            for k in 0..50 {
+                r.push(f64::from(k) * period_s);
+            }
+            assert_eq!(r.verdict().is_too_slow(), too_slow, "{}", r.verdict());
+        }
     }
 }
