@@ -10,9 +10,10 @@ use std::process::{Command, Output, Stdio};
 mod common;
 use common::{pty, read_terminal, stdout_on, BIN};
 
-fn demo(dir: &Path, stdout: Stdio) -> Output {
+/// `demo` replayed at `speed` times real time.
+fn demo(dir: &Path, stdout: Stdio, speed: &str) -> Output {
     Command::new(BIN)
-        .args(["demo", "--speed", "200"])
+        .args(["demo", "--speed", speed])
         .arg("--out-dir")
         .arg(dir)
         .arg("--lock-dir")
@@ -46,7 +47,7 @@ fn scale_errors_ppm(stdout: &str, prefix: &str) -> Vec<f64> {
 #[test]
 fn demo_records_every_sample_and_recovers_the_simulated_unit() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let out = demo(dir.path(), Stdio::piped());
+    let out = demo(dir.path(), Stdio::piped(), "200");
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -94,7 +95,10 @@ fn demo_on_a_terminal_shows_the_guided_display() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (term_master, term_slave) = pty();
     let reader = read_terminal(term_master);
-    let out = demo(dir.path(), stdout_on(&term_slave));
+    // 50x, not 200x: the live figures come from a calibration after each pose (of a debug
+    // build, on a machine the other tests load), which falls behind poses 25 ms apart and would
+    // show no figures before the end; a person's session is 1x.
+    let out = demo(dir.path(), stdout_on(&term_slave), "50");
     drop(term_slave);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);

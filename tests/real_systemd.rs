@@ -782,6 +782,11 @@ fn the_service_under_a_real_systemd() {
         2,
         "two unplugs: {log}"
     );
+    // The unplug in the initial still period is a gap: the period starts again after it.
+    assert!(
+        log.contains("initial still period restarted") && log.contains("no samples for"),
+        "{log}"
+    );
     let errors = c.ok(&format!(
         "journalctl _SYSTEMD_INVOCATION_ID={id} -p err --no-pager -o cat"
     ));

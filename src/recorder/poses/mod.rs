@@ -9,8 +9,10 @@
 //!
 //! 1. [`Phase::Warmup`] (optional, `warmup_s`): wait.
 //! 2. [`Phase::InitialStill`]: hold still for `t_init_s`. Moving restarts the countdown (and an
-//!    [`Event::InitialRestarted`] says so); all samples stay in the files, and the calibrator
-//!    finds the first still stretch that is long enough.
+//!    [`Event::InitialRestarted`] says so), and so does a gap in the samples longer than
+//!    [`GAP_PERIODS`](protocol::GAP_PERIODS) periods (an unplug, a device that power-cycled:
+//!    [`Event::InitialGap`]), so that no still stretch spans a gap; all samples stay in the
+//!    files, and the calibrator finds the first still stretch that is long enough.
 //! 3. [`Phase::Poses`]: for each pose, rotate to a new orientation ([`Step::Rotate`]), then
 //!    hold still ([`Step::Hold`], a countdown); the pose is captured
 //!    ([`Event::PoseCaptured`]) when the hold is as long as `t_wait_s` *and* the calibrator's

@@ -307,6 +307,9 @@ impl Session {
         let Some(det) = self.det else { return };
         let dt = s.t_s - self.t_last;
         let had_prev = self.n > 0;
+        if had_prev && self.phase == Phase::InitialStill && dt > GAP_PERIODS * det.period_s {
+            self.initial_gap(dt, det);
+        }
         self.n += 1;
         self.update_warmup(s.t_s);
         if self.ring.len() == det.win {
@@ -381,6 +384,22 @@ impl Session {
         let Some(run) = self.init_run else { return };
         if self.initial_left(&run, det) <= 0.0 {
             self.complete_initial(run, s.t_s, det);
+        }
+    }
+
+    /// A gap in the initial still period: the run so far ends, and the detector's window starts
+    /// again after the gap, so that no still stretch (and no gyroscope bias) spans it.
+    fn initial_gap(&mut self, gap_s: f64, det: Detector) {
+        self.ring.clear();
+        self.var = Some(SlidingVariance::new(det.win));
+        self.still_now = None;
+        if let Some(run) = self.init_run.take() {
+            self.initial_restarts += 1;
+            self.events.push_back(Event::InitialGap {
+                gap_s,
+                still_for_s: (self.t_last - run.start_t).max(0.0),
+                t_init_s: self.cfg.t_init_s,
+            });
         }
     }
 
@@ -756,6 +775,12 @@ mod tests {
             self.t += 1.0 / RATE;
         }
 
+        /// No sample for `dur_s` (an unplug): the clock jumps on.
+        fn gap(&mut self, dur_s: f64) -> &mut Self {
+            self.t += dur_s;
+            self
+        }
+
         fn still(&mut self, dur_s: f64) -> &mut Self {
             for _ in 0..(dur_s * RATE).round() as usize {
                 self.sample(Vector3::zeros());
@@ -924,6 +949,53 @@ mod tests {
         assert!((22.5..23.5).contains(&done_at), "{done_at}");
         assert!(s.status().initial_restarts >= 2);
         assert_eq!(s.status().phase, Phase::Poses);
+    }
+
+    /// An unplug in the initial still period (the finding of a real systemd: 11 s still, a 45 s
+    /// gap, and the period was "done" right after the replug): the period starts again after
+    /// the gap, and its bias comes from samples after it only.
+    #[test]
+    fn a_gap_in_the_initial_period_restarts_it() {
+        let mut sc = Script::new(7);
+        sc.still(6.0).gap(45.0).still(12.0);
+        let (s, events) = run(config(), &sc.out);
+        let gaps: Vec<_> = events
+            .iter()
+            .filter(|e| matches!(e, Event::InitialGap { .. }))
+            .collect();
+        assert_eq!(gaps.len(), 1, "{events:?}");
+        let line = gaps[0].to_string();
+        assert!(
+            line.starts_with(
+                "no samples for 45.0 s after 6.0 s of stillness: initial still period restarted"
+            ),
+            "{line}"
+        );
+        let done_at = events
+            .iter()
+            .find_map(|e| match e {
+                Event::InitialDone { t_s, .. } => Some(*t_s),
+                _ => None,
+            })
+            .expect("initial done after the gap");
+        // Samples resume at 51 s; 10 s of window centres need 11 s of samples after that.
+        assert!((61.5..62.5).contains(&done_at), "{done_at}");
+        assert!(s.status().initial_restarts >= 1);
+
+        // A gap shorter than the rule (a few periods) is no gap: the period goes on.
+        let mut sc = Script::new(8);
+        sc.still(6.0).gap(GAP_PERIODS * 0.5 / RATE).still(5.0);
+        let (_, events) = run(config(), &sc.out);
+        assert!(
+            !events.iter().any(|e| matches!(e, Event::InitialGap { .. })),
+            "{events:?}"
+        );
+        assert!(
+            events
+                .iter()
+                .any(|e| matches!(e, Event::InitialDone { .. })),
+            "{events:?}"
+        );
     }
 
     #[test]

@@ -128,6 +128,14 @@ pub enum Event {
     InitialStarted { t_init_s: f64 },
     /// Moved during the initial period: the countdown starts again.
     InitialRestarted { still_for_s: f64, t_init_s: f64 },
+    /// No sample for `gap_s` (an unplug, a device that power-cycled, lost samples) during the
+    /// initial period: the countdown starts again, since the still stretch cannot be known to
+    /// span the gap.
+    InitialGap {
+        gap_s: f64,
+        still_for_s: f64,
+        t_init_s: f64,
+    },
     /// The initial period is complete.
     InitialDone {
         t_s: f64,
@@ -163,6 +171,15 @@ impl fmt::Display for Event {
             } => write!(
                 f,
                 "moved after {still_for_s:.1} s: initial still period restarted, hold still for {t_init_s:.0} s"
+            ),
+            Event::InitialGap {
+                gap_s,
+                still_for_s,
+                t_init_s,
+            } => write!(
+                f,
+                "no samples for {gap_s:.1} s after {still_for_s:.1} s of stillness: initial still \
+                 period restarted, hold the IMU still for {t_init_s:.0} s"
             ),
             Event::InitialDone {
                 t_s,
