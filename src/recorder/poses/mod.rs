@@ -16,7 +16,8 @@
 //! 3. [`Phase::Poses`]: for each pose, rotate to a new orientation ([`Step::Rotate`]), then
 //!    hold still ([`Step::Hold`], a countdown); the pose is captured
 //!    ([`Event::PoseCaptured`]) when the hold is as long as `t_wait_s` *and* the calibrator's
-//!    detector would accept it.
+//!    detector would accept it. A gap ends a hold not yet captured ([`Event::HoldGap`]): the
+//!    hold starts again after it.
 //! 4. [`Phase::Done`]: `target_poses + extra_poses` poses are in and the coverage of gravity
 //!    directions is good; with `auto_stop`, [`Status::should_stop`] asks the recorder to stop.
 //!

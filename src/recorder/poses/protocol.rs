@@ -307,8 +307,12 @@ impl Session {
         let Some(det) = self.det else { return };
         let dt = s.t_s - self.t_last;
         let had_prev = self.n > 0;
-        if had_prev && self.phase == Phase::InitialStill && dt > GAP_PERIODS * det.period_s {
-            self.initial_gap(dt, det);
+        if had_prev && dt > GAP_PERIODS * det.period_s {
+            match self.phase {
+                Phase::InitialStill => self.initial_gap(dt, det),
+                Phase::Poses => self.hold_gap(dt, det),
+                Phase::Warmup | Phase::Done => {}
+            }
         }
         self.n += 1;
         self.update_warmup(s.t_s);
@@ -400,6 +404,28 @@ impl Session {
                 still_for_s: (self.t_last - run.start_t).max(0.0),
                 t_init_s: self.cfg.t_init_s,
             });
+        }
+    }
+
+    /// A gap during the poses: the detector's window starts again after it, and a hold not yet
+    /// captured ends (its time so far is not known to be still). A captured pose's hold is kept
+    /// as it is: the IMU after the gap is at that pose or has turned, which the next hold and the
+    /// rotation (marked as crossing a gap by `integrate`) tell.
+    fn hold_gap(&mut self, gap_s: f64, det: Detector) {
+        self.ring.clear();
+        self.var = Some(SlidingVariance::new(det.win));
+        self.still_now = None;
+        if let Some(h) = self.hold.filter(|h| !h.consumed) {
+            self.hold = None;
+            let held_s = (self.t_last - h.start_t + det.period_s).max(0.0);
+            if held_s >= INTERRUPT_REPORT_S {
+                self.events.push_back(Event::HoldGap {
+                    gap_s,
+                    held_s,
+                    need_s: self.hold_need_s(det),
+                    pose: self.poses + 1,
+                });
+            }
         }
     }
 
@@ -996,6 +1022,38 @@ mod tests {
                 .any(|e| matches!(e, Event::InitialDone { .. })),
             "{events:?}"
         );
+    }
+
+    /// A gap in a hold ends it: the time before the gap does not count, the pose is captured
+    /// only after a full hold after it.
+    #[test]
+    fn a_gap_in_a_hold_ends_it() {
+        let mut sc = Script::new(9);
+        sc.still(12.0)
+            .rotate(Vector3::x(), 60.0, 1.0)
+            .still(1.5)
+            .gap(5.0)
+            .still(2.5);
+        let (_, events) = run(config(), &sc.out);
+        let gaps: Vec<String> = events
+            .iter()
+            .filter(|e| matches!(e, Event::HoldGap { .. }))
+            .map(ToString::to_string)
+            .collect();
+        assert_eq!(gaps.len(), 1, "{events:?}");
+        assert!(
+            gaps[0].starts_with("pose 1: no samples for 5.0 s after 1."),
+            "{}",
+            gaps[0]
+        );
+        // 2.5 s after the gap is less than the 3 s hold: not captured yet.
+        assert!(poses(&events).is_empty(), "{events:?}");
+        sc.still(2.0);
+        let (_, events) = run(config(), &sc.out);
+        let p = poses(&events);
+        assert_eq!(p.len(), 1, "{events:?}");
+        // Captured a full hold after the gap (samples resume at 19.5 s).
+        assert!(p[0].t_s > 19.5 + 3.0 - 0.1, "{}", p[0].t_s);
     }
 
     #[test]

@@ -152,6 +152,14 @@ pub enum Event {
         need_s: f64,
         pose: usize,
     },
+    /// No sample for `gap_s` during a hold: the hold starts again after the gap, since the IMU
+    /// cannot be known to have stayed still across it.
+    HoldGap {
+        gap_s: f64,
+        held_s: f64,
+        need_s: f64,
+        pose: usize,
+    },
     /// A hold at the previous pose's orientation (a bump): not counted.
     SameOrientation { pose: usize, deg: f64 },
     /// A pose was captured.
@@ -203,6 +211,16 @@ impl fmt::Display for Event {
             } => write!(
                 f,
                 "pose {pose}: moved after {held_s:.1} s of {need_s:.1} s: hold still again"
+            ),
+            Event::HoldGap {
+                gap_s,
+                held_s,
+                need_s,
+                pose,
+            } => write!(
+                f,
+                "pose {pose}: no samples for {gap_s:.1} s after {held_s:.1} s of {need_s:.1} s: \
+                 hold still again"
             ),
             Event::SameOrientation { pose: 0, deg } => write!(
                 f,
