@@ -1843,3 +1843,72 @@ fn cut_short_gzip_is_bad_input_naming_the_file_and_the_line() {
         "{r}"
     );
 }
+
+/// A logger whose stamps are coarser than its sample period (a RealSense log: epoch seconds to
+/// 10 ms at 200 Hz): `calibrate` rebuilds the sample times, keeps every sample (the repeats were
+/// dropped as duplicates before, half the data) and finds what the fine stamps give.
+#[test]
+fn coarse_epoch_stamps_keep_every_sample_and_the_same_calibration() {
+    let dir = tempdir();
+    simulate(dir.path(), 31);
+    for f in ["acc", "gyr"] {
+        // Truncated to 10 ms in integer arithmetic, as a logger's clock does.
+        let coarse: String = read(&dir.path().join(f))
+            .lines()
+            .map(|l| {
+                let mut cols = l.split_whitespace();
+                let t: f64 = cols.next().and_then(|t| t.parse().ok()).expect("a time");
+                let ticks = ((t * 1e6).round() as u64 + 1_700_000_000_000_000) / 10_000;
+                let rest: Vec<&str> = cols.collect();
+                format!(
+                    "\t{}.{:02}\t{}\n",
+                    ticks / 100,
+                    ticks % 100,
+                    rest.join("\t")
+                )
+            })
+            .collect();
+        write(&dir.path().join(format!("{f}_coarse")), &coarse);
+    }
+    let fine = run(
+        dir.path(),
+        &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"],
+    )
+    .expect_ok("calibrate the fine stamps");
+    let coarse = run(
+        dir.path(),
+        &[
+            "calibrate",
+            "--acc-file",
+            "acc_coarse",
+            "--gyr-file",
+            "gyr_coarse",
+        ],
+    )
+    .expect_ok("calibrate the coarse stamps");
+    assert!(
+        coarse
+            .stderr
+            .contains("timestamps coarser than the sample period (10.000 ms stamps")
+            && coarse.stderr.contains("200.000 Hz rate"),
+        "{coarse}"
+    );
+    assert!(!coarse.stderr.contains("duplicate timestamps"), "{coarse}");
+    let a = load_calibration(
+        &dir.path().join("acc.params"),
+        &dir.path().join("gyr.params"),
+    )
+    .expect("fine parameters");
+    let b = load_calibration(
+        &dir.path().join("acc_coarse.params"),
+        &dir.path().join("gyr_coarse.params"),
+    )
+    .expect("coarse parameters");
+    // The rebuilt times differ from the true ones by a constant (at most one resolution): the
+    // calibration sees the same periods, and the results agree far inside their sigma.
+    for (x, y) in [(a.acc.scale, b.acc.scale), (a.gyr.scale, b.gyr.scale)] {
+        for k in 0..3 {
+            assert!((x[k] / y[k] - 1.0).abs() < 1e-6, "{x} vs {y}\n{fine}");
+        }
+    }
+}

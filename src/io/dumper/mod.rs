@@ -9,18 +9,22 @@
 //! - Pairing (`pairing`): [`pair`], [`pair_owned`] and [`read_recording`] match the two files by
 //!   timestamp into a [`Recording`](crate::sample::Recording), reporting what was dropped in a
 //!   [`PairReport`].
+//! - Coarse stamps ([`stamps`]): a logger whose stamps are coarser than its sample period
+//!   (runs of equal stamps) gets its sample times rebuilt from the index and a fitted rate,
+//!   before pairing would drop the repeats.
 //! - Writing (`writing`): [`write_triad`], [`format_line`] and [`write_recording_files`] write
 //!   the layout (`\t<t>\t<x>\t<y>\t<z>\n`, 6-decimal timestamps, values that read back bit for
 //!   bit) with hand-made number formatting; [`written_timestamp`] is what a reader gets back.
 //!
-//! Dependencies go one way: pairing uses reading; writing uses neither (its tests read back what
+//! Dependencies go one way: pairing uses reading and stamps; stamps and writing use neither (its tests read back what
 //! it wrote). This file only declares the parts and re-exports their public items, so every
 //! `imu_dumper::io::dumper::X` path names the item wherever it lives.
 
 mod pairing;
 mod reading;
+pub mod stamps;
 mod writing;
 
-pub use pairing::{pair, pair_owned, read_recording, PairReport};
+pub use pairing::{pair, pair_owned, read_recording, PairReport, StampRebuild};
 pub use reading::{for_each_sample, parse_triad, read_pair, read_triad_file, TriadFile};
 pub use writing::{format_line, write_recording_files, write_triad, written_timestamp};

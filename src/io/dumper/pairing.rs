@@ -13,7 +13,8 @@
 
 use std::path::Path;
 
-use super::reading::{check_order, read_pair, TriadFile};
+use super::reading::{log_duplicates, order_and_duplicates, read_pair, TriadFile};
+use super::stamps::{self, Verdict};
 use crate::io::FormatError;
 use crate::sample::Recording;
 
@@ -33,6 +34,20 @@ pub struct PairReport {
     /// Timestamps at most this far apart were matched, in seconds:
     /// `max(1e-3 * median period, 1e-6)`.
     pub tolerance_s: f64,
+    /// Coarse stamps whose sample times were rebuilt ([`stamps`]): the resolution and the
+    /// fitted rate, per file (accelerometer, gyroscope).
+    pub rebuilt: [Option<StampRebuild>; 2],
+}
+
+/// Sample times rebuilt from the coarse stamps of one file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampRebuild {
+    /// The stamps' resolution, seconds.
+    pub resolution_s: f64,
+    /// The rate fitted to them, Hz.
+    pub rate_hz: f64,
+    /// Samples whose stamp repeated the one before (they would have been dropped).
+    pub repeated_stamps: usize,
 }
 
 impl PairReport {
@@ -51,11 +66,17 @@ impl PairReport {
 /// matching timestamp at all. Duplicates and unmatched samples are dropped, counted in the
 /// report, and logged. [`pair_owned`] does the same without copying the samples.
 pub fn pair(acc: &TriadFile, gyr: &TriadFile) -> Result<(Recording, PairReport), FormatError> {
-    let pre = prepare(acc, gyr)?;
+    let (acc_t, gyr_t) = (times(acc)?, times(gyr)?);
+    let pre = prepare(
+        (acc, acc_t.0.as_deref().unwrap_or(&acc.t_s)),
+        (gyr, gyr_t.0.as_deref().unwrap_or(&gyr.t_s)),
+        [acc_t.1, gyr_t.1],
+    )?;
     let n = acc.len().min(gyr.len());
-    let mut t_s = acc.t_s.clone();
+    let mut t_s = acc_t.0.unwrap_or_else(|| acc.t_s.clone());
+    let gyr_ts = gyr_t.0.as_deref().unwrap_or(&gyr.t_s);
     let (mut acc_raw, mut gyr_raw) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let counts = merge_in_place(&mut t_s, &gyr.t_s, pre.tolerance_s, |_, i, j| {
+    let counts = merge_in_place(&mut t_s, gyr_ts, pre.tolerance_s, |_, i, j| {
         acc_raw.push(acc.xyz[i]);
         gyr_raw.push(gyr.xyz[j]);
     });
@@ -73,7 +94,14 @@ pub fn pair_owned(
     mut acc: TriadFile,
     mut gyr: TriadFile,
 ) -> Result<(Recording, PairReport), FormatError> {
-    let pre = prepare(&acc, &gyr)?;
+    let (acc_t, gyr_t) = (times(&acc)?, times(&gyr)?);
+    if let Some(t) = acc_t.0 {
+        acc.t_s = t;
+    }
+    if let Some(t) = gyr_t.0 {
+        gyr.t_s = t;
+    }
+    let pre = prepare((&acc, &acc.t_s), (&gyr, &gyr.t_s), [acc_t.1, gyr_t.1])?;
     // Writes go to index `w`, never ahead of the reads at `i` and `j` (w <= i, w <= j).
     let counts = merge_in_place(&mut acc.t_s, &gyr.t_s, pre.tolerance_s, |w, i, j| {
         acc.xyz[w] = acc.xyz[i];
@@ -95,36 +123,94 @@ pub fn read_recording(acc: &Path, gyr: &Path) -> Result<(Recording, PairReport),
     pair_owned(a, g)
 }
 
+/// A file's sample times: rebuilt ones when its stamps are coarse (`Some`), with what was
+/// rebuilt; `(None, None)` keeps the stamps. Fails on decreasing stamps.
+type Times = (Option<Vec<f64>>, Option<StampRebuild>);
+
+fn times(f: &TriadFile) -> Result<Times, FormatError> {
+    let (dups, _) = order_and_duplicates(f)?;
+    if dups == 0 {
+        return Ok((None, None));
+    }
+    match stamps::rebuild(&f.t_s) {
+        Verdict::Fine => Ok((None, None)),
+        Verdict::Rebuilt(r) => {
+            tracing::warn!(
+                "{}: timestamps coarser than the sample period ({:.3} ms stamps, {} of {} \
+                 repeated): every sample time rebuilt from its index and a {:.3} Hz rate \
+                 fitted per gap-free segment ({}), each within its stamp's resolution",
+                f.path.display(),
+                r.resolution_s * 1e3,
+                r.repeated_stamps,
+                r.t_s.len(),
+                r.rate_hz,
+                r.segments
+            );
+            let info = StampRebuild {
+                resolution_s: r.resolution_s,
+                rate_hz: r.rate_hz,
+                repeated_stamps: r.repeated_stamps,
+            };
+            Ok((Some(r.t_s), Some(info)))
+        }
+        Verdict::Irregular {
+            resolution_s,
+            segment_start,
+        } => {
+            tracing::warn!(
+                "{}, line {}: timestamps look coarse ({:.3} ms stamps), but no steady rate fits \
+                 the samples from this line to the next gap: stamps kept as written",
+                f.path.display(),
+                f.line_of(segment_start),
+                resolution_s * 1e3
+            );
+            Ok((None, None))
+        }
+    }
+}
+
 /// What [`pair`] knows before matching.
 struct Prepared {
     duplicates_acc: usize,
     duplicates_gyr: usize,
+    rebuilt: [Option<StampRebuild>; 2],
     tolerance_s: f64,
     /// First and last timestamps of each file, for the no-match message.
     acc_span: (f64, f64),
     gyr_span: (f64, f64),
 }
 
-fn prepare(acc: &TriadFile, gyr: &TriadFile) -> Result<Prepared, FormatError> {
+/// `acc` and `gyr` with the times pairing uses (the stamps, or the rebuilt times).
+fn prepare(
+    acc: (&TriadFile, &[f64]),
+    gyr: (&TriadFile, &[f64]),
+    rebuilt: [Option<StampRebuild>; 2],
+) -> Result<Prepared, FormatError> {
     let mut spans = [(0.0, 0.0); 2];
-    for (f, span) in [acc, gyr].into_iter().zip(&mut spans) {
-        match (f.t_s.first(), f.t_s.last()) {
-            (Some(&a), Some(&b)) if f.t_s.len() == f.xyz.len() => *span = (a, b),
+    let mut dups = [0; 2];
+    for (k, (f, t)) in [acc, gyr].into_iter().enumerate() {
+        match (t.first(), t.last()) {
+            (Some(&a), Some(&b)) if t.len() == f.xyz.len() => spans[k] = (a, b),
             _ => {
                 return Err(FormatError::Empty {
                     path: f.path.clone(),
                 })
             }
         }
+        // Rebuilt times increase strictly; stamps as written may repeat (dropped, logged).
+        if rebuilt[k].is_none() {
+            let (n, first) = order_and_duplicates(f)?;
+            log_duplicates(f, n, first);
+            dups[k] = n;
+        }
     }
-    let duplicates_acc = check_order(acc)?;
-    let duplicates_gyr = check_order(gyr)?;
-    let period = median_period(&acc.t_s)
-        .or_else(|| median_period(&gyr.t_s))
+    let period = median_period(acc.1)
+        .or_else(|| median_period(gyr.1))
         .unwrap_or(0.0);
     Ok(Prepared {
-        duplicates_acc,
-        duplicates_gyr,
+        duplicates_acc: dups[0],
+        duplicates_gyr: dups[1],
+        rebuilt,
         tolerance_s: (1e-3 * period).max(1e-6),
         acc_span: spans[0],
         gyr_span: spans[1],
@@ -209,6 +295,7 @@ fn finish(
         duplicates_acc: pre.duplicates_acc,
         duplicates_gyr: pre.duplicates_gyr,
         tolerance_s: pre.tolerance_s,
+        rebuilt: pre.rebuilt,
     };
     Ok((rec, report))
 }
@@ -297,9 +384,39 @@ mod tests {
                 duplicates_acc: 1,
                 duplicates_gyr: 1,
                 tolerance_s: 1e-5,
+                rebuilt: [None, None],
             }
         );
         assert!(rec.t_s.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    /// The finding of a RealSense log: epoch seconds to 10 ms at 200 Hz, where the repeats used
+    /// to be dropped as duplicates (half the samples). Both files' times are rebuilt the same
+    /// way, so every sample pairs, and `pair` and `pair_owned` agree.
+    #[test]
+    fn coarse_stamps_are_rebuilt_and_every_sample_pairs() {
+        let n = 4_000;
+        let stamps: Vec<f64> = (0..n)
+            .map(|k| 1_700_000_000.0 + ((k as u64 * 5) / 10 * 10) as f64 * 1e-3)
+            .collect();
+        let a = triad("a", &stamps);
+        let g = triad("g", &stamps);
+        let (rec, rep) = pair(&a, &g).unwrap();
+        assert_eq!(rec.len(), n, "no sample dropped");
+        assert!(rep.is_clean(), "{rep:?}");
+        let r = rep.rebuilt[0].expect("rebuilt");
+        assert!(
+            (r.resolution_s - 0.01).abs() < 1e-6 && (r.rate_hz - 200.0).abs() < 0.01,
+            "{r:?}"
+        );
+        assert_eq!(r.repeated_stamps, n / 2);
+        assert!(rec
+            .t_s
+            .windows(2)
+            .all(|w| (w[1] - w[0] - 0.005).abs() < 1e-6));
+        let (owned, rep_owned) = pair_owned(a.clone(), g.clone()).unwrap();
+        assert_eq!(owned.t_s, rec.t_s);
+        assert_eq!(rep_owned, rep);
     }
 
     #[test]

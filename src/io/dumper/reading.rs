@@ -411,6 +411,13 @@ fn quote_token(rest: &[u8]) -> String {
 
 /// Fail on a decreasing (or NaN) timestamp; count and log exact duplicates.
 pub(super) fn check_order(f: &TriadFile) -> Result<usize, FormatError> {
+    let (dups, first) = order_and_duplicates(f)?;
+    log_duplicates(f, dups, first);
+    Ok(dups)
+}
+
+/// [`check_order`] without the log line: the duplicate count and the first duplicate's sample.
+pub(super) fn order_and_duplicates(f: &TriadFile) -> Result<(usize, Option<usize>), FormatError> {
     let mut dups = 0;
     let mut first_dup = None;
     for (i, w) in f.t_s.windows(2).enumerate() {
@@ -433,7 +440,12 @@ pub(super) fn check_order(f: &TriadFile) -> Result<usize, FormatError> {
             }
         }
     }
-    if let Some(i) = first_dup {
+    Ok((dups, first_dup))
+}
+
+/// The warning for `dups` duplicate timestamps, the first at sample `first`.
+pub(super) fn log_duplicates(f: &TriadFile, dups: usize, first: Option<usize>) {
+    if let Some(i) = first {
         tracing::warn!(
             file = %f.path.display(),
             first_line = f.line_of(i),
@@ -441,7 +453,6 @@ pub(super) fn check_order(f: &TriadFile) -> Result<usize, FormatError> {
             "duplicate timestamps: kept the first sample of each"
         );
     }
-    Ok(dups)
 }
 
 /// Read a sample file (plain or gzip) in line-aligned blocks of about `chunk_bytes`, handing
