@@ -383,3 +383,35 @@ fn no_axis_with_the_random_walk_slope_refuses_with_an_estimate_of_the_length_nee
         assert!(total > 2.5 * recorded && total < 4.5 * recorded, "{est}");
     }
 }
+
+/// Stamps coarser than the sample period (100 Hz stamped to 20 ms) are no gaps: the rate is
+/// the mean one, and the line carries no gap count.
+#[test]
+fn coarse_stamps_are_not_gaps() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    still(dir.path(), "s", "120", "5", 1e-4, 1e-5);
+    for f in ["s_acc.txt", "s_gyr.txt"] {
+        let path = dir.path().join(f);
+        let coarse: String = std::fs::read_to_string(&path)
+            .expect("recording")
+            .lines()
+            .map(|l| {
+                let mut cols = l.split_whitespace();
+                let t: f64 = cols.next().and_then(|t| t.parse().ok()).expect("a time");
+                let ticks = (t * 1e6).round() as u64 / 20_000 * 20;
+                let rest: Vec<&str> = cols.collect();
+                format!(
+                    "\t{}.{:03}\t{}\n",
+                    ticks / 1000,
+                    ticks % 1000,
+                    rest.join("\t")
+                )
+            })
+            .collect();
+        std::fs::write(&path, coarse).expect("write");
+    }
+    let out = noise_kalibr(dir.path(), "s");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!stdout.contains("gaps"), "{stdout}");
+    assert!(stdout.contains("at 100.00 Hz"), "{stdout}");
+}

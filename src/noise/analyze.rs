@@ -88,6 +88,9 @@ pub fn analyze_file(
             let dt = t - prev_t;
             match reference {
                 Some(r) => gaps += usize::from(dt > 1.5 * r),
+                // Coarse stamps (two samples to a 10 ms stamp) step by 0 or one resolution: the
+                // zero steps say nothing of the period, and would make every step look a gap.
+                None if dt <= 0.0 => {}
                 None => {
                     early.push(dt);
                     if early.len() == EARLY_PERIODS {
