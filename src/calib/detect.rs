@@ -199,6 +199,27 @@ pub fn window_variance_norms(stats: &RunningStats<'_>, n: usize, win: usize) -> 
     out
 }
 
+/// Mark every window that spans a gap (a step in `t_s` longer than `max_step_s`) as never
+/// static (`f64::INFINITY`), so that no static interval, the initial one included, is built
+/// across a gap: the samples on either side may be at different poses, and the time between
+/// them is not still time. Returns the number of gaps. Without gaps nothing changes.
+pub fn mask_gaps(var_norms: &mut [f64], t_s: &[f64], win: usize, max_step_s: f64) -> usize {
+    let h = win / 2;
+    let n = var_norms.len().min(t_s.len());
+    let mut gaps = 0;
+    for j in 0..n.saturating_sub(1) {
+        if t_s[j + 1] - t_s[j] > max_step_s {
+            gaps += 1;
+            // Windows centred at i cover i-h..=i+h: those holding both j and j+1.
+            let (lo, hi) = ((j + 1).saturating_sub(h), (j + h).min(n - 1));
+            for v in &mut var_norms[lo..=hi] {
+                *v = f64::INFINITY;
+            }
+        }
+    }
+    gaps
+}
+
 /// Maximal runs of samples whose window-variance norm is below `threshold`.
 pub fn static_intervals(var_norms: &[f64], threshold: f64) -> Vec<Interval> {
     let mut out = Vec::new();
@@ -565,5 +586,32 @@ mod tests {
         .expect("core");
         assert!(core.start >= 45 && core.start <= 55, "{core:?}");
         assert!(core.end >= 245 && core.end <= 255, "{core:?}");
+    }
+
+    #[test]
+    fn no_static_interval_spans_a_gap() {
+        // 100 Hz, still throughout, with 30 s missing after sample 499.
+        let n = 1_000;
+        let t: Vec<f64> = (0..n)
+            .map(|k| k as f64 * 0.01 + if k >= 500 { 30.0 } else { 0.0 })
+            .collect();
+        let vals: Vec<Vector3<f64>> = (0..n)
+            .map(|k| Vector3::new(0.0, 0.0, 1.0 + 1e-3 * ((k * 7919 % 13) as f64 - 6.0)))
+            .collect();
+        let stats = RunningStats::new(&vals);
+        let mut v = window_variance_norms(&stats, n, 11);
+        let before = static_intervals(&v, 1.0);
+        assert_eq!(before.len(), 1, "one interval across the gap: {before:?}");
+        assert_eq!(mask_gaps(&mut v, &t, 11, 0.04), 1);
+        let after = static_intervals(&v, 1.0);
+        assert_eq!(after.len(), 2, "{after:?}");
+        assert!(after[0].end < 500 && after[1].start >= 500, "{after:?}");
+        // Both pieces keep every window that lies on one side of the gap.
+        assert_eq!((after[0].end, after[1].start), (499 - 5, 500 + 5));
+        // No gap, no change.
+        let mut w = window_variance_norms(&stats, n, 11);
+        let steady: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        assert_eq!(mask_gaps(&mut w, &steady, 11, 0.04), 0);
+        assert_eq!(static_intervals(&w, 1.0), before);
     }
 }

@@ -115,7 +115,8 @@ pub struct Outcome {
 /// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
 /// so noise alone splits a 50 s core at 1 kHz less than once in ten recordings.
 const STILL_CHI2: f64 = 30.0;
-/// A step longer than this many median periods is a gap: never integrate across it.
+/// A step longer than this many median periods is a gap: never integrate across it, and no still
+/// interval spans it ([`detect::mask_gaps`]).
 const GAP_FACTOR: f64 = 4.0;
 /// A pose change longer than this is not a hand rotation between poses.
 const MAX_SPAN_S: f64 = 20.0;
@@ -184,7 +185,9 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     let ((acc_stats, var_norms), gyr_stats) = rayon::join(
         || {
             let s = RunningStats::new(&rec.acc_raw);
-            let v = detect::window_variance_norms(&s, n, derived.win_n_samples);
+            let mut v = detect::window_variance_norms(&s, n, derived.win_n_samples);
+            // The gap rule of the pose changes holds for the still intervals too.
+            detect::mask_gaps(&mut v, &rec.t_s, derived.win_n_samples, GAP_FACTOR * period);
             (s, v)
         },
         || RunningStats::new(&rec.gyr_raw),
