@@ -1912,3 +1912,62 @@ fn coarse_epoch_stamps_keep_every_sample_and_the_same_calibration() {
         }
     }
 }
+
+/// `simulate --stamp-resolution` writes the coarse stamps of such a logger (two samples a 10 ms
+/// stamp at 200 Hz), and `calibrate` keeps every sample of them; an unusable resolution is an
+/// unusable option (64).
+#[test]
+fn simulate_writes_coarse_stamps_that_calibrate_rebuilds() {
+    let dir = tempdir();
+    run(
+        dir.path(),
+        &[
+            "simulate",
+            "--rate",
+            "200",
+            "--seed",
+            "32",
+            "--acc-file",
+            "acc",
+            "--gyr-file",
+            "gyr",
+            "--stamp-resolution",
+            "0.01",
+        ],
+    )
+    .expect_ok("simulate");
+    let t: Vec<f64> = fields(&read(&dir.path().join("acc")))
+        .iter()
+        .map(|r| r[0])
+        .collect();
+    let repeated = t.windows(2).filter(|w| w[1] == w[0]).count();
+    assert_eq!(repeated, t.len() / 2, "two samples a stamp");
+    assert!(t
+        .iter()
+        .all(|t| ((t * 100.0).round() - t * 100.0).abs() < 1e-6));
+    let cal = run(
+        dir.path(),
+        &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"],
+    )
+    .expect_ok("calibrate");
+    // Every stamp rebuilt, none dropped as a duplicate.
+    assert!(
+        cal.stderr
+            .contains(&format!("{repeated} of {} repeated)", t.len()))
+            && !cal.stderr.contains("duplicate timestamps"),
+        "{cal}"
+    );
+    let bad = run(
+        dir.path(),
+        &[
+            "simulate",
+            "--acc-file",
+            "a2",
+            "--gyr-file",
+            "g2",
+            "--stamp-resolution",
+            "0",
+        ],
+    );
+    assert_eq!(bad.code, Some(64), "{bad}");
+}

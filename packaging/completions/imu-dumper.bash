@@ -1245,7 +1245,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__simulate)
-            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --help"
+            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1304,6 +1304,10 @@ _imu__dumper() {
                     return 0
                     ;;
                 --unit-seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --stamp-resolution)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

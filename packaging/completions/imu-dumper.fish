@@ -87,6 +87,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l acc-r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l gyr-noise-density -d 'Gyroscope white noise (Kalibr\'s gyroscope_noise_density) [rad/s/sqrt(Hz)]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l gyr-random-walk -d 'Gyroscope bias random walk (Kalibr\'s gyroscope_random_walk) [rad/s^2/sqrt(Hz)]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l unit-seed -d 'Seed of the simulated unit (its scale, misalignment and bias errors), default --seed: sessions with the same unit seed and different --seed are one IMU recorded several times (calibration trials and test recordings for `evaluate`)' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l stamp-resolution -d 'Write the timestamps truncated to this resolution [s], as a logger with a coarse clock does (10 ms stamps at 200 Hz: two samples a stamp); `calibrate` rebuilds the sample times' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l port -d 'Stream to this serial port (or pty slave) instead of writing files' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l speed -d 'Replay speed when streaming (times real time)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l noise-scale -d 'Multiply the simulated noise densities and bias random walks (0: noise-free)' -r

@@ -547,6 +547,10 @@ pub struct SimulateArgs {
     /// Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout).
     #[arg(long)]
     pub truth: bool,
+    /// Write the timestamps truncated to this resolution [s], as a logger with a coarse clock
+    /// does (10 ms stamps at 200 Hz: two samples a stamp); `calibrate` rebuilds the sample times.
+    #[arg(long = "stamp-resolution", value_name = "S")]
+    pub stamp_resolution: Option<f64>,
     /// Stream to this serial port (or pty slave) instead of writing files.
     #[arg(long, conflicts_with = "pty")]
     pub port: Option<PathBuf>,

@@ -17,17 +17,32 @@ use imu_dumper::sim::stream::{self, Damage};
 use imu_dumper::sim::{self, SessionKind, SimChoice};
 
 use super::args::{SessionArg, SimulateArgs};
+use super::errors::InvalidOption;
 use super::stream::pace;
 use super::wire::stream_format;
 
 pub fn simulate(a: &SimulateArgs) -> Result<()> {
-    let out = simulated_session_of(a)?;
+    let mut out = simulated_session_of(a)?;
     let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
         anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
     };
     for p in [acc_file, gyr_file] {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
+    if let Some(res) = a.stamp_resolution {
+        if !(res.is_finite() && res >= 1e-6) {
+            return Err(InvalidOption(format!(
+                "--stamp-resolution {res}: a resolution of at least 1e-6 s is expected"
+            ))
+            .into());
+        }
+        // In whole microseconds, the written timestamps' unit, so that truncation is exact.
+        let res_us = (res * 1e6).round() as u64;
+        for t in &mut out.recording.t_s {
+            let us = (*t * 1e6).round().max(0.0) as u64;
+            *t = (us / res_us * res_us) as f64 * 1e-6;
         }
     }
     dumper::write_recording_files(acc_file, gyr_file, &out.recording)?;
