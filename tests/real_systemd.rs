@@ -304,11 +304,15 @@ impl Container {
     fn wait_pose(&self, n: usize, limit: Duration) -> String {
         self.wait(&format!("pose {n} or later"), limit, || {
             let s = self.status();
-            let at = s
-                .split("pose ")
-                .skip(1)
-                .find_map(|rest| rest.split('/').next()?.parse::<usize>().ok());
-            at.is_some_and(|p| p >= n).then_some(s)
+            (pose_of(&s) >= Some(n)).then_some(s)
+        })
+    }
+
+    /// Wait until the boot is over (neither starting nor initializing): the state it reached.
+    fn wait_boot(&self) -> String {
+        self.wait("the end of the boot", Duration::from_secs(90), || {
+            let s = text(&self.sh("systemctl is-system-running").stdout);
+            (!matches!(s.as_str(), "starting" | "initializing" | "")).then_some(s)
         })
     }
 
@@ -419,6 +423,14 @@ fn remove_empty_cgroups(dir: &Path) {
     }
 }
 
+/// The pose a STATUS= text names ("pose 12/40: ..."), if any.
+fn pose_of(status: &str) -> Option<usize> {
+    status
+        .split("pose ")
+        .skip(1)
+        .find_map(|rest| rest.split('/').next()?.parse().ok())
+}
+
 /// A fresh copy of the cached tree, removed on drop.
 struct Tree(PathBuf);
 
@@ -469,7 +481,7 @@ fn the_service_under_a_real_systemd() {
         eprintln!("skipped: set IMU_DUMPER_DEB to the .deb `cargo deb` built (.ci/run does)");
         return;
     };
-    if !nix_is_root() {
+    if !is_root() {
         return unavailable("needs root (debootstrap, systemd-nspawn)");
     }
     for tool in ["debootstrap", "systemd-nspawn", "nsenter"] {
@@ -526,10 +538,7 @@ fn the_service_under_a_real_systemd() {
     let t_boot = Instant::now();
 
     // 1. Enabled, no IMU: the boot finishes, and stays "running", not "degraded".
-    let state = c.wait("the end of the boot", Duration::from_secs(90), || {
-        let s = text(&c.sh("systemctl is-system-running").stdout);
-        (!matches!(s.as_str(), "starting" | "initializing" | "")).then_some(s)
-    });
+    let state = c.wait_boot();
     eprintln!(
         "1. no IMU: is-system-running = {state} {:.1} s after boot; {}",
         t_boot.elapsed().as_secs_f64(),
@@ -620,12 +629,7 @@ fn the_service_under_a_real_systemd() {
     c.ok("ln -sfn $(readlink /dev/imu0) /dev/imu1 && rm /dev/imu0");
     c.ok(&format!("systemctl start {instance}"));
     c.wait("the instance's session", Duration::from_secs(90), || {
-        let s = c.show(&instance, "StatusText");
-        s.split("pose ")
-            .nth(1)
-            .and_then(|r| r.split('/').next()?.parse::<usize>().ok())
-            .is_some_and(|p| p >= 10)
-            .then_some(())
+        (pose_of(&c.show(&instance, "StatusText")) >= Some(10)).then_some(())
     });
     c.ok(&format!("systemctl stop {instance}"));
     c.ok(&format!("rm -f /dev/imu1; systemctl stop {sim}"));
@@ -656,7 +660,6 @@ fn the_service_under_a_real_systemd() {
     c.ok(&format!(
         "test -s {dir}/acc.txt.params && test -s {dir}/gyr.txt.params"
     ));
-    assert!(c.ok(&format!("readlink {STATE}/latest")).len() > 10);
     assert_eq!(
         format!("{STATE}/{}", c.ok(&format!("readlink {STATE}/latest"))),
         dir
@@ -857,10 +860,7 @@ fn the_service_under_a_real_systemd() {
     };
     c.statuses.replace(seen_before);
     let t_boot = Instant::now();
-    let state = c.wait("the end of the boot", Duration::from_secs(90), || {
-        let s = text(&c.sh("systemctl is-system-running").stdout);
-        (!matches!(s.as_str(), "starting" | "initializing" | "")).then_some(s)
-    });
+    let state = c.wait_boot();
     let booted = t_boot.elapsed();
     assert_eq!(
         state,
@@ -924,7 +924,7 @@ fn the_service_under_a_real_systemd() {
     eprintln!("all scenarios: {:.0} s", t_all.elapsed().as_secs_f64());
 }
 
-fn nix_is_root() -> bool {
+fn is_root() -> bool {
     // SAFETY: geteuid has no preconditions and cannot fail.
     unsafe { libc::geteuid() == 0 }
 }

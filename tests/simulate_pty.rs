@@ -4,7 +4,7 @@
 //! `demo`, which streams the same way into its own recorder, stops at once too.
 
 use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
@@ -30,6 +30,11 @@ fn stop_after(sig: &str, unread: Duration) -> (std::process::ExitStatus, Duratio
         child.try_wait().expect("try_wait").is_none(),
         "simulate ended before the signal"
     );
+    signal_and_wait(child, sig)
+}
+
+/// Send `sig` to `child` and wait for it: its exit status, how long it took, its stderr.
+fn signal_and_wait(mut child: Child, sig: &str) -> (std::process::ExitStatus, Duration, String) {
     let sent = Instant::now();
     signal(&child, sig);
     let status = child.wait().expect("wait");
@@ -82,14 +87,7 @@ fn demo_stops_on_sigterm_and_keeps_the_recording() {
     assert!(first.starts_with("demo: simulated IMU on "), "{first:?}");
     // The replay takes 232 s / 5 = 46 s: a second in, it is streaming.
     std::thread::sleep(Duration::from_secs(1));
-    let sent = Instant::now();
-    signal(&child, "-TERM");
-    let status = child.wait().expect("wait");
-    let took = sent.elapsed();
-    let mut stderr = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        std::io::Read::read_to_string(&mut e, &mut stderr).ok();
-    }
+    let (status, took, stderr) = signal_and_wait(child, "-TERM");
     assert_eq!(status.code(), Some(65), "{stderr}");
     assert!(stderr.contains("the recording is kept"), "{stderr}");
     let acc = std::fs::read_to_string(dir.path().join("acc.txt")).expect("acc.txt");

@@ -1,6 +1,7 @@
 //! Pairing the two files of a recording into one [`Recording`].
 //!
-//! [`pair`] checks that timestamps never decrease, drops exact duplicates (keeping the first) and
+//! [`pair`] checks that timestamps never decrease, rebuilds the sample times of stamps coarser
+//! than the sample period ([`stamps`]), drops the other exact duplicates (keeping the first) and
 //! matches accelerometer and gyroscope samples by timestamp within a tolerance of
 //! `max(1e-3 * median period, 1 us)`. A matched sample takes the accelerometer's timestamp, so
 //! the [`Recording`]'s `t_s` increases strictly and is exactly as in the files (not shifted to
@@ -68,13 +69,13 @@ impl PairReport {
 pub fn pair(acc: &TriadFile, gyr: &TriadFile) -> Result<(Recording, PairReport), FormatError> {
     let (acc_t, gyr_t) = (times(acc)?, times(gyr)?);
     let pre = prepare(
-        (acc, acc_t.0.as_deref().unwrap_or(&acc.t_s)),
-        (gyr, gyr_t.0.as_deref().unwrap_or(&gyr.t_s)),
-        [acc_t.1, gyr_t.1],
+        (acc, acc_t.t_s.as_deref().unwrap_or(&acc.t_s)),
+        (gyr, gyr_t.t_s.as_deref().unwrap_or(&gyr.t_s)),
+        [&acc_t, &gyr_t],
     )?;
     let n = acc.len().min(gyr.len());
-    let mut t_s = acc_t.0.unwrap_or_else(|| acc.t_s.clone());
-    let gyr_ts = gyr_t.0.as_deref().unwrap_or(&gyr.t_s);
+    let gyr_ts = gyr_t.t_s.as_deref().unwrap_or(&gyr.t_s);
+    let mut t_s = acc_t.t_s.unwrap_or_else(|| acc.t_s.clone());
     let (mut acc_raw, mut gyr_raw) = (Vec::with_capacity(n), Vec::with_capacity(n));
     let counts = merge_in_place(&mut t_s, gyr_ts, pre.tolerance_s, |_, i, j| {
         acc_raw.push(acc.xyz[i]);
@@ -94,14 +95,14 @@ pub fn pair_owned(
     mut acc: TriadFile,
     mut gyr: TriadFile,
 ) -> Result<(Recording, PairReport), FormatError> {
-    let (acc_t, gyr_t) = (times(&acc)?, times(&gyr)?);
-    if let Some(t) = acc_t.0 {
+    let (mut acc_t, mut gyr_t) = (times(&acc)?, times(&gyr)?);
+    if let Some(t) = acc_t.t_s.take() {
         acc.t_s = t;
     }
-    if let Some(t) = gyr_t.0 {
+    if let Some(t) = gyr_t.t_s.take() {
         gyr.t_s = t;
     }
-    let pre = prepare((&acc, &acc.t_s), (&gyr, &gyr.t_s), [acc_t.1, gyr_t.1])?;
+    let pre = prepare((&acc, &acc.t_s), (&gyr, &gyr.t_s), [&acc_t, &gyr_t])?;
     // Writes go to index `w`, never ahead of the reads at `i` and `j` (w <= i, w <= j).
     let counts = merge_in_place(&mut acc.t_s, &gyr.t_s, pre.tolerance_s, |w, i, j| {
         acc.xyz[w] = acc.xyz[i];
@@ -123,17 +124,33 @@ pub fn read_recording(acc: &Path, gyr: &Path) -> Result<(Recording, PairReport),
     pair_owned(a, g)
 }
 
-/// A file's sample times: rebuilt ones when its stamps are coarse (`Some`), with what was
-/// rebuilt; `(None, None)` keeps the stamps. Fails on decreasing stamps.
-type Times = (Option<Vec<f64>>, Option<StampRebuild>);
+/// The times pairing uses for one file.
+struct Times {
+    /// Rebuilt sample times when the stamps are coarse; `None` keeps the stamps.
+    t_s: Option<Vec<f64>>,
+    /// What was rebuilt.
+    rebuilt: Option<StampRebuild>,
+    /// Repeated stamps kept as written (pairing drops all but the first of each).
+    duplicates: usize,
+}
 
+/// A file's [`Times`], from one pass over its stamps: fails on a decreasing one, rebuilds coarse
+/// ones, and logs the duplicates it keeps.
 fn times(f: &TriadFile) -> Result<Times, FormatError> {
-    let (dups, _) = order_and_duplicates(f)?;
+    let (dups, first) = order_and_duplicates(f)?;
+    let kept = || {
+        log_duplicates(f, dups, first);
+        Times {
+            t_s: None,
+            rebuilt: None,
+            duplicates: dups,
+        }
+    };
     if dups == 0 {
-        return Ok((None, None));
+        return Ok(kept());
     }
     match stamps::rebuild(&f.t_s) {
-        Verdict::Fine => Ok((None, None)),
+        Verdict::Fine => Ok(kept()),
         Verdict::Rebuilt(r) => {
             tracing::warn!(
                 "{}: timestamps coarser than the sample period ({:.3} ms stamps, {} of {} \
@@ -146,12 +163,16 @@ fn times(f: &TriadFile) -> Result<Times, FormatError> {
                 r.rate_hz,
                 r.segments
             );
-            let info = StampRebuild {
+            let rebuilt = Some(StampRebuild {
                 resolution_s: r.resolution_s,
                 rate_hz: r.rate_hz,
                 repeated_stamps: r.repeated_stamps,
-            };
-            Ok((Some(r.t_s), Some(info)))
+            });
+            Ok(Times {
+                t_s: Some(r.t_s),
+                rebuilt,
+                duplicates: 0,
+            })
         }
         Verdict::Irregular {
             resolution_s,
@@ -164,7 +185,7 @@ fn times(f: &TriadFile) -> Result<Times, FormatError> {
                 f.line_of(segment_start),
                 resolution_s * 1e3
             );
-            Ok((None, None))
+            Ok(kept())
         }
     }
 }
@@ -184,10 +205,9 @@ struct Prepared {
 fn prepare(
     acc: (&TriadFile, &[f64]),
     gyr: (&TriadFile, &[f64]),
-    rebuilt: [Option<StampRebuild>; 2],
+    times: [&Times; 2],
 ) -> Result<Prepared, FormatError> {
     let mut spans = [(0.0, 0.0); 2];
-    let mut dups = [0; 2];
     for (k, (f, t)) in [acc, gyr].into_iter().enumerate() {
         match (t.first(), t.last()) {
             (Some(&a), Some(&b)) if t.len() == f.xyz.len() => spans[k] = (a, b),
@@ -197,20 +217,14 @@ fn prepare(
                 })
             }
         }
-        // Rebuilt times increase strictly; stamps as written may repeat (dropped, logged).
-        if rebuilt[k].is_none() {
-            let (n, first) = order_and_duplicates(f)?;
-            log_duplicates(f, n, first);
-            dups[k] = n;
-        }
     }
     let period = median_period(acc.1)
         .or_else(|| median_period(gyr.1))
         .unwrap_or(0.0);
     Ok(Prepared {
-        duplicates_acc: dups[0],
-        duplicates_gyr: dups[1],
-        rebuilt,
+        duplicates_acc: times[0].duplicates,
+        duplicates_gyr: times[1].duplicates,
+        rebuilt: [times[0].rebuilt, times[1].rebuilt],
         tolerance_s: (1e-3 * period).max(1e-6),
         acc_span: spans[0],
         gyr_span: spans[1],

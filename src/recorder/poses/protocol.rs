@@ -391,12 +391,17 @@ impl Session {
         }
     }
 
-    /// A gap in the initial still period: the run so far ends, and the detector's window starts
-    /// again after the gap, so that no still stretch (and no gyroscope bias) spans it.
-    fn initial_gap(&mut self, gap_s: f64, det: Detector) {
+    /// The detector's window starts again with the next sample: no window spans a gap.
+    fn restart_window(&mut self, det: Detector) {
         self.ring.clear();
         self.var = Some(SlidingVariance::new(det.win));
         self.still_now = None;
+    }
+
+    /// A gap in the initial still period: the run so far ends, and the detector's window starts
+    /// again after the gap, so that no still stretch (and no gyroscope bias) spans it.
+    fn initial_gap(&mut self, gap_s: f64, det: Detector) {
+        self.restart_window(det);
         if let Some(run) = self.init_run.take() {
             self.initial_restarts += 1;
             self.events.push_back(Event::InitialGap {
@@ -412,9 +417,7 @@ impl Session {
     /// as it is: the IMU after the gap is at that pose or has turned, which the next hold and the
     /// rotation (marked as crossing a gap by `integrate`) tell.
     fn hold_gap(&mut self, gap_s: f64, det: Detector) {
-        self.ring.clear();
-        self.var = Some(SlidingVariance::new(det.win));
-        self.still_now = None;
+        self.restart_window(det);
         if let Some(h) = self.hold.filter(|h| !h.consumed) {
             self.hold = None;
             let held_s = (self.t_last - h.start_t + det.period_s).max(0.0);

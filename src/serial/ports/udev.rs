@@ -176,14 +176,7 @@ pub fn service_for(name: &str) -> String {
     if name == "imu0" {
         return "imu-dumper.service".to_owned();
     }
-    let instance: String = name
-        .chars()
-        .map(|c| match c {
-            '-' => "\\x2d".to_owned(),
-            c => c.to_string(),
-        })
-        .collect();
-    format!("imu-dumper@{instance}.service")
+    format!("imu-dumper@{}.service", name.replace('-', "\\x2d"))
 }
 
 fn usb_rule(info: &PortInfo, vid: u16, pid: u16, name: &str) -> String {
