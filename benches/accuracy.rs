@@ -1,18 +1,19 @@
 //! Accuracy of the calibration on simulated sessions with known truth, against the targets, and
 //! of imu_tk2's behaviour (its sample counts and gyroscope spans) on the same data.
 //!
-//! `cargo bench --bench accuracy` (optionally `-- SEEDS`, default 5).
+//! `cargo bench --bench accuracy` (optionally `-- SEEDS`, default 20).
 //!
-//! `cargo bench --bench accuracy -- coverage [SEEDS]` (default 30) runs only the coverage sweep
-//! instead: seeds 1..=SEEDS spread round-robin over the cases of `coverage_cases`, and for every
-//! scale and free misalignment entry of both triads the fraction whose true error lies within 2
-//! and within 3 of its reported standard deviations (targets: 90-98 % and at least 99 %), beside
-//! the same fractions for the textbook independent-residual sigmas.
+//! `cargo bench --bench accuracy -- coverage [SEEDS]` (default 100) runs only the coverage
+//! sweep instead: seeds 1..=SEEDS of every case of `coverage_cases` and `few_pose_cases`, and
+//! for every scale and free misalignment entry of both triads the fraction whose true error
+//! lies within 2 and within 3 of its reported standard deviations (targets: 90-98 % and at
+//! least 99 %), beside the same fractions for the textbook independent-residual sigmas, pooled
+//! over the cases of 24-40 poses, over those of 10-15, and per case.
 
 use imu_dumper::calib::CalibOptions;
 use imu_dumper::eval::accuracy::{
-    coverage_cases, imu_tk2_like, normalised_errors, rate_range_cases, run_case, standard_cases,
-    CaseResult, Entry, Normalised, Sensor,
+    coverage_cases, few_pose_cases, imu_tk2_like, normalised_errors, rate_range_cases, run_case,
+    standard_cases, CaseResult, Entry, Normalised, Sensor,
 };
 use rayon::prelude::*;
 
@@ -20,9 +21,9 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let number = args.iter().find_map(|a| a.parse::<u64>().ok());
     if args.iter().any(|a| a == "coverage") {
-        coverage(number.unwrap_or(30));
+        coverage(number.unwrap_or(100));
     } else {
-        accuracy(number.unwrap_or(5));
+        accuracy(number.unwrap_or(20));
     }
 }
 
@@ -62,37 +63,54 @@ fn accuracy(seeds: u64) {
 }
 
 /// One row of the coverage table: entries, fractions within 2 and 3 sigma (report's and
-/// independent-residual sigmas) and the largest normalised error.
+/// independent-residual sigmas), the largest normalised error, the median ratio of the
+/// report's sigma to the independent-residual one, and the entries the report leaves without
+/// a sigma (too few degrees of freedom).
 fn row(label: &str, zs: &[&Normalised]) {
-    let n = zs.len().max(1) as f64;
-    let frac = |f: &dyn Fn(&Normalised) -> f64, k: f64| {
-        100.0 * zs.iter().filter(|z| f(z).abs() <= k).count() as f64 / n
-    };
-    let max = |f: &dyn Fn(&Normalised) -> f64| zs.iter().map(|z| f(z).abs()).fold(0.0, f64::max);
-    let rms =
-        |f: &dyn Fn(&Normalised) -> f64| (zs.iter().map(|z| f(z) * f(z)).sum::<f64>() / n).sqrt();
-    let new = |z: &Normalised| z.z;
-    let iid = |z: &Normalised| z.z_iid;
+    let stated: Vec<&&Normalised> = zs.iter().filter(|z| z.z.is_finite()).collect();
+    let n = stated.len().max(1) as f64;
+    let frac = |k: f64| 100.0 * stated.iter().filter(|z| z.z.abs() <= k).count() as f64 / n;
+    let max = stated.iter().map(|z| z.z.abs()).fold(0.0, f64::max);
+    let rms = (stated.iter().map(|z| z.z * z.z).sum::<f64>() / n).sqrt();
+    let ni = zs.len().max(1) as f64;
+    let frac_iid = |k: f64| 100.0 * zs.iter().filter(|z| z.z_iid.abs() <= k).count() as f64 / ni;
+    let rms_iid = (zs.iter().map(|z| z.z_iid * z.z_iid).sum::<f64>() / ni).sqrt();
+    let first: Vec<&&Normalised> = zs.iter().filter(|z| z.z_first.is_finite()).collect();
+    let nf = first.len().max(1) as f64;
+    let frac_first =
+        |k: f64| 100.0 * first.iter().filter(|z| z.z_first.abs() <= k).count() as f64 / nf;
+    let mut ratios: Vec<f64> = stated
+        .iter()
+        .filter(|z| z.z != 0.0)
+        .map(|z| z.z_iid / z.z)
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let ratio = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
     println!(
-        "{:<40} {:>5} {:>7.1} {:>7.1} {:>6.2} {:>6.1} | {:>7.1} {:>7.1} {:>6.2} {:>6.1}",
+        "{:<40} {:>5} {:>7.1} {:>7.1} {:>6.2} {:>6.1} {:>7.2} {:>6} | {:>7.1} {:>7.1} | {:>7.1} {:>7.1} {:>6.2}",
         label,
-        zs.len(),
-        frac(&new, 2.0),
-        frac(&new, 3.0),
-        rms(&new),
-        max(&new),
-        frac(&iid, 2.0),
-        frac(&iid, 3.0),
-        rms(&iid),
-        max(&iid),
+        stated.len(),
+        frac(2.0),
+        frac(3.0),
+        rms,
+        max,
+        ratio,
+        zs.len() - stated.len(),
+        frac_first(2.0),
+        frac_first(3.0),
+        frac_iid(2.0),
+        frac_iid(3.0),
+        rms_iid,
     );
 }
 
-fn coverage(seeds: u64) {
-    let cases = coverage_cases();
-    let n_cases = cases.len() as u64;
-    let jobs: Vec<(usize, u64)> = (1..=seeds)
-        .map(|s| (((s - 1) % n_cases) as usize, s))
+fn coverage(per_case: u64) {
+    let main_cases = coverage_cases();
+    let few = few_pose_cases();
+    let n_main = main_cases.len();
+    let cases: Vec<_> = main_cases.into_iter().chain(few).collect();
+    let jobs: Vec<(usize, u64)> = (0..cases.len())
+        .flat_map(|c| (1..=per_case).map(move |s| (c, s)))
         .collect();
     let results: Vec<(usize, u64, Result<Vec<Normalised>, String>)> = jobs
         .par_iter()
@@ -105,20 +123,25 @@ fn coverage(seeds: u64) {
         })
         .collect();
     println!(
-        "coverage over seeds 1..={seeds} spread over {n_cases} cases: |true error| / sigma per entry"
+        "coverage over seeds 1..={per_case} of each of {} cases: |true error| / sigma per entry",
+        cases.len()
     );
     println!(
-        "{:<40} {:>5} {:>7} {:>7} {:>6} {:>6} | {:>7} {:>7} {:>6} {:>6}",
-        "group", "n", "<=2s %", "<=3s %", "rms z", "max z", "iid 2s", "iid 3s", "rms", "max"
+        "{:<40} {:>5} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} | {:>7} {:>7} | {:>7} {:>7} {:>6}",
+        "group",
+        "n",
+        "<=2s %",
+        "<=3s %",
+        "rms z",
+        "max z",
+        "s/iid",
+        "undet",
+        "1st 2s",
+        "1st 3s",
+        "iid 2s",
+        "iid 3s",
+        "rms"
     );
-    let failed: Vec<String> = results
-        .iter()
-        .filter_map(|(c, s, r)| {
-            r.as_ref()
-                .err()
-                .map(|e| format!("{} seed {s}: {e}", cases[*c].name))
-        })
-        .collect();
     let all: Vec<(usize, &Normalised)> = results
         .iter()
         .filter_map(|(c, _, r)| r.as_ref().ok().map(|v| (*c, v)))
@@ -130,30 +153,28 @@ fn coverage(seeds: u64) {
         (Sensor::Gyr, Entry::Scale, "gyr scale"),
         (Sensor::Gyr, Entry::Misalignment, "gyr misalignment"),
     ];
-    for (sensor, entry, label) in groups {
-        let zs: Vec<&Normalised> = all
-            .iter()
-            .filter(|(_, z)| z.sensor == sensor && z.entry == entry)
-            .map(|(_, z)| *z)
-            .collect();
-        row(&format!("all cases: {label}"), &zs);
-    }
-    for (ci, case) in cases.iter().enumerate() {
-        for (sensor, entry, label) in groups {
+    let pooled = |label: &str, in_pool: &dyn Fn(usize) -> bool| {
+        for (sensor, entry, what) in groups {
             let zs: Vec<&Normalised> = all
                 .iter()
-                .filter(|(c, z)| *c == ci && z.sensor == sensor && z.entry == entry)
+                .filter(|(c, z)| in_pool(*c) && z.sensor == sensor && z.entry == entry)
                 .map(|(_, z)| *z)
                 .collect();
-            row(&format!("{}: {label}", case.name), &zs);
+            row(&format!("{label}: {what}"), &zs);
         }
+    };
+    pooled(&format!("{n_main} cases of 24-40 poses"), &|c| c < n_main);
+    pooled("10-15 poses", &|c| c >= n_main);
+    for (ci, case) in cases.iter().enumerate() {
+        pooled(case.name, &|c| c == ci);
     }
-    println!("targets: within 2 sigma 90-98 %, within 3 sigma >= 99 % (left: report's sigmas; right: independent residuals)");
+    println!("targets: within 2 sigma 90-98 %, within 3 sigma >= 99 % (left: report's sigmas; 1st: the same before the small-sample factor; right: independent residuals)");
+    println!("(s/iid: median of the report's sigma over the independent-residual one; undet: entries the report gives no sigma)");
     let mut worst: Vec<(f64, String)> = results
         .iter()
         .filter_map(|(c, s, r)| r.as_ref().ok().map(|v| (cases[*c].name, s, v)))
         .flat_map(|(name, s, v)| {
-            v.iter().map(move |z| {
+            v.iter().filter(|z| z.z.is_finite()).map(move |z| {
                 (
                     z.z.abs(),
                     format!(
@@ -168,7 +189,26 @@ fn coverage(seeds: u64) {
     for (_, w) in worst.iter().take(8) {
         println!("largest: {w}");
     }
-    for f in &failed {
-        println!("failed: {f}");
+    let mut failed = vec![0usize; cases.len()];
+    for (c, _, r) in &results {
+        if r.is_err() {
+            failed[*c] += 1;
+        }
+    }
+    for (case, f) in cases.iter().zip(&failed) {
+        if *f > 0 {
+            let first = results
+                .iter()
+                .find_map(|(c, s, r)| {
+                    (cases[*c].name == case.name)
+                        .then(|| r.as_ref().err().map(|e| format!("seed {s}: {e}")))
+                        .flatten()
+                })
+                .unwrap_or_default();
+            println!(
+                "failed: {} of {per_case} sessions of {} (first: {first})",
+                f, case.name
+            );
+        }
     }
 }

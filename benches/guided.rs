@@ -197,6 +197,47 @@ fn main() {
         t.acc_scale_ppm, t.gyr_scale_ppm, rows.len()
     );
     let pass = |ok: bool| if ok { "PASS" } else { "FAIL" };
+    // One figure for the stop and the report: the live sigma that stopped a session against
+    // the report's for the same samples.
+    let gap = rows
+        .iter()
+        .filter(|r| r.0.stop == Stop::TargetsMet)
+        .flat_map(|r| {
+            [
+                (r.0.acc_sigma_ppm, r.0.report_acc_sigma_ppm),
+                (r.0.gyr_sigma_ppm, r.0.report_gyr_sigma_ppm),
+            ]
+        })
+        .map(|(a, b)| match (a, b) {
+            (Some(a), Some(b)) => (a - b).abs(),
+            _ => f64::INFINITY,
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "{} the stop's sigma is the report's for the same samples (largest difference {gap:.3} ppm)",
+        pass(gap <= 1e-6)
+    );
+    let stopped = rows.iter().filter(|r| r.0.stop == Stop::TargetsMet).count();
+    let need_stop = (rows.len() * 9).div_ceil(10);
+    println!(
+        "{} guided sessions stopped by the targets before the most poses ({}): {stopped} of {} (>= {need_stop})",
+        pass(stopped >= need_stop),
+        t.max_poses,
+        rows.len()
+    );
+    let within_twice = rows
+        .iter()
+        .filter(|r| {
+            let (a, g) = r.0.scale_errors_ppm();
+            a <= 2.0 * t.acc_scale_ppm && g <= 2.0 * t.gyr_scale_ppm
+        })
+        .count();
+    let need_twice = rows.len().saturating_sub(rows.len().div_ceil(20));
+    println!(
+        "{} guided largest true scale error within twice the targets on {within_twice} of {} seeds (>= {need_twice})",
+        pass(within_twice >= need_twice),
+        rows.len()
+    );
     println!(
         "{} guided largest true scale error at the stop <= unguided 40 poses (acc {gwa:.0} <= {fwa:.0}, gyr {gwg:.0} <= {fwg:.0})",
         pass(gwa <= fwa && gwg <= fwg)

@@ -156,6 +156,10 @@ fn the_most_poses_end_the_session_with_the_missed_target_named() {
             "14",
             "--min-poses",
             "10",
+            // Only the gyroscope's target is out of reach: at 14 poses the accelerometer's
+            // sigma (about 190 ppm with its small-sample factor) misses the default too.
+            "--target-acc-ppm",
+            "1000",
             "--target-gyr-ppm",
             "1",
         ],

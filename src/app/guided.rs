@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 
 use imu_dumper::calib::CalibOptions;
-use imu_dumper::recorder::guide::{gravity_map, Planner};
+use imu_dumper::recorder::guide::{gravity_map, Planner, Wanted};
 use imu_dumper::recorder::live::{LiveCalibrator, LiveResult};
 use imu_dumper::recorder::poses::{Pose, Status, ELLIPSOID_MIN_POSES};
 use imu_dumper::recorder::target::{self, Targets, Verdict};
@@ -101,6 +101,15 @@ impl Guide {
             return;
         };
         let mut planner = Planner::new();
+        if let Some(r) = &self.latest {
+            planner.set_wanted(
+                r.figures
+                    .undetermined
+                    .iter()
+                    .filter_map(Wanted::of)
+                    .collect(),
+            );
+        }
         planner.add_pose(*first, None);
         for (k, d) in rest.iter().enumerate() {
             planner.add_pose(*d, self.turns.get(k).copied().flatten());

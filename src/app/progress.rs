@@ -139,7 +139,15 @@ pub(super) fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> Result<
 /// parameters are written and the exit code is 0.
 pub(super) fn warn_targets(outcome: &RecordOutcome, targets: &Targets) {
     if let Some(Ok(o)) = &outcome.calibration {
-        let missed = target::unmet(&live::of_outcome(o), targets);
+        let figures = live::of_outcome(o);
+        let missed = target::unmet(&figures, targets);
+        // The figure that counts is the final calibration's, on every sample recorded: the
+        // live one that stopped the session covered the samples up to its pose (with the
+        // same times and values, so the same figure), not those recorded after it.
+        tracing::info!(
+            "final calibration: {}",
+            target::accuracy_text(&figures, targets)
+        );
         if !missed.is_empty() {
             tracing::warn!(
                 "accuracy targets not met after {} poses: {}; record a longer session (--poses) or relax the targets (--target-acc-ppm, --target-gyr-ppm)",

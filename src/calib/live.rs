@@ -12,6 +12,7 @@
 //! relative to the scale (ppm) and of the misalignment entries (degrees, small-angle). They are
 //! what a stop rule compares with its targets.
 
+use super::determined::Undetermined;
 use super::report::StdDevJson;
 use super::{run, CalibError, CalibOptions, Outcome};
 use crate::sample::Recording;
@@ -65,6 +66,9 @@ pub type Figures = Result<SensorSigma, String>;
 pub struct LiveFigures {
     pub acc: Figures,
     pub gyr: Figures,
+    /// The parameters the poses so far leave undetermined ([`crate::calib::determined`]), for
+    /// the planner to ask for the poses that would determine them.
+    pub undetermined: Vec<Undetermined>,
 }
 
 /// Calibrate `rec` (the session so far) with `opts` and say how precise each sensor already is.
@@ -81,6 +85,7 @@ pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
                     .map(|(std, scale)| SensorSigma::from_std(std, scale))
                     .ok_or_else(|| why.clone()),
                 gyr: Err(why),
+                undetermined: Vec::new(),
             }
         }
     }
@@ -97,6 +102,7 @@ pub fn of_outcome(o: &Outcome) -> LiveFigures {
             r.accelerometer.params.scale,
         )),
         gyr: Ok(sigma(&r.gyroscope.std_dev, r.gyroscope.params.scale)),
+        undetermined: r.quality.undetermined.clone(),
     }
 }
 

@@ -27,6 +27,7 @@
 
 pub mod acc;
 pub mod detect;
+pub mod determined;
 pub mod gyro;
 pub mod live;
 pub mod lm;
@@ -38,7 +39,7 @@ pub mod rotation;
 pub mod uncertainty;
 pub mod warning;
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::sample::Recording;
@@ -110,6 +111,9 @@ pub struct Outcome {
     /// independent and ignore what the gyroscope stage inherits; too small (see
     /// [`uncertainty`]). Kept only to compare against the report's in the accuracy bench.
     pub iid_std_dev: [report::StdDevJson; 2],
+    /// The report's standard deviations before the small-sample factor
+    /// (`uncertainty::small_sample`), to measure what that factor does.
+    pub first_order_std_dev: [report::StdDevJson; 2],
 }
 
 /// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
@@ -401,6 +405,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     let acc_std_dev = acc_cov
         .as_ref()
         .map_or_else(|| acc_stage.report.std_dev.clone(), |c| c.std_dev());
+    let acc_first_order = acc_cov.as_ref().map_or_else(
+        || acc_stage.report.std_dev.clone(),
+        |c| c.first_order_std_dev(),
+    );
     // From here on a failure still has the accelerometer's figures to give (live sessions).
     let acc_figures = (report::acc_std(&acc_std_dev), acc_params.scale);
     let halt = |error: CalibError| Halt {
@@ -740,13 +748,39 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
                 rel_eps: lm_opts.undetermined_rel_eps,
             })
         });
-        gyr_cov.map_or_else(|| fit.report.std_dev.clone(), |c| c.std_dev())
+        gyr_cov.map_or_else(
+            || (fit.report.std_dev.clone(), fit.report.std_dev.clone()),
+            |c| (c.std_dev(), c.first_order_std_dev()),
+        )
     };
+    let (gyr_std_dev, gyr_first_order) = gyr_std_dev;
     phase("uncertainty");
     let iid_std_dev = [
         report::acc_std(&acc_stage.report.std_dev),
         report::gyr_std(&fit.report.std_dev, &gyr_params.scale),
     ];
+    // Parameters the poses leave loose: named, with the poses that would pin them.
+    let undetermined: Vec<determined::Undetermined> = {
+        let acc_sd = report::acc_std(&acc_std_dev);
+        let gyr_sd = report::gyr_std(&gyr_std_dev, &gyr_params.scale);
+        let rows_of = |t: &Matrix3<f64>| [0, 1, 2].map(|r| [0, 1, 2].map(|c| t[(r, c)]));
+        let mut found = determined::find(
+            determined::Triad::Accelerometer,
+            &acc_sd,
+            &acc_params.scale.into(),
+            &rows_of(&acc_params.t),
+        );
+        found.extend(determined::find(
+            determined::Triad::Gyroscope,
+            &gyr_sd,
+            &gyr_params.scale.into(),
+            &rows_of(&gyr_params.t),
+        ));
+        found
+    };
+    for u in &undetermined {
+        warnings.push(Warning::plain(WarningKind::Undetermined, u.sentence()));
+    }
     let report = report::build(report::Parts {
         rec,
         opts,
@@ -767,6 +801,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         coverage: cov,
         clipped_acc,
         clipped_gyr,
+        undetermined,
         warnings: warnings.iter().map(|w| w.text.clone()).collect(),
     });
     let still_cores_s = valid_cores
@@ -780,6 +815,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         still_cores_s,
         warnings,
         iid_std_dev,
+        first_order_std_dev: [
+            report::acc_std(&acc_first_order),
+            report::gyr_std(&gyr_first_order, &gyr_params.scale),
+        ],
     })
 }
 

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::acc::{AccStage, MultiplierTrial};
 use super::detect::InitialInterval;
+use super::determined::Undetermined;
 use super::gyro::{BiasFit, ScaleFit};
 use super::lm::SolveReport;
 use super::model::{rows, TriadParams, TriadParamsJson};
@@ -152,6 +153,8 @@ pub struct QualityJson {
     pub clipped_gyr_samples: usize,
     pub max_rotation_deg: f64,
     pub warnings: Vec<String>,
+    /// Parameters the poses do not determine, with the poses that would ([`super::determined`]).
+    pub undetermined: Vec<Undetermined>,
 }
 
 pub(crate) struct Parts<'a> {
@@ -176,6 +179,7 @@ pub(crate) struct Parts<'a> {
     pub coverage: [f64; 3],
     pub clipped_acc: usize,
     pub clipped_gyr: usize,
+    pub undetermined: Vec<Undetermined>,
     pub warnings: Vec<String>,
 }
 
@@ -282,6 +286,7 @@ pub(crate) fn build(p: Parts<'_>) -> Report {
             clipped_gyr_samples: p.clipped_gyr,
             max_rotation_deg,
             warnings: p.warnings,
+            undetermined: p.undetermined,
         },
         provenance: None,
     }

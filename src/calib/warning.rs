@@ -22,6 +22,8 @@ pub enum WarningKind {
     LargeRotation,
     /// Samples that look clipped (saturated).
     Clipped,
+    /// A parameter the poses do not determine ([`super::determined`]).
+    Undetermined,
 }
 
 /// One warning: its sentence, and for the summary, where it is and how bad.
@@ -112,7 +114,9 @@ fn summary_line(kind: WarningKind, group: &[&Warning], pose_changes: usize) -> S
         WarningKind::LowCoverage
         | WarningKind::FewIntervals
         | WarningKind::NoStillCore
-        | WarningKind::Clipped => group
+        | WarningKind::Clipped
+        // Each names its own poses to add.
+        | WarningKind::Undetermined => group
             .iter()
             .map(|w| w.text.as_str())
             .collect::<Vec<_>>()

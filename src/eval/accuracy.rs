@@ -28,6 +28,10 @@ pub struct Case {
     pub max_angle_deg: f64,
     /// Gyroscope bias random walk relative to the MPU-9250-like preset's (1: the preset).
     pub gyr_drift_factor: f64,
+    /// Accelerometer bias random walk relative to the preset's (1: the preset).
+    pub acc_drift_factor: f64,
+    /// Accelerometer nonlinearity the model does not have (`SensorSpec`), per m/s^2.
+    pub acc_nonlinearity: f64,
 }
 
 /// The ends of the supported rate range (100 Hz and 2 kHz), with the same defaults: no option
@@ -63,6 +67,8 @@ pub fn standard_cases() -> Vec<Case> {
         min_angle_deg: 60.0,
         max_angle_deg: 85.0,
         gyr_drift_factor: 1.0,
+        acc_drift_factor: 1.0,
+        acc_nonlinearity: 0.0,
     };
     vec![
         base.clone(),
@@ -84,9 +90,21 @@ pub fn standard_cases() -> Vec<Case> {
             name: "200 Hz, G",
             // About 0.1 deg/s per g on the largest entries (32.8 counts per deg/s).
             gyr_g: Matrix3::new(0.30, -0.12, 0.05, 0.08, -0.25, 0.15, -0.10, 0.20, 0.35),
+            ..base.clone()
+        },
+        Case {
+            name: "200 Hz, full G",
+            gyr_g: full_g(),
             ..base
         },
     ]
+}
+
+/// A g-sensitivity matrix whose off-diagonal entries are as large as its diagonal ones, up to
+/// about 2e-4 (rad/s) per m/s^2 (0.376 counts of the preset's 32.8 counts per deg/s): what a
+/// field unit showed, and where the fitted `G`'s own error shows in the gyroscope's scales.
+pub fn full_g() -> Matrix3<f64> {
+    Matrix3::new(0.37, -0.35, 0.31, 0.33, -0.36, 0.28, -0.30, 0.34, 0.37)
 }
 
 /// What one seed of one case gave.
@@ -110,6 +128,8 @@ fn setup(case: &Case, seed: u64) -> (SensorSpec, SessionConfig) {
     let mut spec = SensorSpec::mpu9250_like();
     spec.gyr_g_counts_per_mps2 = case.gyr_g;
     spec.gyr.bias_random_walk *= case.gyr_drift_factor;
+    spec.acc.bias_random_walk *= case.acc_drift_factor;
+    spec.acc_nonlinearity_per_mps2 = case.acc_nonlinearity;
     let mut cfg = SessionConfig::calibration(case.rate_hz, seed);
     cfg.jitter_s = case.jitter_s;
     cfg.drop_prob = case.drop_prob;
@@ -244,10 +264,55 @@ pub fn coverage_cases() -> Vec<Case> {
         Case {
             name: "200 Hz, 5x gyro drift",
             gyr_drift_factor: 5.0,
-            ..base
+            ..base.clone()
+        },
+        Case {
+            name: "200 Hz, full G",
+            ..std[4].clone()
+        },
+        Case {
+            name: "200 Hz, acc model error",
+            acc_nonlinearity: MODEL_ERROR_NONLINEARITY,
+            ..base.clone()
+        },
+        Case {
+            name: "200 Hz, no bias drift",
+            gyr_drift_factor: 0.0,
+            acc_drift_factor: 0.0,
+            ..base.clone()
         },
     ]
 }
+
+/// Few poses: 10, 12 and 15 (the initial still period not counted), where the degrees of
+/// freedom of the sigmas decide the coverage; each without and with an accelerometer error
+/// the model does not have ([`MODEL_ERROR_NONLINEARITY`]), which only the clustered sigmas
+/// see and which their few degrees of freedom make hard to see.
+pub fn few_pose_cases() -> Vec<Case> {
+    let base = standard_cases()[0].clone();
+    [
+        (10, 0.0, "10 poses"),
+        (12, 0.0, "12 poses"),
+        (15, 0.0, "15 poses"),
+        (10, MODEL_ERROR_NONLINEARITY, "10 poses, model error"),
+        (12, MODEL_ERROR_NONLINEARITY, "12 poses, model error"),
+        (15, MODEL_ERROR_NONLINEARITY, "15 poses, model error"),
+    ]
+    .into_iter()
+    .map(|(n, k, name)| Case {
+        name,
+        n_poses: n,
+        acc_nonlinearity: k,
+        ..base.clone()
+    })
+    .collect()
+}
+
+/// An accelerometer nonlinearity of 0.02 % of the reading per g: an error of up to 0.2 mg in
+/// a pose, about the noise of a 3 s hold's mean at 200 Hz (0.12 mg), so the fit's residuals
+/// carry it without a warning.
+pub const MODEL_ERROR_NONLINEARITY: f64 = 2e-4 / STANDARD_GRAVITY;
+const STANDARD_GRAVITY: f64 = 9.80665;
 
 /// Which triad and which kind of parameter a coverage entry is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -271,15 +336,18 @@ pub struct Normalised {
     pub entry: Entry,
     /// Which one: the axis of a scale, `3 row + column` of a misalignment.
     pub index: usize,
-    /// `(estimate - truth) / sigma` with the report's sigma.
+    /// `(estimate - truth) / sigma` with the report's sigma; NaN when the report gives none
+    /// (too few degrees of freedom, `calib::uncertainty::small_sample`).
     pub z: f64,
     /// The same with the independent-residual sigma.
     pub z_iid: f64,
+    /// The same with the report's sigma before its small-sample factor.
+    pub z_first: f64,
 }
 
 /// Normalised errors of every scale and free misalignment entry of both triads of one case and
-/// seed, or why the simulation or the calibration failed. Undetermined entries (no sigma) are
-/// left out.
+/// seed, or why the simulation or the calibration failed. Entries without even a textbook
+/// sigma are left out.
 pub fn normalised_errors(
     case: &Case,
     seed: u64,
@@ -298,6 +366,7 @@ pub fn normalised_errors(
             &session.truth.acc,
             &o.report.accelerometer.std_dev,
             &o.iid_std_dev[0],
+            &o.first_order_std_dev[0],
         ),
         (
             Sensor::Gyr,
@@ -305,20 +374,21 @@ pub fn normalised_errors(
             &session.truth.gyr,
             &o.report.gyroscope.std_dev,
             &o.iid_std_dev[1],
+            &o.first_order_std_dev[1],
         ),
     ];
-    for (sensor, est, truth, sd, iid) in triads {
-        let mut push = |entry, index, err: f64, s: Option<f64>, s_iid: Option<f64>| {
-            if let (Some(s), Some(si)) = (s, s_iid) {
-                if s > 0.0 && si > 0.0 {
-                    out.push(Normalised {
-                        sensor,
-                        entry,
-                        index,
-                        z: err / s,
-                        z_iid: err / si,
-                    });
-                }
+    for (sensor, est, truth, sd, iid, first) in triads {
+        let mut push = |entry, index, err: f64, s: [Option<f64>; 3]| {
+            let z = |s: Option<f64>| s.filter(|v| *v > 0.0).map_or(f64::NAN, |s| err / s);
+            if s[1].is_some_and(|v| v > 0.0) {
+                out.push(Normalised {
+                    sensor,
+                    entry,
+                    index,
+                    z: z(s[0]),
+                    z_iid: z(s[1]),
+                    z_first: z(s[2]),
+                });
             }
         };
         for a in 0..3 {
@@ -326,8 +396,7 @@ pub fn normalised_errors(
                 Entry::Scale,
                 a,
                 est.scale[a] - truth.scale[a],
-                sd.scale[a],
-                iid.scale[a],
+                [sd.scale[a], iid.scale[a], first.scale[a]],
             );
         }
         for r in 0..3 {
@@ -342,8 +411,11 @@ pub fn normalised_errors(
                         Entry::Misalignment,
                         3 * r + c,
                         est.t[(r, c)] - truth.t[(r, c)],
-                        sd.misalignment_rows[r][c],
-                        iid.misalignment_rows[r][c],
+                        [
+                            sd.misalignment_rows[r][c],
+                            iid.misalignment_rows[r][c],
+                            first.misalignment_rows[r][c],
+                        ],
                     );
                 }
             }

@@ -62,6 +62,9 @@ pub struct SessionResult {
     /// The live figures at the stop (largest scale sigma, ppm), when determined.
     pub acc_sigma_ppm: Option<f64>,
     pub gyr_sigma_ppm: Option<f64>,
+    /// The same figures from the report of the calibration of the same samples.
+    pub report_acc_sigma_ppm: Option<f64>,
+    pub report_gyr_sigma_ppm: Option<f64>,
     /// The calibration at the stop against the truth (`None`: it failed, see `error`).
     pub acc: Option<TriadErrors>,
     pub gyr: Option<TriadErrors>,
@@ -83,6 +86,8 @@ impl SessionResult {
             stop: Stop::OutOfPoses,
             acc_sigma_ppm: None,
             gyr_sigma_ppm: None,
+            report_acc_sigma_ppm: None,
+            report_gyr_sigma_ppm: None,
             acc: None,
             gyr: None,
             error: None,
@@ -111,6 +116,10 @@ impl SessionResult {
             Ok(o) => {
                 self.acc = Some(triad_errors(&o.calibration.acc, &truth.acc));
                 self.gyr = Some(triad_errors(&o.calibration.gyr, &truth.gyr));
+                let f = live::of_outcome(&o);
+                let ppm = |s: &live::Figures| s.as_ref().ok().and_then(|s| s.scale_ppm);
+                self.report_acc_sigma_ppm = ppm(&f.acc);
+                self.report_gyr_sigma_ppm = ppm(&f.gyr);
             }
             Err(e) => self.error = Some(e.to_string()),
         }

@@ -24,6 +24,7 @@ use std::time::{Duration, Instant};
 
 use crate::calib::live::{self, LiveFigures};
 use crate::calib::CalibOptions;
+use crate::io::dumper::written_timestamp;
 use crate::sample::{Recording, Sample};
 
 /// The figures of the recording up to a pose.
@@ -91,7 +92,14 @@ impl LiveCalibrator {
     pub fn extend(&self, batch: &[Sample]) {
         let mut rec = lock(&self.shared.recording);
         for s in batch {
-            rec.push(*s);
+            // The times exactly as the files will hold them, a repeat of the last one left out
+            // (`io::durable::session_samples_as_written`): the live figures of a prefix are
+            // then the final calibration's for the same samples, digit for digit.
+            let t_s = written_timestamp(s.t_s);
+            if rec.t_s.last().is_some_and(|&p| t_s <= p) {
+                continue;
+            }
+            rec.push(Sample { t_s, ..*s });
         }
     }
 

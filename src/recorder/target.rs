@@ -150,6 +150,7 @@ mod tests {
         LiveFigures {
             acc: s(acc),
             gyr: s(gyr),
+            undetermined: Vec::new(),
         }
     }
 

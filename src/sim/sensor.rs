@@ -76,6 +76,11 @@ pub struct SensorSpec {
     pub gyr_max_misalignment_rad: f64,
     /// True acceleration-sensitive gyroscope bias, counts per m/s^2 (applied to every unit).
     pub gyr_g_counts_per_mps2: Matrix3<f64>,
+    /// Quadratic nonlinearity of the accelerometer, per m/s^2: each body-frame component `f_i`
+    /// of the specific force is sensed as `f_i (1 + k f_i)` (applied to every unit). The
+    /// calibration's model has no such term, so it is an error of each pose that no
+    /// parameter absorbs: what the sigmas must cover when the model is not the truth.
+    pub acc_nonlinearity_per_mps2: f64,
     /// Round readings to integer counts.
     pub quantize: bool,
 }
@@ -118,6 +123,8 @@ pub struct SensorUnit {
     pub gyr: TriadUnit,
     /// Counts per m/s^2 of true specific force.
     pub gyr_g_counts_per_mps2: Matrix3<f64>,
+    /// [`SensorSpec::acc_nonlinearity_per_mps2`].
+    pub acc_nonlinearity_per_mps2: f64,
 }
 
 impl SensorUnit {
@@ -132,7 +139,8 @@ impl SensorUnit {
 
     /// Noise-free, unquantised, unclipped raw readings for specific force `f` and rate `w`.
     pub fn ideal_raw(&self, f: &Vector3<f64>, w: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let acc = self.acc.response() * f + self.acc.bias_counts;
+        let sensed = f + f.component_mul(f) * self.acc_nonlinearity_per_mps2;
+        let acc = self.acc.response() * sensed + self.acc.bias_counts;
         let gyr = self.gyr.response() * w + self.gyr.bias_counts + self.gyr_g_counts_per_mps2 * f;
         (acc, gyr)
     }
@@ -257,6 +265,7 @@ impl SensorSpec {
             },
             gyr_max_misalignment_rad: 0.5f64.to_radians(),
             gyr_g_counts_per_mps2: Matrix3::zeros(),
+            acc_nonlinearity_per_mps2: 0.0,
             quantize: true,
         }
     }
@@ -297,6 +306,7 @@ impl SensorSpec {
             },
             gyr_max_misalignment_rad: 1.5f64.to_radians(),
             gyr_g_counts_per_mps2: Matrix3::zeros(),
+            acc_nonlinearity_per_mps2: 0.0,
             quantize: true,
         }
     }
@@ -325,6 +335,12 @@ impl SensorSpec {
         for v in self.gyr_g_counts_per_mps2.iter() {
             check("gyr_g_counts_per_mps2", *v, true, "finite entries")?;
         }
+        check(
+            "acc_nonlinearity_per_mps2",
+            self.acc_nonlinearity_per_mps2,
+            self.acc_nonlinearity_per_mps2.abs() <= 1e-3,
+            "at most 1e-3 per m/s^2 in size",
+        )?;
         Ok(())
     }
 
@@ -368,6 +384,7 @@ impl SensorSpec {
                 bias_counts: gyr_bias,
             },
             gyr_g_counts_per_mps2: self.gyr_g_counts_per_mps2,
+            acc_nonlinearity_per_mps2: self.acc_nonlinearity_per_mps2,
         }
     }
 }
@@ -427,6 +444,7 @@ pub struct Sensor {
     acc: TriadState,
     gyr: TriadState,
     gyr_g: Matrix3<f64>,
+    acc_nonlinearity: f64,
     quantize: bool,
 }
 
@@ -437,6 +455,7 @@ impl Sensor {
             acc: TriadState::new(&spec.acc, &unit.acc, rate_hz),
             gyr: TriadState::new(&spec.gyr, &unit.gyr, rate_hz),
             gyr_g: unit.gyr_g_counts_per_mps2,
+            acc_nonlinearity: unit.acc_nonlinearity_per_mps2,
             quantize: spec.quantize,
         }
     }
@@ -444,7 +463,8 @@ impl Sensor {
     /// Read specific force `f` (m/s^2) and angular rate `w` (rad/s), both body frame, at the
     /// next sample instant. Uses a fixed number of draws from `rng` per call.
     pub fn read(&mut self, f: &Vector3<f64>, w: &Vector3<f64>, rng: &mut impl Rng) -> Reading {
-        let acc = self.acc.read(f, &Vector3::zeros(), rng);
+        let sensed = f + f.component_mul(f) * self.acc_nonlinearity;
+        let acc = self.acc.read(&sensed, &Vector3::zeros(), rng);
         let gyr = self.gyr.read(w, &(self.gyr_g * f), rng);
         let (acc_raw, c1) = self.finish(acc, self.acc.range);
         let (gyr_raw, c2) = self.finish(gyr, self.gyr.range);

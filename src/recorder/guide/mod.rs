@@ -33,7 +33,7 @@ pub mod words;
 
 pub use map::gravity_map;
 pub use planner::{
-    AccTerm, GyroTerm, Planner, PlannerOptions, Suggestion, GYRO_WEIGHT, MAX_TURN_DEG,
-    MIN_TURN_DEG, REPEAT_AVOID_DEG, TURN_STEP_DEG,
+    AccTerm, GyroTerm, Planner, PlannerOptions, Suggestion, Wanted, GYRO_WEIGHT, MAX_TURN_DEG,
+    MIN_TURN_DEG, REPEAT_AVOID_DEG, TURN_STEP_DEG, WANTED_STEP,
 };
 pub use words::{up_label, BoardAxis};

@@ -31,6 +31,14 @@
 //!    better (rms of the largest scale error at 18 poses 93 against 116 ppm), so it is the
 //!    default.
 //!
+//! 3. what the live calibration says is **not determined** ([`Wanted`], from
+//!    `calib::determined`, the rule the report's warnings use) comes before the information
+//!    terms: candidates are ranked by how well they give it, in steps of [`WANTED_STEP`]
+//!    (gravity along a loose accelerometer scale's axis, `u_a^2`; gravity between two axes
+//!    whose misalignment is loose, `2 |u_r u_c|`, 1 at 45 deg; a turn about a loose gyroscope
+//!    axis that moves gravity, its lever), and the terms above choose among equals. Weighed
+//!    against them instead, it lost to the large information gains of the first poses.
+//!
 //! Candidates whose up direction is within [`REPEAT_AVOID_DEG`] of a captured pose are left
 //! out (the tracker counts those as repeats; the margin above its 15 degrees allows for a
 //! person missing the target); if every candidate is such a repeat, the best of them is given
@@ -55,6 +63,52 @@ pub const TURN_STEP_DEG: f64 = 5.0;
 pub const REPEAT_AVOID_DEG: f64 = 20.0;
 /// Weight of the gyroscope term against the accelerometer's `ln det` gain.
 pub const GYRO_WEIGHT: f64 = 1.0;
+/// Steps in which candidates are ranked by what the calibration asks for (module doc).
+pub const WANTED_STEP: f64 = 0.25;
+
+/// A pose the live calibration asks for, because its parameters are not determined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wanted {
+    /// Gravity along this board axis (an accelerometer scale).
+    Along(usize),
+    /// Gravity between these two axes (an accelerometer misalignment).
+    Between(usize, usize),
+    /// A turn about this axis (a gyroscope column).
+    TurnAbout(usize),
+}
+
+impl Wanted {
+    /// The poses that determine `u`, in the planner's terms.
+    pub fn of(u: &crate::calib::determined::Undetermined) -> Option<Wanted> {
+        use crate::calib::determined::Triad;
+        let idx: Vec<usize> = u
+            .parameter
+            .split(|c: char| !c.is_ascii_digit())
+            .filter_map(|d| d.parse().ok())
+            .collect();
+        match (u.triad, u.parameter.starts_with("scale"), idx.as_slice()) {
+            (Triad::Accelerometer, true, [a]) => Some(Wanted::Along(*a)),
+            (Triad::Accelerometer, false, [r, c]) => Some(Wanted::Between(*r, *c)),
+            (Triad::Gyroscope, true, [a]) => Some(Wanted::TurnAbout(*a)),
+            (Triad::Gyroscope, false, [_, c]) => Some(Wanted::TurnAbout(*c)),
+            _ => None,
+        }
+        .filter(|w| match *w {
+            Wanted::Along(a) | Wanted::TurnAbout(a) => a < 3,
+            Wanted::Between(r, c) => r < 3 && c < 3,
+        })
+    }
+
+    /// How well a turn about `axis` to up direction `u` gives it, in 0..=1.
+    fn score(self, axis: BoardAxis, u: &Vector3<f64>) -> f64 {
+        match self {
+            Wanted::Along(a) => u[a] * u[a],
+            Wanted::Between(r, c) => 2.0 * (u[r] * u[c]).abs(),
+            Wanted::TurnAbout(a) if axis.index() == a => axis.unit().cross(u).norm(),
+            Wanted::TurnAbout(_) => 0.0,
+        }
+    }
+}
 
 /// How the planner scores a turn for the gyroscope (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -178,6 +232,8 @@ pub struct Planner {
     turned_rad: [f64; 3],
     /// Gyroscope information of the turns (with the ridge).
     gyro_info: Info,
+    /// What the live calibration asks for.
+    wanted: Vec<Wanted>,
     opts: PlannerOptions,
 }
 
@@ -198,8 +254,15 @@ impl Planner {
             info: Info::identity() * RIDGE,
             turned_rad: [0.0; 3],
             gyro_info: Info::identity() * RIDGE,
+            wanted: Vec::new(),
             opts,
         }
+    }
+
+    /// Ask for the poses that determine what the live calibration leaves undetermined
+    /// (replaces what was asked before).
+    pub fn set_wanted(&mut self, wanted: Vec<Wanted>) {
+        self.wanted = wanted;
     }
 
     /// A pose was captured: its up direction in the body frame (normalised here; a zero or
@@ -242,8 +305,8 @@ impl Planner {
         let gyro_base = ln_det(&self.gyro_info)?;
         let w = self.opts.gyro_weight;
         let repeat_cos = REPEAT_AVOID_DEG.to_radians().cos();
-        // (score, is new, axis, angle)
-        let mut best: Option<(bool, f64, BoardAxis, f64, Vector3<f64>)> = None;
+        // (is new, asked for, score, axis, angle, up)
+        let mut best: Option<(bool, i64, f64, BoardAxis, f64, Vector3<f64>)> = None;
         let steps = ((MAX_TURN_DEG - MIN_TURN_DEG) / TURN_STEP_DEG).round() as usize;
         for axis in BoardAxis::ALL {
             let a = axis.unit();
@@ -275,18 +338,22 @@ impl Planner {
                         GyroTerm::Balance => balance_per_rad * rad.abs(),
                         GyroTerm::Off => 0.0,
                     };
+                    let asked: f64 = self.wanted.iter().map(|w| w.score(axis, &u)).sum();
+                    let asked = (asked / WANTED_STEP).round() as i64;
                     let score = gain + gyro;
                     let better = match best {
                         None => true,
-                        Some((bn, bs, ..)) => (new && !bn) || (new == bn && score > bs),
+                        Some((bn, ba, bs, ..)) => {
+                            (new, asked) > (bn, ba) || ((new, asked) == (bn, ba) && score > bs)
+                        }
                     };
                     if better {
-                        best = Some((new, score, axis, deg, u));
+                        best = Some((new, asked, score, axis, deg, u));
                     }
                 }
             }
         }
-        let (_, _, axis, angle_deg, target_up) = best?;
+        let (_, _, _, axis, angle_deg, target_up) = best?;
         Some(Suggestion {
             target_up,
             axis,
@@ -313,6 +380,57 @@ mod tests {
             out.push(s);
         }
         (p, out)
+    }
+
+    #[test]
+    fn a_loose_misalignment_gets_a_pose_between_its_axes() {
+        // The last of these poses has gravity near -Y, so one turn about Z reaches between X
+        // and Y; the plain choice goes elsewhere.
+        let (mut p, _) = follow(5);
+        let plain = p.suggest().expect("suggestion");
+        p.set_wanted(vec![Wanted::Between(0, 1)]);
+        let asked = p.suggest().expect("suggestion");
+        let between = |s: &Suggestion| (s.target_up.x * s.target_up.y).abs();
+        assert!(
+            between(&asked) > 0.35 && between(&asked) > between(&plain),
+            "asked {:?} (|ux uy| {:.2}), plain {:?} ({:.2})",
+            asked.target_up,
+            between(&asked),
+            plain.target_up,
+            between(&plain)
+        );
+        p.set_wanted(vec![Wanted::TurnAbout(2)]);
+        let turn = p.suggest().expect("suggestion");
+        assert_eq!(turn.axis.index(), 2, "{turn:?}");
+    }
+
+    #[test]
+    fn wanted_follows_the_parameter_names_of_the_report() {
+        use crate::calib::determined::{Triad, Undetermined};
+        let u = |triad, parameter: &str| Undetermined {
+            triad,
+            parameter: parameter.into(),
+            value: 0.0,
+            std_dev: None,
+            add: String::new(),
+        };
+        assert_eq!(
+            Wanted::of(&u(Triad::Accelerometer, "scale[2]")),
+            Some(Wanted::Along(2))
+        );
+        assert_eq!(
+            Wanted::of(&u(Triad::Accelerometer, "misalignment[0][1]")),
+            Some(Wanted::Between(0, 1))
+        );
+        assert_eq!(
+            Wanted::of(&u(Triad::Gyroscope, "misalignment[2][0]")),
+            Some(Wanted::TurnAbout(0))
+        );
+        assert_eq!(
+            Wanted::of(&u(Triad::Gyroscope, "scale[1]")),
+            Some(Wanted::TurnAbout(1))
+        );
+        assert_eq!(Wanted::of(&u(Triad::Gyroscope, "bias[9]")), None);
     }
 
     #[test]
