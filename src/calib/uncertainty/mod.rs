@@ -200,3 +200,63 @@ fn sandwich(pinv: &DMatrix<f64>, clusters: &[Cluster]) -> Option<Sandwich> {
         .all(|v| v.is_finite())
         .then_some(Sandwich { cov, dof })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mean of `n` observations, one per cluster: the CR2 sandwich is then the HC2 variance
+    /// `sum_i r_i^2 / (1 - 1/n) / n^2`, and its degrees of freedom those of the t test of a
+    /// mean, `n - 1`, whatever the observations.
+    #[test]
+    fn the_sandwich_of_a_mean_is_hc2_with_n_minus_1_degrees_of_freedom() {
+        let ys = [0.3, -1.2, 0.7, 2.1, -0.4, 0.9];
+        let n = ys.len() as f64;
+        let mean = ys.iter().sum::<f64>() / n;
+        let clusters: Vec<Cluster> = ys
+            .iter()
+            .map(|y| Cluster {
+                jtj: DMatrix::from_element(1, 1, 1.0),
+                // Score J^T r with J = 1 and r = fit - y at the solution.
+                score: DVector::from_element(1, mean - y),
+            })
+            .collect();
+        let pinv = DMatrix::from_element(1, 1, 1.0 / n);
+        let sw = sandwich(&pinv, &clusters).expect("sandwich");
+        let hc2: f64 =
+            ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (1.0 - 1.0 / n) / (n * n);
+        assert!(
+            (sw.cov[(0, 0)] - hc2).abs() < 1e-12 * hc2,
+            "{} vs {hc2}",
+            sw.cov[(0, 0)]
+        );
+        assert!((sw.dof[0] - (n - 1.0)).abs() < 1e-9, "{}", sw.dof[0]);
+    }
+
+    /// One cluster cannot give a clustered variance.
+    #[test]
+    fn a_single_cluster_gives_none() {
+        let c = Cluster {
+            jtj: DMatrix::from_element(1, 1, 1.0),
+            score: DVector::from_element(1, 0.5),
+        };
+        assert!(sandwich(&DMatrix::from_element(1, 1, 1.0), &[c]).is_none());
+    }
+
+    #[test]
+    fn the_reported_sigma_is_the_first_order_one_times_its_factor() {
+        let c = Covariance {
+            cov: DMatrix::from_diagonal(&DVector::from_vec(vec![4.0, 4.0, 4.0, 4.0])),
+            undetermined: vec![false, false, false, true],
+            dof: vec![f64::INFINITY, 3.0, 1.0, f64::INFINITY],
+        };
+        let sd = c.std_dev();
+        assert_eq!(sd[0], Some(2.0));
+        let f3 = small_sample::inflation(3.0).expect("3 degrees of freedom");
+        assert!((sd[1].expect("stated") - 2.0 * f3).abs() < 1e-12);
+        assert_eq!(sd[2], None, "one degree of freedom is not enough");
+        assert_eq!(sd[3], None, "undetermined");
+        assert_eq!(c.first_order_std_dev()[2], Some(2.0));
+        assert_eq!(c.min_dof(0..4), 1.0);
+    }
+}
