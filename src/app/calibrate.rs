@@ -109,7 +109,13 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
 
 fn pairing_summary(p: &dumper::PairReport) -> String {
     format!(
-        "{} samples matched by timestamp; dropped {} accelerometer-only and {} gyroscope-only samples, {} and {} duplicate timestamps",
-        p.matched, p.acc_only, p.gyr_only, p.duplicates_acc, p.duplicates_gyr
+        "{} samples matched by timestamp; dropped {} accelerometer-only and {} gyroscope-only samples, {} and {} duplicate timestamps, {} and {} repeated lines",
+        p.matched,
+        p.acc_only,
+        p.gyr_only,
+        p.duplicates_acc,
+        p.duplicates_gyr,
+        p.repeated_acc,
+        p.repeated_gyr
     )
 }

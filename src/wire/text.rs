@@ -100,8 +100,8 @@ pub enum WireConfigError {
         /// The spec as given.
         spec: String,
     },
-    /// A time unit other than s, ms or us.
-    #[error("unknown time unit `{0}`: expected s, ms or us")]
+    /// A time unit other than s, ms, us or ns.
+    #[error("unknown time unit `{0}`: expected s, ms, us or ns")]
     UnknownTimeUnit(String),
 }
 
@@ -114,6 +114,8 @@ pub enum TimeUnit {
     Ms,
     /// Microseconds (Arduino `micros()`).
     Us,
+    /// Nanoseconds (ROS stamps, `rostopic echo -p`).
+    Ns,
 }
 
 impl TimeUnit {
@@ -126,6 +128,7 @@ impl TimeUnit {
             TimeUnit::S => value,
             TimeUnit::Ms => value / 1e3,
             TimeUnit::Us => value / 1e6,
+            TimeUnit::Ns => value / 1e9,
         }
     }
 
@@ -135,6 +138,7 @@ impl TimeUnit {
             TimeUnit::S => seconds,
             TimeUnit::Ms => seconds * 1e3,
             TimeUnit::Us => seconds * 1e6,
+            TimeUnit::Ns => seconds * 1e9,
         }
     }
 }
@@ -147,6 +151,7 @@ impl FromStr for TimeUnit {
             "s" => Ok(TimeUnit::S),
             "ms" => Ok(TimeUnit::Ms),
             "us" => Ok(TimeUnit::Us),
+            "ns" => Ok(TimeUnit::Ns),
             other => Err(WireConfigError::UnknownTimeUnit(other.to_owned())),
         }
     }
@@ -158,6 +163,7 @@ impl fmt::Display for TimeUnit {
             TimeUnit::S => "s",
             TimeUnit::Ms => "ms",
             TimeUnit::Us => "us",
+            TimeUnit::Ns => "ns",
         })
     }
 }
@@ -876,13 +882,14 @@ mod tests {
         assert_eq!("s".parse::<TimeUnit>(), Ok(TimeUnit::S));
         assert_eq!("ms".parse::<TimeUnit>(), Ok(TimeUnit::Ms));
         assert_eq!("us".parse::<TimeUnit>(), Ok(TimeUnit::Us));
-        for unit in [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us] {
+        assert_eq!("ns".parse::<TimeUnit>(), Ok(TimeUnit::Ns));
+        for unit in [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns] {
             assert_eq!(unit.to_string().parse::<TimeUnit>(), Ok(unit));
         }
         let err = "min".parse::<TimeUnit>();
         assert_eq!(err, Err(WireConfigError::UnknownTimeUnit("min".into())));
         if let Err(e) = err {
-            assert!(e.to_string().contains("expected s, ms or us"));
+            assert!(e.to_string().contains("expected s, ms, us or ns"));
         }
     }
 

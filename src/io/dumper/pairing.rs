@@ -1,12 +1,19 @@
 //! Pairing the two files of a recording into one [`Recording`].
 //!
-//! [`pair`] checks that timestamps never decrease, rebuilds the sample times of stamps coarser
-//! than the sample period ([`stamps`]), drops the other exact duplicates (keeping the first) and
+//! [`pair`] drops repeated lines (a line with the stamp and the values of the line before: a
+//! logger that wrote it twice; [`stamps::repeated_lines`] tells them from the chance repeats of
+//! coarse stamps), checks that timestamps never decrease, rebuilds the sample times of stamps
+//! coarser than the sample period ([`stamps`]), drops the other exact duplicates (keeping the
+//! first) and
 //! matches accelerometer and gyroscope samples by timestamp within a tolerance of
 //! `max(1e-3 * median period, 1 us)`. A matched sample takes the accelerometer's timestamp, so
 //! the [`Recording`]'s `t_s` increases strictly and is exactly as in the files (not shifted to
 //! zero: the calibrator owns the time origin). [`pair_owned`] and [`read_recording`] do the same
 //! without copying the samples, so only the `Recording` stays in memory.
+//!
+//! [`pair_one_file`] does the same for the two triads of a one-file log ([`super::table`]),
+//! whose lines hold both: a line is repeated when both triads and the stamp repeat, it is dropped
+//! from both, and every warning is given once, for the one file.
 //!
 //! Invariants: a match never writes ahead of the samples still to be read (the in-place
 //! compaction of [`pair_owned`] relies on it), and [`pair`] and [`pair_owned`] give the same
@@ -32,6 +39,11 @@ pub struct PairReport {
     pub duplicates_acc: usize,
     /// Gyroscope samples dropped because their timestamp equals the previous one.
     pub duplicates_gyr: usize,
+    /// Accelerometer lines dropped because they repeat the stamp and the values of the line
+    /// before (a line written twice). In a one-file log, the lines of both triads.
+    pub repeated_acc: usize,
+    /// Gyroscope lines dropped as repeated (in a one-file log, the same lines as `repeated_acc`).
+    pub repeated_gyr: usize,
     /// Timestamps at most this far apart were matched, in seconds:
     /// `max(1e-3 * median period, 1e-6)`.
     pub tolerance_s: f64,
@@ -58,15 +70,21 @@ impl PairReport {
             && self.gyr_only == 0
             && self.duplicates_acc == 0
             && self.duplicates_gyr == 0
+            && self.repeated_acc == 0
+            && self.repeated_gyr == 0
     }
 }
 
 /// Match the samples of an accelerometer file and a gyroscope file by timestamp.
 ///
 /// Errors: an empty file, a decreasing timestamp (naming file, line and both values), or no
-/// matching timestamp at all. Duplicates and unmatched samples are dropped, counted in the
-/// report, and logged. [`pair_owned`] does the same without copying the samples.
+/// matching timestamp at all. Repeated lines, duplicates and unmatched samples are dropped,
+/// counted in the report, and logged. [`pair_owned`] does the same without copying the samples
+/// (`pair` copies the files into it when a file has a repeated line to drop).
 pub fn pair(acc: &TriadFile, gyr: &TriadFile) -> Result<(Recording, PairReport), FormatError> {
+    if !repeat_candidates(&[acc]).is_empty() || !repeat_candidates(&[gyr]).is_empty() {
+        return pair_owned(acc.clone(), gyr.clone());
+    }
     let (acc_t, gyr_t) = (times(acc)?, times(gyr)?);
     let pre = prepare(
         (acc, acc_t.t_s.as_deref().unwrap_or(&acc.t_s)),
@@ -86,7 +104,7 @@ pub fn pair(acc: &TriadFile, gyr: &TriadFile) -> Result<(Recording, PairReport),
         acc_raw,
         gyr_raw,
     };
-    finish(rec, counts, pre, acc, gyr)
+    finish(rec, counts, pre, acc, gyr, [0, 0])
 }
 
 /// [`pair`], consuming the files: the matched samples are compacted in place and the columns
@@ -95,7 +113,40 @@ pub fn pair_owned(
     mut acc: TriadFile,
     mut gyr: TriadFile,
 ) -> Result<(Recording, PairReport), FormatError> {
-    let (mut acc_t, mut gyr_t) = (times(&acc)?, times(&gyr)?);
+    let repeated = [
+        drop_repeated_lines(&mut [&mut acc]),
+        drop_repeated_lines(&mut [&mut gyr]),
+    ];
+    let (acc_t, gyr_t) = (times(&acc)?, times(&gyr)?);
+    pair_settled(acc, gyr, acc_t, gyr_t, repeated)
+}
+
+/// [`pair_owned`] for the two triads of a one-file log (one sample of each per line, so both
+/// have the same stamps and line map): a line is repeated when its stamp and all six values
+/// repeat, and it is dropped from both triads; the stamps are judged once, and each warning is
+/// given once.
+pub(super) fn pair_one_file(
+    mut acc: TriadFile,
+    mut gyr: TriadFile,
+) -> Result<(Recording, PairReport), FormatError> {
+    let repeated = drop_repeated_lines(&mut [&mut acc, &mut gyr]);
+    let acc_t = times(&acc)?;
+    let gyr_t = Times {
+        t_s: acc_t.t_s.clone(),
+        rebuilt: acc_t.rebuilt,
+        duplicates: acc_t.duplicates,
+    };
+    pair_settled(acc, gyr, acc_t, gyr_t, [repeated, repeated])
+}
+
+/// The matching of [`pair_owned`], once the repeated lines are gone and the times are known.
+fn pair_settled(
+    mut acc: TriadFile,
+    mut gyr: TriadFile,
+    mut acc_t: Times,
+    mut gyr_t: Times,
+    repeated: [usize; 2],
+) -> Result<(Recording, PairReport), FormatError> {
     if let Some(t) = acc_t.t_s.take() {
         acc.t_s = t;
     }
@@ -115,7 +166,64 @@ pub fn pair_owned(
         acc_raw: std::mem::take(&mut acc.xyz),
         gyr_raw: std::mem::take(&mut gyr.xyz),
     };
-    finish(rec, counts, pre, &acc, &gyr)
+    finish(rec, counts, pre, &acc, &gyr, repeated)
+}
+
+/// Samples (after the first) whose stamp and values equal the sample before's in each of
+/// `files` (the files of one log, with the same samples: one triad file, or the two triads of a
+/// one-file log).
+fn repeat_candidates(files: &[&TriadFile]) -> Vec<usize> {
+    let Some(first) = files.first() else {
+        return Vec::new();
+    };
+    (1..first.len())
+        .filter(|&i| {
+            files.iter().all(|f| {
+                f.t_s.get(i) == f.t_s.get(i - 1)
+                    && f.xyz.get(i).is_some()
+                    && f.xyz.get(i) == f.xyz.get(i - 1)
+            })
+        })
+        .collect()
+}
+
+/// Drop the repeated lines of one log ([`repeat_candidates`] judged by
+/// [`stamps::repeated_lines`]) from each of `files`, with one warning naming the file, the count
+/// and the first line. Returns the lines dropped.
+fn drop_repeated_lines(files: &mut [&mut TriadFile]) -> usize {
+    let candidates = {
+        let views: Vec<&TriadFile> = files.iter().map(|f| &**f).collect();
+        repeat_candidates(&views)
+    };
+    let Some(f) = files.first() else {
+        return 0;
+    };
+    if candidates.is_empty() {
+        return 0;
+    }
+    let drop = stamps::repeated_lines(&f.t_s, &candidates);
+    if drop.len() < candidates.len() {
+        tracing::info!(
+            "{}: {} lines repeat the stamp and the values of the line before but are samples by \
+             the count of the coarse stamps (a still sensor repeats its values by chance): kept",
+            f.path.display(),
+            candidates.len() - drop.len()
+        );
+    }
+    let Some(&first) = drop.first() else {
+        return 0;
+    };
+    tracing::warn!(
+        "{}: {} repeated lines dropped (the stamp and the values of the line before, written \
+         twice), the first on line {}",
+        f.path.display(),
+        drop.len(),
+        f.line_of(first)
+    );
+    for f in files.iter_mut() {
+        f.drop_samples(&drop);
+    }
+    drop.len()
 }
 
 /// Read both files and pair them, keeping only the [`Recording`]: the calibrator's entry point.
@@ -280,6 +388,7 @@ fn finish(
     pre: Prepared,
     acc: &TriadFile,
     gyr: &TriadFile,
+    repeated: [usize; 2],
 ) -> Result<(Recording, PairReport), FormatError> {
     if rec.is_empty() {
         return Err(FormatError::NoMatchedSamples {
@@ -308,6 +417,8 @@ fn finish(
         gyr_only: counts.gyr_only,
         duplicates_acc: pre.duplicates_acc,
         duplicates_gyr: pre.duplicates_gyr,
+        repeated_acc: repeated[0],
+        repeated_gyr: repeated[1],
         tolerance_s: pre.tolerance_s,
         rebuilt: pre.rebuilt,
     };
@@ -360,9 +471,78 @@ mod tests {
         parse_triad(s.as_bytes(), Path::new("test.txt"))
     }
 
+    /// Samples at `t` whose values differ from sample to sample (the index is the z value), so
+    /// that an equal stamp is a duplicate or a coarse stamp, never a repeated line.
     fn triad(name: &str, t: &[f64]) -> TriadFile {
-        let xyz = t.iter().map(|&t| Vector3::new(t, -t, 1.0)).collect();
+        let xyz = t
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| Vector3::new(t, -t, i as f64))
+            .collect();
         TriadFile::from_samples(PathBuf::from(name), t.to_vec(), xyz).unwrap()
+    }
+
+    /// `f` with the samples `at` (indices into `f`) written twice, as a logger that repeats a
+    /// line does.
+    fn with_repeats(f: &TriadFile, at: &[usize]) -> TriadFile {
+        let (mut t, mut xyz) = (Vec::new(), Vec::new());
+        for i in 0..f.len() {
+            t.push(f.t_s[i]);
+            xyz.push(f.xyz[i]);
+            if at.contains(&i) {
+                t.push(f.t_s[i]);
+                xyz.push(f.xyz[i]);
+            }
+        }
+        TriadFile::from_samples(f.path.clone(), t, xyz).unwrap()
+    }
+
+    /// A line written twice is dropped and counted (not a duplicate timestamp), and the rest
+    /// pairs as without it; `pair` and `pair_owned` agree.
+    #[test]
+    fn repeated_lines_are_dropped_and_counted() {
+        let t: Vec<f64> = (0..500).map(|i| 0.03 + i as f64 * 0.005).collect();
+        let (a, g) = (triad("a", &t), triad("g", &t));
+        let (clean, _) = pair(&a, &g).unwrap();
+        let (a2, g2) = (with_repeats(&a, &[10, 11, 300]), with_repeats(&g, &[300]));
+        let (rec, rep) = pair(&a2, &g2).unwrap();
+        assert_eq!(rec, clean, "the repeats are gone, nothing else");
+        assert_eq!((rep.repeated_acc, rep.repeated_gyr), (3, 1), "{rep:?}");
+        assert_eq!((rep.duplicates_acc, rep.duplicates_gyr), (0, 0), "{rep:?}");
+        assert!(!rep.is_clean());
+        assert_eq!(pair_owned(a2.clone(), g2.clone()).unwrap(), (rec, rep));
+        // The line map follows the samples that stay: sample 12 was on line 13, now on 15.
+        let mut a3 = a2.clone();
+        assert_eq!(drop_repeated_lines(&mut [&mut a3]), 3);
+        assert_eq!(a3.t_s, a.t_s);
+        assert_eq!(
+            (a3.line_of(10), a3.line_of(11), a3.line_of(12)),
+            (11, 13, 15)
+        );
+        assert_eq!(a3.line_of(301), 305);
+        // A same stamp with other values is a duplicate, as before.
+        let mut g4 = g.clone();
+        g4.t_s[200] = g4.t_s[199];
+        let (_, rep) = pair(&a, &g4).unwrap();
+        assert_eq!((rep.duplicates_gyr, rep.repeated_gyr), (1, 0), "{rep:?}");
+    }
+
+    /// Coarse stamps (two samples a 10 ms stamp at 200 Hz) with lines written twice: the
+    /// repeats are dropped, every real sample kept, and the times rebuilt as without them.
+    #[test]
+    fn coarse_stamps_with_repeated_lines_drop_the_repeats_and_rebuild_the_rest() {
+        let n = 4_000;
+        let stamps: Vec<f64> = (0..n)
+            .map(|k| 1_700_000_000.0 + ((k as u64 * 5) / 10 * 10) as f64 * 1e-3)
+            .collect();
+        let (a, g) = (triad("a", &stamps), triad("g", &stamps));
+        let (clean, clean_rep) = pair(&a, &g).unwrap();
+        let at = [17, 18, 999, 2_500, 3_001];
+        let (rec, rep) = pair(&with_repeats(&a, &at), &with_repeats(&g, &at)).unwrap();
+        assert_eq!(rec.len(), n, "every real sample kept");
+        assert_eq!(rec, clean);
+        assert_eq!((rep.repeated_acc, rep.repeated_gyr), (5, 5));
+        assert_eq!(rep.rebuilt, clean_rep.rebuilt);
     }
 
     #[test]
@@ -397,6 +577,8 @@ mod tests {
                 gyr_only: 2,
                 duplicates_acc: 1,
                 duplicates_gyr: 1,
+                repeated_acc: 0,
+                repeated_gyr: 0,
                 tolerance_s: 1e-5,
                 rebuilt: [None, None],
             }

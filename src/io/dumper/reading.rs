@@ -90,6 +90,49 @@ impl TriadFile {
         self.t_s.is_empty()
     }
 
+    /// Remove the samples `drop` (0-based, strictly increasing, each `< len()`), keeping every
+    /// other sample's source line: the line map is rebuilt for the samples that stay.
+    pub(super) fn drop_samples(&mut self, drop: &[usize]) {
+        if drop.is_empty() {
+            return;
+        }
+        let n = self.len();
+        let mut runs = Vec::with_capacity(self.line_runs.len() + drop.len());
+        let (mut k, mut d, mut w) = (0usize, 0usize, 0usize);
+        let mut prev_line: Option<usize> = None;
+        for i in 0..n {
+            if drop.get(d) == Some(&i) {
+                d += 1;
+                continue;
+            }
+            // The runs are sorted and `i` only grows, so the run of `i` is found by walking.
+            while self
+                .line_runs
+                .get(k + 1)
+                .is_some_and(|r| r.first_sample <= i)
+            {
+                k += 1;
+            }
+            let line = match self.line_runs.get(k) {
+                Some(r) if r.first_sample <= i => r.first_line + (i - r.first_sample),
+                _ => i + 1,
+            };
+            if prev_line.is_none_or(|p| p + 1 != line) {
+                runs.push(LineRun {
+                    first_sample: w,
+                    first_line: line,
+                });
+            }
+            prev_line = Some(line);
+            self.t_s[w] = self.t_s[i];
+            self.xyz[w] = self.xyz[i];
+            w += 1;
+        }
+        self.t_s.truncate(w);
+        self.xyz.truncate(w);
+        self.line_runs = runs;
+    }
+
     /// The 1-based source line of sample `i`.
     pub fn line_of(&self, i: usize) -> usize {
         let k = self.line_runs.partition_point(|r| r.first_sample <= i);

@@ -16,6 +16,12 @@
 //!   kept as written ([`Verdict::Irregular`]).
 //! - The function is pure: the same stamps give the same times, so an accelerometer file and a
 //!   gyroscope file with the same stamps get the same times and still pair one to one.
+//!
+//! [`repeated_lines`] judges the lines that repeat the stamp and the values of the line before:
+//! on fine stamps each is a line written twice (dropped before pairing); on coarse stamps, where
+//! equal stamps are the rule, a still sensor of few bits also repeats its values by chance, and
+//! only the sample count tells a line written twice (one sample too many for the steady rate)
+//! from a real sample.
 
 /// A step longer than this many sample periods (plus one resolution) ends a segment: a gap.
 pub const GAP_PERIODS: f64 = 4.0;
@@ -110,6 +116,88 @@ pub fn rebuild(t: &[f64]) -> Verdict {
         segments,
         repeated_stamps,
     })
+}
+
+/// Samples on each side of a repeated line whose stamps judge it ([`repeated_lines`]).
+const REPEAT_WINDOW: usize = PERIOD_BLOCK;
+
+/// Of the `candidates` (strictly increasing sample indices whose stamp and values equal those
+/// of the sample before), the ones that are lines written twice rather than samples.
+///
+/// On stamps finer than the sample period (or too few to tell) every candidate is one: two
+/// samples of a steady stream never share a stamp. On coarse stamps ([`rebuild`]'s case) a
+/// candidate is one when the stamps of the samples around it (up to [`REPEAT_WINDOW`] each side,
+/// within its gap-free stretch) fit a steady rate more tightly without it: an extra line shifts
+/// the index of every later sample by one period, a real sample does not. Candidates are judged
+/// in order, each with the verdicts on the earlier ones applied and the later ones counted as
+/// samples; a tie drops the line.
+pub fn repeated_lines(t: &[f64], candidates: &[usize]) -> Vec<usize> {
+    if candidates.is_empty() {
+        return Vec::new();
+    }
+    let coarse = (t.len() >= 2 * PERIOD_BLOCK)
+        .then(|| Some((resolution(t)?, robust_period(t)?)))
+        .flatten()
+        .filter(|(r, p)| p < r);
+    let Some((r, p)) = coarse else {
+        return candidates.to_vec();
+    };
+    let gap_s = r + GAP_PERIODS * p;
+    let mut dropped: Vec<usize> = Vec::new();
+    for &j in candidates {
+        if j == 0 || j >= t.len() {
+            continue;
+        }
+        let mut lo = j;
+        while lo > 0 && j - lo < REPEAT_WINDOW && t[lo] - t[lo - 1] <= gap_s {
+            lo -= 1;
+        }
+        let mut hi = j;
+        while hi + 1 < t.len() && hi - j < REPEAT_WINDOW && t[hi + 1] - t[hi] <= gap_s {
+            hi += 1;
+        }
+        // The samples of the window as the index counts them: without the lines already
+        // dropped, and (for the second fit) without `j`.
+        let window = |without_j: bool| {
+            let mut k = 0.0;
+            let mut pts = Vec::with_capacity(hi - lo + 1);
+            for i in lo..=hi {
+                if (without_j && i == j) || dropped.binary_search(&i).is_ok() {
+                    continue;
+                }
+                pts.push((k, t[i]));
+                k += 1.0;
+            }
+            residual_range(&pts)
+        };
+        if window(true) <= window(false) {
+            dropped.push(j);
+        }
+    }
+    dropped
+}
+
+/// Spread (largest minus smallest residual) of the least-squares line through `(k, t)`.
+fn residual_range(pts: &[(f64, f64)]) -> f64 {
+    let Some(&(_, t0)) = pts.first() else {
+        return 0.0;
+    };
+    let n = pts.len() as f64;
+    let k_mean = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let t_mean = pts.iter().map(|p| p.1 - t0).sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for &(k, t) in pts {
+        sxy += (k - k_mean) * (t - t0 - t_mean);
+        sxx += (k - k_mean) * (k - k_mean);
+    }
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(k, t) in pts {
+        let e = t - t0 - slope * k;
+        lo = lo.min(e);
+        hi = hi.max(e);
+    }
+    hi - lo
 }
 
 /// The smallest positive step, when every positive step is a whole multiple of it.
@@ -247,6 +335,56 @@ mod tests {
         let mut d = t.clone();
         d.insert(500, d[500]);
         assert_eq!(rebuild(&d), Verdict::Fine);
+    }
+
+    /// Lines written twice among coarse stamps are found by the sample count they break; equal
+    /// values that a still sensor gives by chance (same stamp, real samples) are kept.
+    #[test]
+    fn repeated_lines_among_coarse_stamps_are_told_from_chance_repeats() {
+        let (_, stamps) = truncated(1_700_000_000.123_4, 6_000, 199.97, 0.01);
+        // Real samples whose values would repeat by chance: every 97th with the stamp before.
+        let chance: Vec<usize> = (1..stamps.len())
+            .filter(|&i| i % 97 == 0 && stamps[i] == stamps[i - 1])
+            .collect();
+        assert!(chance.len() > 20);
+        // Lines written twice, in the numbering of the file that holds them.
+        let mut t = Vec::new();
+        let mut candidates = Vec::new();
+        let mut written_twice = Vec::new();
+        for (i, &s) in stamps.iter().enumerate() {
+            if chance.binary_search(&i).is_ok() {
+                candidates.push(t.len());
+            }
+            t.push(s);
+            if i % 503 == 250 {
+                written_twice.push(t.len());
+                candidates.push(t.len());
+                t.push(s);
+            }
+        }
+        let got = repeated_lines(&t, &candidates);
+        assert_eq!(got, written_twice);
+        // Without them, the stamps rebuild.
+        let kept: Vec<f64> = (0..t.len())
+            .filter(|i| got.binary_search(i).is_err())
+            .map(|i| t[i])
+            .collect();
+        assert!(matches!(rebuild(&kept), Verdict::Rebuilt(_)));
+        // A clock 150 ppm slow, so the stamps' phase sweeps the whole resolution: the extra
+        // lines then leave no steady rate that fits every stamp.
+        assert!(
+            !matches!(rebuild(&t), Verdict::Rebuilt(_)),
+            "the repeats break it"
+        );
+    }
+
+    #[test]
+    fn on_fine_stamps_every_repeated_line_is_dropped() {
+        let mut t: Vec<f64> = (0..1_000).map(|k| k as f64 * 0.005).collect();
+        t.insert(300, t[299]);
+        t.insert(700, t[699]);
+        assert_eq!(repeated_lines(&t, &[300, 700]), vec![300, 700]);
+        assert!(repeated_lines(&t, &[]).is_empty());
     }
 
     #[test]

@@ -131,11 +131,16 @@ impl DeviceClockConfig {
     }
 
     /// The usual reading of a text format's time column: `us` as `micros()`, `ms` as
-    /// `millis()`, `s` as a clock of unknown resolution that does not wrap.
+    /// `millis()`, `ns` as a 64-bit nanosecond clock (it does not wrap in centuries), `s` as a
+    /// clock of unknown resolution that does not wrap.
     pub fn for_unit(unit: TimeUnit) -> Self {
         match unit {
             TimeUnit::Us => Self::micros(),
             TimeUnit::Ms => Self::millis(),
+            TimeUnit::Ns => Self {
+                resolution_s: Some(1e-9),
+                ..Self::default()
+            },
             TimeUnit::S => Self::default(),
         }
     }
