@@ -2,7 +2,9 @@
 //! hands to other tools.
 //!
 //! - [`dumper`]: the IMUCalibDumper accelerometer/gyroscope text files (`timestamp_s x y z`, one
-//!   sample a line), read in parallel and paired by timestamp into a [`crate::sample::Recording`].
+//!   sample a line), read in parallel and paired by timestamp into a [`crate::sample::Recording`];
+//!   and one-file logs with both triads on a line ([`dumper::table`]: `t,ax,ay,az,gx,gy,gz`, a
+//!   header, any separator), read into the same two triads.
 //! - [`input`]: opening those files, plain or gzip (by their magic bytes), in line-aligned blocks.
 //! - [`space`]: what a failed write means (full, quota, read-only, failing, permission, removed),
 //!   where, and the room needed against what is free.
@@ -105,6 +107,30 @@ pub enum FormatError {
         field: Field,
         found: String,
         expected: &'static str,
+    },
+
+    /// A field of a one-file log ([`dumper::table`]) is not what its column needs.
+    /// `column` is 1-based; `name` is the header's name for it, or the role's (`ax`).
+    #[error(
+        "{}:{line}: column {column} `{name}`: expected {expected}, found {found}",
+        path.display()
+    )]
+    Column {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        name: String,
+        found: String,
+        expected: String,
+    },
+
+    /// The columns of a one-file log cannot be told: `line` is the header's, or the first
+    /// sample line's.
+    #[error("{}:{line}: {problem}", path.display())]
+    Layout {
+        path: PathBuf,
+        line: usize,
+        problem: dumper::LayoutProblem,
     },
 
     /// A timestamp is smaller than the one of the sample before it.

@@ -72,8 +72,8 @@ impl TriadFile {
         })
     }
 
-    /// No samples yet; [`parse_into`] appends to it.
-    fn empty(path: &Path) -> Self {
+    /// No samples yet; [`parse_into`] (or [`TriadFile::push_sample`]) appends to it.
+    pub(super) fn empty(path: &Path) -> Self {
         Self {
             path: path.to_path_buf(),
             t_s: Vec::new(),
@@ -88,6 +88,23 @@ impl TriadFile {
 
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+
+    /// Append one sample read from the 1-based `line` (after the lines of the samples before
+    /// it): the line map notes where the lines jump.
+    pub(super) fn push_sample(&mut self, t_s: f64, xyz: Vector3<f64>, line: usize) {
+        let continues = self
+            .line_runs
+            .last()
+            .is_some_and(|last| last.first_line + (self.t_s.len() - last.first_sample) == line);
+        if !continues {
+            self.line_runs.push(LineRun {
+                first_sample: self.t_s.len(),
+                first_line: line,
+            });
+        }
+        self.t_s.push(t_s);
+        self.xyz.push(xyz);
     }
 
     /// Remove the samples `drop` (0-based, strictly increasing, each `< len()`), keeping every
@@ -178,7 +195,7 @@ pub fn read_pair(acc: &Path, gyr: &Path) -> Result<(TriadFile, TriadFile), Forma
 }
 
 /// Smallest chunk worth a rayon task; below it the split costs more than it gains.
-const MIN_CHUNK_BYTES: usize = 64 * 1024;
+pub(super) const MIN_CHUNK_BYTES: usize = 64 * 1024;
 
 /// Parse the contents of a sample file held in memory; `path` is only used in messages.
 ///
@@ -200,7 +217,7 @@ fn strip_bom(bytes: &[u8]) -> &[u8] {
 }
 
 /// A block's text, without the byte-order mark a file may start with.
-fn block_text<'a>(block: &Block<'a>) -> &'a [u8] {
+pub(super) fn block_text<'a>(block: &Block<'a>) -> &'a [u8] {
     if block.first {
         strip_bom(block.bytes)
     } else {
@@ -292,7 +309,7 @@ fn parse_into(out: &mut TriadFile, bytes: &[u8], lines_before: usize) -> Result<
 }
 
 /// Ranges of about `target` bytes, each ending just after a `\n` (the last at the end).
-fn line_aligned_chunks(bytes: &[u8], target: usize) -> Vec<Range<usize>> {
+pub(super) fn line_aligned_chunks(bytes: &[u8], target: usize) -> Vec<Range<usize>> {
     let mut out = Vec::new();
     let mut start = 0;
     while start < bytes.len() {
@@ -308,7 +325,7 @@ fn line_aligned_chunks(bytes: &[u8], target: usize) -> Vec<Range<usize>> {
 }
 
 /// Lines in a chunk: its newlines, plus one for a final line without a newline.
-fn count_lines(chunk: &[u8]) -> usize {
+pub(super) fn count_lines(chunk: &[u8]) -> usize {
     count_newlines(chunk) + usize::from(chunk.last().is_some_and(|&b| b != b'\n'))
 }
 

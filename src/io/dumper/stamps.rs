@@ -161,11 +161,11 @@ pub fn repeated_lines(t: &[f64], candidates: &[usize]) -> Vec<usize> {
         let window = |without_j: bool| {
             let mut k = 0.0;
             let mut pts = Vec::with_capacity(hi - lo + 1);
-            for i in lo..=hi {
+            for (i, &ti) in t.iter().enumerate().take(hi + 1).skip(lo) {
                 if (without_j && i == j) || dropped.binary_search(&i).is_ok() {
                     continue;
                 }
-                pts.push((k, t[i]));
+                pts.push((k, ti));
                 k += 1.0;
             }
             residual_range(&pts)

@@ -51,7 +51,7 @@ const FAST_TIMESTAMP_LIMIT_S: f64 = 4.0e9;
 const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
 
 /// `{:.6}`: microseconds by integer arithmetic, falling back to `std` for huge or odd values.
-fn push_timestamp(buf: &mut Vec<u8>, t: f64) {
+pub(super) fn push_timestamp(buf: &mut Vec<u8>, t: f64) {
     if !t.is_finite() || t.abs() >= FAST_TIMESTAMP_LIMIT_S {
         // Writing to a Vec cannot fail.
         let _ = write!(buf, "{t:.6}");
@@ -85,7 +85,7 @@ fn push_timestamp(buf: &mut Vec<u8>, t: f64) {
 const EXACT_INT_LIMIT: f64 = 9_007_199_254_740_992.0;
 
 /// Scientific notation that reads back bit for bit (see the module doc for which digits).
-fn push_value(buf: &mut Vec<u8>, v: f64) {
+pub(super) fn push_value(buf: &mut Vec<u8>, v: f64) {
     let a = v.abs();
     // `a.fract() == 0.0` would be a libm call; the truncating cast is one instruction.
     if a < EXACT_INT_LIMIT && (a as u64) as f64 == a {
