@@ -121,7 +121,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__apply)
-            opts="-h --params --acc_file --acc-file --gyr_file --gyr-file --out --help"
+            opts="-h --params --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --out --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -147,6 +147,26 @@ _imu__dumper() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --imu-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --columns)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --out)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
@@ -159,7 +179,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__calibrate)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -178,6 +198,26 @@ _imu__dumper() {
                     return 0
                     ;;
                 --gyr_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --columns)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -411,7 +451,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__evaluate)
-            opts="-h --params --calib --option-sets --test --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
+            opts="-h --params --calib --calib-imu --option-sets --test --test-imu --columns --time-unit --rate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -425,11 +465,31 @@ _imu__dumper() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --calib-imu)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --option-sets)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --test)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --test-imu)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --columns)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -841,7 +901,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__noise)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --params --acc-scale --gyr-scale --per-decade --max-tau --json --plot --kalibr --rostopic --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --params --acc-scale --gyr-scale --per-decade --max-tau --json --plot --kalibr --rostopic --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -860,6 +920,26 @@ _imu__dumper() {
                     return 0
                     ;;
                 --gyr_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --columns)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -1245,7 +1325,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__simulate)
-            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --help"
+            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --no-time --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1280,6 +1360,14 @@ _imu__dumper() {
                     return 0
                     ;;
                 --gyr_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu_file)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

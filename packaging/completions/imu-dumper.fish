@@ -42,6 +42,10 @@ complete -c imu-dumper -n "__fish_imu_dumper_needs_command" -f -a "man" -d 'Writ
 complete -c imu-dumper -n "__fish_imu_dumper_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l acc-file -l acc_file -d 'Accelerometer file (IMUCalibDumper format: `t x y z` per line)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l gyr-file -l gyr_file -d 'Gyroscope file (same format and timestamps)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l imu-file -l imu_file -d 'One file with both sensors instead of --acc-file and --gyr-file: a line per sample (t,ax,ay,az,gx,gy,gz; comma, semicolon, tab or space separated; a header line, extra columns and gzip allowed). Outputs: <FILE>.acc.<suffix>, <FILE>.gyr.<suffix>, <FILE>.<suffix>.json' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l columns -d 'Columns of the one-file log in order, with record\'s names: t, ax, ay, az, gx, gy, gz, temp, or _ to skip one (t,ax,ay,az,gx,gy,gz,_). Default: from its header line (names such as timestamp, acc_x, gyro_x, field.linear_acceleration.x are recognised), else t,ax,ay,az,gx,gy,gz for 7 or more numbers a line and ax,ay,az,gx,gy,gz (no time) for 6' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l time-unit -d 'Unit of the one-file log\'s time column: s, ms, us or ns. Default: the unit its header names (`time [ms]`, timestamp_ns; ROS\'s %time and field.header.stamp: ns), else s' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l rate -d 'Sample rate [Hz] of a one-file log without a time column: sample i is at i/HZ s. Refused with a time column. Unlike --gyr-dt, which only fixes the gyroscope\'s integration step, this gives every sample its time' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l g-mag -l g_mag -d 'Local gravity magnitude [m/s^2]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l init-interval-duration -l init_interval_duration -d 'Duration of the initial still interval t_init [s]. The calibrator uses the first still stretch at least this long' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l gyr-dt -l gyr_dt -d 'Fixed gyroscope sample period [s]; -1 (or any value <= 0): from the timestamps' -r
@@ -69,9 +73,13 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l verb
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -l timing -d 'Print the time spent in each phase to stderr'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand calibrate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l params -d 'The accelerometer and gyroscope parameter files (IMU-TK layout)' -r -F
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l acc-file -l acc_file -r -F
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l gyr-file -l gyr_file -r -F
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l out -d 'Output prefix: writes <PREFIX>acc and <PREFIX>gyr (a trailing `/` makes it a folder)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l acc-file -l acc_file -d 'Accelerometer file of the recording (IMUCalibDumper format)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l gyr-file -l gyr_file -d 'Gyroscope file of the recording' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l imu-file -l imu_file -d 'One file with both sensors instead of --acc-file and --gyr-file (as for calibrate): writes <PREFIX>imu in its layout, the triads calibrated and everything else as it was' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l columns -d 'Columns of the one-file log in order, with record\'s names: t, ax, ay, az, gx, gy, gz, temp, or _ to skip one (t,ax,ay,az,gx,gy,gz,_). Default: from its header line (names such as timestamp, acc_x, gyro_x, field.linear_acceleration.x are recognised), else t,ax,ay,az,gx,gy,gz for 7 or more numbers a line and ax,ay,az,gx,gy,gz (no time) for 6' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l time-unit -d 'Unit of the one-file log\'s time column: s, ms, us or ns. Default: the unit its header names (`time [ms]`, timestamp_ns; ROS\'s %time and field.header.stamp: ns), else s' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l rate -d 'Sample rate [Hz] of a one-file log without a time column: sample i is at i/HZ s. Refused with a time column. Unlike --gyr-dt, which only fixes the gyroscope\'s integration step, this gives every sample its time' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -l out -d 'Output prefix: writes <PREFIX>acc and <PREFIX>gyr (with --imu-file: <PREFIX>imu; a trailing `/` makes it a folder)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand apply" -s h -l help -d 'Print help'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l session -d 'What to record: a calibration session, a closed-loop test recording, or a still one' -r -f -a "calibration\t'A calibration session: t_init still, then the poses'
 test\t'A closed-loop test recording for `evaluate`: still, six full turns, still'
@@ -81,6 +89,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l seed 
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l poses -d 'Number of poses (calibration session)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l acc-file -l acc_file -d 'Output accelerometer file' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l gyr-file -l gyr_file -d 'Output gyroscope file' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l imu-file -l imu_file -d 'Write one file with both sensors instead of --acc-file and --gyr-file: a header line, then t,ax,ay,az,gx,gy,gz comma separated (the truth, with --truth, in <FILE>.acc.truth and <FILE>.gyr.truth)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l duration -d 'Length of a still recording (--session still) [s]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l acc-noise-density -d 'Accelerometer white noise, as the Allan white-noise coefficient (Kalibr\'s accelerometer_noise_density) [m/s^2/sqrt(Hz)]; replaces the simulated part\'s' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l acc-random-walk -d 'Accelerometer bias random walk (Kalibr\'s accelerometer_random_walk) [m/s^3/sqrt(Hz)]' -r
@@ -96,6 +105,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l forma
 witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'"
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` sends 0, `t` is the device time, `temp` the temperature in deg C)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l time-unit -d 'Text format: unit of the `t` column' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l no-time -d 'With --imu-file: no time column (ax,ay,az,gx,gy,gz); read it back with --rate'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l truth -d 'Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout)'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l pty -d 'Create a pseudo-terminal, print its path, and stream to it'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -s h -l help -d 'Print help (see more with \'--help\')'
@@ -168,8 +178,13 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l lock-dir 
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l params -d 'A calibration to judge: accelerometer and gyroscope parameter files (IMU-TK layout). Repeatable' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l calib -d 'A calibration recording (acc and gyr files), calibrated here under each --option-sets entry. Repeatable' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l calib-imu -d 'A calibration recording in one file with both sensors (as calibrate\'s --imu-file; read with --columns, --time-unit and --rate). Repeatable; listed after the --calib ones' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l option-sets -d 'Option sets for --calib, comma-separated: base, opt_gyr_b, acc_use_means, acc_use_means+opt_gyr_b, opt_gyr_b+use_gyr_G (the report\'s five, the default), or any `+`-joined combination of opt_gyr_b, acc_use_means and use_gyr_G. `base` is the calibration options given here (defaults otherwise)' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l test -d 'A closed-loop test recording (acc and gyr files). Repeatable; at least one' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l test -d 'A closed-loop test recording (acc and gyr files). Repeatable; at least one (or --test-imu)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l test-imu -d 'A closed-loop test recording in one file with both sensors. Repeatable; listed after the --test ones' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l columns -d 'Columns of the one-file log in order, with record\'s names: t, ax, ay, az, gx, gy, gz, temp, or _ to skip one (t,ax,ay,az,gx,gy,gz,_). Default: from its header line (names such as timestamp, acc_x, gyro_x, field.linear_acceleration.x are recognised), else t,ax,ay,az,gx,gy,gz for 7 or more numbers a line and ax,ay,az,gx,gy,gz (no time) for 6' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l time-unit -d 'Unit of the one-file log\'s time column: s, ms, us or ns. Default: the unit its header names (`time [ms]`, timestamp_ns; ROS\'s %time and field.header.stamp: ns), else s' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l rate -d 'Sample rate [Hz] of a one-file log without a time column: sample i is at i/HZ s. Refused with a time column. Unlike --gyr-dt, which only fixes the gyroscope\'s integration step, this gives every sample its time' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l g-mag -l g_mag -d 'Local gravity magnitude [m/s^2]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l init-interval-duration -l init_interval_duration -d 'Duration of the initial still interval t_init [s]. The calibrator uses the first still stretch at least this long' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l gyr-dt -l gyr_dt -d 'Fixed gyroscope sample period [s]; -1 (or any value <= 0): from the timestamps' -r
@@ -200,6 +215,10 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l plots
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l acc-file -l acc_file -d 'Accelerometer file of a still recording (IMUCalibDumper format; streamed, never held)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l gyr-file -l gyr_file -d 'Gyroscope file of the same recording' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l imu-file -l imu_file -d 'One file with both sensors instead of --acc-file and --gyr-file (as for calibrate; streamed once for both)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l columns -d 'Columns of the one-file log in order, with record\'s names: t, ax, ay, az, gx, gy, gz, temp, or _ to skip one (t,ax,ay,az,gx,gy,gz,_). Default: from its header line (names such as timestamp, acc_x, gyro_x, field.linear_acceleration.x are recognised), else t,ax,ay,az,gx,gy,gz for 7 or more numbers a line and ax,ay,az,gx,gy,gz (no time) for 6' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l time-unit -d 'Unit of the one-file log\'s time column: s, ms, us or ns. Default: the unit its header names (`time [ms]`, timestamp_ns; ROS\'s %time and field.header.stamp: ns), else s' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l rate -d 'Sample rate [Hz] of a one-file log without a time column: sample i is at i/HZ s. Refused with a time column. Unlike --gyr-dt, which only fixes the gyroscope\'s integration step, this gives every sample its time' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l params -d 'Calibration giving the SI scale of the raw counts (T K; biases do not matter here)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l acc-scale -d 'Or explicit scales: accelerometer [m/s^2 per count] (1 when the file is already in SI)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand noise" -l gyr-scale -d 'Gyroscope [rad/s per count]' -r

@@ -449,6 +449,27 @@ impl CalibOptionArgs {
     }
 }
 
+/// How to read a one-file log (`--imu-file`): its columns, the unit of its time, or its rate
+/// when it has no time column. Each requires the one-file input (the arg or group `imu_file`).
+#[derive(Debug, Args, Clone)]
+pub struct TableArgs {
+    /// Columns of the one-file log in order, with record's names: t, ax, ay, az, gx, gy, gz,
+    /// temp, or _ to skip one (t,ax,ay,az,gx,gy,gz,_). Default: from its header line (names such
+    /// as timestamp, acc_x, gyro_x, field.linear_acceleration.x are recognised), else
+    /// t,ax,ay,az,gx,gy,gz for 7 or more numbers a line and ax,ay,az,gx,gy,gz (no time) for 6.
+    #[arg(long, value_name = "SPEC", requires = "imu_file")]
+    pub columns: Option<String>,
+    /// Unit of the one-file log's time column: s, ms, us or ns. Default: the unit its header
+    /// names (`time [ms]`, timestamp_ns; ROS's %time and field.header.stamp: ns), else s.
+    #[arg(long = "time-unit", value_name = "UNIT", requires = "imu_file")]
+    pub time_unit: Option<String>,
+    /// Sample rate [Hz] of a one-file log without a time column: sample i is at i/HZ s. Refused
+    /// with a time column. Unlike --gyr-dt, which only fixes the gyroscope's integration step,
+    /// this gives every sample its time.
+    #[arg(long, value_name = "HZ", requires = "imu_file")]
+    pub rate: Option<f64>,
+}
+
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Accelerometer file (IMUCalibDumper format: `t x y z` per line).
@@ -457,6 +478,14 @@ pub struct CalibrateArgs {
     /// Gyroscope file (same format and timestamps).
     #[arg(long = "gyr-file", visible_alias = "gyr_file", default_value = "gyr")]
     pub gyr_file: PathBuf,
+    /// One file with both sensors instead of --acc-file and --gyr-file: a line per sample
+    /// (t,ax,ay,az,gx,gy,gz; comma, semicolon, tab or space separated; a header line, extra
+    /// columns and gzip allowed). Outputs: <FILE>.acc.<suffix>, <FILE>.gyr.<suffix>,
+    /// <FILE>.<suffix>.json.
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file"])]
+    pub imu_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
     #[command(flatten)]
     pub calib: CalibOptionArgs,
     /// Suffix of the output files: <acc_file>.<suffix>, <gyr_file>.<suffix>, <acc_file>.<suffix>.json.
@@ -494,11 +523,28 @@ pub struct ApplyArgs {
     /// The accelerometer and gyroscope parameter files (IMU-TK layout).
     #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], required = true)]
     pub params: Vec<PathBuf>,
-    #[arg(long = "acc-file", visible_alias = "acc_file")]
-    pub acc_file: PathBuf,
-    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
-    pub gyr_file: PathBuf,
-    /// Output prefix: writes <PREFIX>acc and <PREFIX>gyr (a trailing `/` makes it a folder).
+    /// Accelerometer file of the recording (IMUCalibDumper format).
+    #[arg(
+        long = "acc-file",
+        visible_alias = "acc_file",
+        required_unless_present = "imu_file"
+    )]
+    pub acc_file: Option<PathBuf>,
+    /// Gyroscope file of the recording.
+    #[arg(
+        long = "gyr-file",
+        visible_alias = "gyr_file",
+        required_unless_present = "imu_file"
+    )]
+    pub gyr_file: Option<PathBuf>,
+    /// One file with both sensors instead of --acc-file and --gyr-file (as for calibrate):
+    /// writes <PREFIX>imu in its layout, the triads calibrated and everything else as it was.
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file"])]
+    pub imu_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
+    /// Output prefix: writes <PREFIX>acc and <PREFIX>gyr (with --imu-file: <PREFIX>imu; a
+    /// trailing `/` makes it a folder).
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -518,11 +564,23 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 40)]
     pub poses: usize,
     /// Output accelerometer file.
-    #[arg(long = "acc-file", visible_alias = "acc_file", required_unless_present_any = ["port", "pty"])]
+    #[arg(long = "acc-file", visible_alias = "acc_file", required_unless_present_any = ["port", "pty", "imu_file"])]
     pub acc_file: Option<PathBuf>,
     /// Output gyroscope file.
-    #[arg(long = "gyr-file", visible_alias = "gyr_file", required_unless_present_any = ["port", "pty"])]
+    #[arg(long = "gyr-file", visible_alias = "gyr_file", required_unless_present_any = ["port", "pty", "imu_file"])]
     pub gyr_file: Option<PathBuf>,
+    /// Write one file with both sensors instead of --acc-file and --gyr-file: a header line,
+    /// then t,ax,ay,az,gx,gy,gz comma separated (the truth, with --truth, in
+    /// <FILE>.acc.truth and <FILE>.gyr.truth).
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file", "port", "pty"])]
+    pub imu_file: Option<PathBuf>,
+    /// With --imu-file: no time column (ax,ay,az,gx,gy,gz); read it back with --rate.
+    #[arg(
+        long = "no-time",
+        requires = "imu_file",
+        conflicts_with = "stamp_resolution"
+    )]
+    pub no_time: bool,
     /// Length of a still recording (--session still) [s].
     #[arg(long, default_value_t = 3600.0)]
     pub duration: f64,
@@ -581,6 +639,7 @@ pub enum SessionArg {
 }
 
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("imu_file").args(["calib_imu", "test_imu"]).multiple(true)))]
 pub struct EvaluateArgs {
     /// A calibration to judge: accelerometer and gyroscope parameter files (IMU-TK layout).
     /// Repeatable.
@@ -590,6 +649,10 @@ pub struct EvaluateArgs {
     /// entry. Repeatable.
     #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append)]
     pub calib: Vec<PathBuf>,
+    /// A calibration recording in one file with both sensors (as calibrate's --imu-file; read
+    /// with --columns, --time-unit and --rate). Repeatable; listed after the --calib ones.
+    #[arg(long = "calib-imu", value_name = "FILE", action = clap::ArgAction::Append)]
+    pub calib_imu: Vec<PathBuf>,
     /// Option sets for --calib, comma-separated: base, opt_gyr_b, acc_use_means,
     /// acc_use_means+opt_gyr_b, opt_gyr_b+use_gyr_G (the report's five, the default), or any
     /// `+`-joined combination of opt_gyr_b, acc_use_means and use_gyr_G. `base` is the
@@ -600,9 +663,16 @@ pub struct EvaluateArgs {
         default_value = "base,opt_gyr_b,acc_use_means,acc_use_means+opt_gyr_b,opt_gyr_b+use_gyr_G"
     )]
     pub option_sets: Vec<String>,
-    /// A closed-loop test recording (acc and gyr files). Repeatable; at least one.
-    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append, required = true)]
+    /// A closed-loop test recording (acc and gyr files). Repeatable; at least one (or
+    /// --test-imu).
+    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append, required_unless_present = "test_imu")]
     pub test: Vec<PathBuf>,
+    /// A closed-loop test recording in one file with both sensors. Repeatable; listed after the
+    /// --test ones.
+    #[arg(long = "test-imu", value_name = "FILE", action = clap::ArgAction::Append)]
+    pub test_imu: Vec<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
     #[command(flatten)]
     pub calib_options: CalibOptionArgs,
     /// Madgwick filter gain [rad/s].
@@ -646,11 +716,25 @@ pub struct EvaluateArgs {
 #[derive(Debug, Args)]
 pub struct NoiseArgs {
     /// Accelerometer file of a still recording (IMUCalibDumper format; streamed, never held).
-    #[arg(long = "acc-file", visible_alias = "acc_file")]
-    pub acc_file: PathBuf,
+    #[arg(
+        long = "acc-file",
+        visible_alias = "acc_file",
+        required_unless_present = "imu_file"
+    )]
+    pub acc_file: Option<PathBuf>,
     /// Gyroscope file of the same recording.
-    #[arg(long = "gyr-file", visible_alias = "gyr_file")]
-    pub gyr_file: PathBuf,
+    #[arg(
+        long = "gyr-file",
+        visible_alias = "gyr_file",
+        required_unless_present = "imu_file"
+    )]
+    pub gyr_file: Option<PathBuf>,
+    /// One file with both sensors instead of --acc-file and --gyr-file (as for calibrate;
+    /// streamed once for both).
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file"])]
+    pub imu_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
     /// Calibration giving the SI scale of the raw counts (T K; biases do not matter here).
     #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], conflicts_with_all = ["acc_scale", "gyr_scale"])]
     pub params: Vec<PathBuf>,

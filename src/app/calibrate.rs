@@ -1,6 +1,7 @@
-//! The `calibrate` and `apply` commands: calibrate a recording and write the parameter files,
-//! the report and the optional ini, plot and Kalibr-form intrinsics; apply a calibration to a
-//! recording. Context on every error (anyhow at the edge of the program).
+//! The `calibrate` and `apply` commands: calibrate a recording (two dumper files or one file
+//! with both sensors) and write the parameter files, the report and the optional ini, plot and
+//! Kalibr-form intrinsics; apply a calibration to a recording, in the layout it came in.
+//! Context on every error (anyhow at the edge of the program).
 
 use std::fs;
 use std::path::PathBuf;
@@ -13,6 +14,7 @@ use imu_dumper::io::outputs::{self, OutputPlan};
 use imu_dumper::io::{dumper, params};
 
 use super::args::{ApplyArgs, CalibrateArgs};
+use super::inputs::{self, Source};
 use super::logging::peak_rss_kb;
 use super::summary::{print_summary, print_warnings};
 
@@ -20,7 +22,13 @@ use super::summary::{print_summary, print_warnings};
 /// where they went.
 pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let t_start = Instant::now();
-    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    let source = inputs::source(
+        Some(&a.acc_file),
+        Some(&a.gyr_file),
+        a.imu_file.as_deref(),
+        &a.table,
+    )?;
+    let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {
         tracing::warn!("{}", pairing_summary(&pairing));
     }
@@ -29,22 +37,24 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     if a.calib.alpha.is_some() || a.calib.use_acc_g.is_some() {
         tracing::info!("alpha and use_acc_G are accepted for imu_tk2 compatibility and unused");
     }
-    let outcome = calib::calibrate(&rec, &opts).with_context(|| {
-        format!(
-            "calibrating {} and {}",
-            a.acc_file.display(),
-            a.gyr_file.display()
-        )
-    })?;
+    let outcome = calib::calibrate(&rec, &opts)
+        .with_context(|| format!("calibrating {}", source.describe()))?;
     let t_calib = t_start.elapsed();
     let r = &outcome.report;
 
     let mut plan = OutputPlan::beside(&a.acc_file, &a.gyr_file, &a.suffix, a.out_dir.as_deref());
+    if let Source::One(file, _) = &source {
+        // imu_tk2's names take the sensor from the file's name; one file names both.
+        let out_dir = a.out_dir.as_deref();
+        plan.acc_params = inputs::beside_one(file, &format!("acc.{}", a.suffix), out_dir);
+        plan.gyr_params = inputs::beside_one(file, &format!("gyr.{}", a.suffix), out_dir);
+        plan.report = inputs::beside_one(file, &format!("{}.json", a.suffix), out_dir);
+    }
     plan.ini = a.ini.clone();
     plan.ini_g_line = a.ini_g_line;
     plan.plot = a.plot.clone();
     plan.intrinsics_yaml = a.intrinsics_yaml.clone();
-    let title = format!("{}: calibrated accelerometer norm", a.acc_file.display());
+    let title = format!("{}: calibrated accelerometer norm", source.main().display());
     let files = outputs::render(&plan, &outcome, &rec, opts.g_mag, &title)?;
     if let Some(dir) = &a.out_dir {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -86,12 +96,35 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         anyhow::bail!("--params takes two files: ACC_PARAMS GYR_PARAMS");
     };
     let cal = params::load_calibration(acc_p, gyr_p)?;
-    let (rec, pairing) = dumper::read_recording(&a.acc_file, &a.gyr_file)?;
+    let source = inputs::source(
+        a.acc_file.as_deref(),
+        a.gyr_file.as_deref(),
+        a.imu_file.as_deref(),
+        &a.table,
+    )?;
+    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
+    if let Source::One(file, opts) = &source {
+        // Line by line: the calibrated triads in place of the raw ones, every other byte (the
+        // header, the time, the other columns) as it was.
+        let out = dumper::rewrite_imu_file(file, opts, |acc, gyr| {
+            let a = cal.apply_acc(acc);
+            (a, cal.apply_gyr(gyr, &a))
+        })?;
+        let imu_out = PathBuf::from(format!("{prefix}imu"));
+        outputs::write_all_atomic(&[(imu_out.clone(), out.bytes)])?;
+        println!(
+            "calibrated IMU [m/s^2, rad/s], {} samples in the layout {}: {}",
+            out.samples,
+            out.layout.spec(),
+            imu_out.display()
+        );
+        return Ok(());
+    }
+    let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {
         tracing::warn!("{}", pairing_summary(&pairing));
     }
     let (acc_cal, gyr_cal) = calib::apply_recording(&cal, &rec);
-    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
     let acc_out = PathBuf::from(format!("{prefix}acc"));
     let gyr_out = PathBuf::from(format!("{prefix}gyr"));
     if let Some(dir) = acc_out.parent().filter(|p| !p.as_os_str().is_empty()) {

@@ -1,4 +1,5 @@
-//! The `evaluate` command: load calibrations and test recordings, run the experiment matrix
+//! The `evaluate` command: load calibrations and test recordings (two files or one file with
+//! both sensors each), run the experiment matrix
 //! (`imu_dumper::eval::matrix`), and write the table, CSV, JSON and plots.
 
 use std::collections::BTreeSet;
@@ -8,18 +9,19 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rayon::prelude::*;
 
 use imu_dumper::calib::model::{Calibration, TriadParamsJson};
 use imu_dumper::eval::closed_loop::{Baseline, EvalOptions};
 use imu_dumper::eval::matrix::{self, Candidate, Row, UNCALIBRATED};
 use imu_dumper::eval::BiasPolicy;
-use imu_dumper::io::{dumper, input, params};
+use imu_dumper::io::dumper::TableOptions;
+use imu_dumper::io::{input, params};
 use imu_dumper::plot::{self, BoxGroup, BoxSeries, HistPanel};
 use imu_dumper::sample::Recording;
 
 use super::args::EvaluateArgs;
 use super::errors::InvalidOption;
+use super::inputs::{self, Source};
 
 /// Short, unique names for a list of acc files: the parent folders when every file has the same
 /// name (`trial03/acc.txt` -> `trial03`), else the file stems (of the name without `.gz`) when
@@ -64,26 +66,29 @@ fn pairs(v: &[PathBuf]) -> Vec<(&Path, &Path)> {
         .collect()
 }
 
-fn load_recordings(files: &[(&Path, &Path)]) -> Result<Vec<(String, Recording)>> {
-    let names = labels(&files.iter().map(|(a, _)| *a).collect::<Vec<_>>());
-    let recs: Vec<Result<Recording>> = files
-        .par_iter()
-        .map(|(a, g)| {
-            dumper::read_recording(a, g)
-                .map(|(r, _)| r)
-                .with_context(|| format!("reading {} and {}", a.display(), g.display()))
-        })
-        .collect();
-    names
+/// The recordings of `--calib`/`--test` (file pairs) and then of `--calib-imu`/`--test-imu`
+/// (one file each).
+fn sources<'a>(
+    pairs_of: &'a [PathBuf],
+    ones: &'a [PathBuf],
+    table: &TableOptions,
+) -> Vec<Source<'a>> {
+    pairs(pairs_of)
         .into_iter()
-        .zip(recs)
-        .map(|(n, r)| Ok((n, r?)))
+        .map(|(a, g)| Source::Pair(a, g))
+        .chain(ones.iter().map(|f| Source::One(f, table.clone())))
         .collect()
+}
+
+fn load_recordings(files: &[Source<'_>]) -> Result<Vec<(String, Recording)>> {
+    let names = labels(&files.iter().map(|s| s.main()).collect::<Vec<_>>());
+    let recs = inputs::read_all(files)?;
+    Ok(names.into_iter().zip(recs).collect())
 }
 
 pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     let t0 = Instant::now();
-    if a.params.is_empty() && a.calib.is_empty() {
+    if a.params.is_empty() && a.calib.is_empty() && a.calib_imu.is_empty() {
         tracing::info!("no --params or --calib: scoring the uncalibrated baseline only");
     }
     let bad = |m: String| anyhow::Error::new(InvalidOption(m));
@@ -120,7 +125,8 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         acc_offset: a.baseline_acc_offset,
     };
 
-    let tests = load_recordings(&pairs(&a.test))?;
+    let one_file = inputs::table_options(&a.table)?;
+    let tests = load_recordings(&sources(&a.test, &a.test_imu, &one_file))?;
     let mut candidates: Vec<Candidate> = Vec::new();
     let given = pairs(&a.params);
     let given_names = labels(&given.iter().map(|(a, _)| *a).collect::<Vec<_>>());
@@ -133,7 +139,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
             calibration: Ok(cal),
         });
     }
-    if !a.calib.is_empty() {
+    if !a.calib.is_empty() || !a.calib_imu.is_empty() {
         let base = a.calib_options.to_options();
         base.validate()
             .map_err(|e| anyhow::anyhow!("calibration options: {e}"))?;
@@ -146,7 +152,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
             })?;
             sets.push((name.clone(), o));
         }
-        let recs = load_recordings(&pairs(&a.calib))?;
+        let recs = load_recordings(&sources(&a.calib, &a.calib_imu, &one_file))?;
         let t_cal = Instant::now();
         let cands = matrix::calibrate_all(&recs, &sets);
         tracing::info!(

@@ -10,7 +10,8 @@
 //!   `completions`, and the hidden `man` that writes the packaged man pages).
 //! - Helpers: [`errors`] (exit codes and the errors that choose them), [`summary`] (what a
 //!   calibration prints), [`wire`] (the wire options as decoder, clock or stream encoding),
-//!   [`stream`] (paced writes of a simulated stream), [`logging`], [`progress`] (what a
+//!   [`stream`] (paced writes of a simulated stream), [`inputs`] (the two-file or one-file
+//!   recording a command reads, and the names of its outputs), [`logging`], [`progress`] (what a
 //!   recording shows while it runs), [`port`] (the session's port lock and the open that waits for
 //!   a late device).
 //!
@@ -23,6 +24,7 @@ pub mod config;
 pub mod errors;
 pub mod evaluate;
 pub mod guided;
+pub mod inputs;
 pub mod install;
 pub mod logging;
 pub mod noise;
@@ -37,6 +39,7 @@ pub mod wire;
 use anyhow::Result;
 
 use imu_dumper::calib::CalibError;
+use imu_dumper::io::dumper::LayoutProblem;
 use imu_dumper::io::FormatError;
 use imu_dumper::noise::figures::KalibrRefused;
 use imu_dumper::recorder::{RecordError, SaveError};
@@ -110,6 +113,15 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if let Some(f) = cause.downcast_ref::<FormatError>() {
             return match f {
                 FormatError::Io { .. } | FormatError::Write { .. } => exit::FAILURE,
+                // `--rate` missing, or given for a file with a time column: the options, not
+                // the data, are to change.
+                FormatError::Layout {
+                    problem:
+                        LayoutProblem::NoTime { .. }
+                        | LayoutProblem::RateWithTime { .. }
+                        | LayoutProblem::BadRate { .. },
+                    ..
+                } => exit::USAGE,
                 _ => exit::DATA_ERR,
             };
         }

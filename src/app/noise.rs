@@ -1,4 +1,5 @@
-//! The `noise` command: stream both files of a still recording through the Allan deviation,
+//! The `noise` command: stream both files of a still recording (or its one file with both
+//! sensors, once) through the Allan deviation,
 //! print the noise figures with their units, and write the JSON, the plot and Kalibr's imu.yaml.
 //!
 //! imu.yaml takes one figure per sensor: the largest of the axes that show it. An axis without
@@ -20,6 +21,7 @@ use imu_dumper::plot::{allan_svg, AllanPanel};
 
 use super::args::NoiseArgs;
 use super::errors::InvalidOption;
+use super::inputs::{self, Source};
 use super::logging::peak_rss_kb;
 
 fn scales(a: &NoiseArgs) -> Result<(Matrix3<f64>, Matrix3<f64>)> {
@@ -187,12 +189,26 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
         max_tau_s: a.max_tau,
         ..NoiseOptions::default()
     };
-    let (acc, gyr) = rayon::join(
-        || noise::analyze_file(&a.acc_file, &acc_tk, &opts),
-        || noise::analyze_file(&a.gyr_file, &gyr_tk, &opts),
-    );
-    let acc = acc.with_context(|| format!("reading {}", a.acc_file.display()))?;
-    let gyr = gyr.with_context(|| format!("reading {}", a.gyr_file.display()))?;
+    let source = inputs::source(
+        a.acc_file.as_deref(),
+        a.gyr_file.as_deref(),
+        a.imu_file.as_deref(),
+        &a.table,
+    )?;
+    let (acc, gyr) = match &source {
+        Source::Pair(acc_file, gyr_file) => {
+            let (acc, gyr) = rayon::join(
+                || noise::analyze_file(acc_file, &acc_tk, &opts),
+                || noise::analyze_file(gyr_file, &gyr_tk, &opts),
+            );
+            (
+                acc.with_context(|| format!("reading {}", acc_file.display()))?,
+                gyr.with_context(|| format!("reading {}", gyr_file.display()))?,
+            )
+        }
+        Source::One(file, table) => noise::analyze_imu_file(file, table, &acc_tk, &gyr_tk, &opts)
+            .with_context(|| format!("reading {}", file.display()))?,
+    };
     tracing::info!(
         "Allan deviation of {} + {} samples in {:.2} s ({} + {} bytes of estimator state, peak RSS {})",
         acc.samples,

@@ -1,9 +1,11 @@
 //! The `simulate` command: a simulated session (calibration, closed-loop test or still) written
-//! to acc/gyr files, or streamed in a wire format to a serial port or a new pseudo-terminal
+//! to acc/gyr files or one file with both (`--imu-file`, with or without its time column), or
+//! streamed in a wire format to a serial port or a new pseudo-terminal
 //! (`--port` / `--pty`), paced at `--speed`.
 
 use std::fs;
 use std::io::Write;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -23,10 +25,15 @@ use super::wire::stream_format;
 
 pub fn simulate(a: &SimulateArgs) -> Result<()> {
     let mut out = simulated_session_of(a)?;
-    let (Some(acc_file), Some(gyr_file)) = (&a.acc_file, &a.gyr_file) else {
-        anyhow::bail!("simulate: give --acc-file and --gyr-file (or --port / --pty to stream)");
+    // One file (`--imu-file`) or the dumper's two.
+    let files: Vec<&PathBuf> = match (&a.imu_file, &a.acc_file, &a.gyr_file) {
+        (Some(imu), _, _) => vec![imu],
+        (None, Some(acc), Some(gyr)) => vec![acc, gyr],
+        _ => anyhow::bail!(
+            "simulate: give --acc-file and --gyr-file, or --imu-file (or --port / --pty to stream)"
+        ),
     };
-    for p in [acc_file, gyr_file] {
+    for p in &files {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
@@ -45,21 +52,36 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             *t = (us / res_us * res_us) as f64 * 1e-6;
         }
     }
-    dumper::write_recording_files(acc_file, gyr_file, &out.recording)?;
+    let (truth_acc, truth_gyr) = match (files.as_slice(), &a.imu_file) {
+        ([acc, gyr], None) => {
+            dumper::write_recording_files(acc, gyr, &out.recording)?;
+            (with_suffix(acc, "truth"), with_suffix(gyr, "truth"))
+        }
+        (_, Some(imu)) => {
+            let write = || -> std::io::Result<()> {
+                let mut f = std::io::BufWriter::new(fs::File::create(imu)?);
+                dumper::write_imu_table(&mut f, &out.recording, !a.no_time)
+                    .map_err(std::io::Error::other)?;
+                f.flush()
+            };
+            write().with_context(|| format!("writing {}", imu.display()))?;
+            (with_suffix(imu, "acc.truth"), with_suffix(imu, "gyr.truth"))
+        }
+        (_, None) => anyhow::bail!("simulate: give --acc-file and --gyr-file, or --imu-file"),
+    };
     if a.truth {
-        params::save_calibration(
-            &with_suffix(acc_file, "truth"),
-            &with_suffix(gyr_file, "truth"),
-            &out.truth,
-        )?;
+        params::save_calibration(&truth_acc, &truth_gyr, &out.truth)?;
     }
     println!(
-        "simulated {} samples ({:.1} s at {} Hz): {} and {}",
+        "simulated {} samples ({:.1} s at {} Hz): {}",
         out.recording.len(),
         out.recording.duration_s(),
         a.rate,
-        acc_file.display(),
-        gyr_file.display()
+        files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" and ")
     );
     Ok(())
 }
