@@ -1971,3 +1971,471 @@ fn simulate_writes_coarse_stamps_that_calibrate_rebuilds() {
     );
     assert_eq!(bad.code, Some(64), "{bad}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// One-file input (--imu-file) and repeated lines
+// ---------------------------------------------------------------------------------------------
+
+/// `simulate` of the seed into `dir/<name>` as one file (`extra`: more options).
+fn simulate_one(dir: &Path, seed: u64, name: &str, extra: &[&str]) {
+    let seed = seed.to_string();
+    let mut args = vec![
+        "simulate",
+        "--rate",
+        "200",
+        "--seed",
+        &seed,
+        "--imu-file",
+        name,
+    ];
+    args.extend(extra);
+    run(dir, &args).expect_ok("simulate --imu-file");
+}
+
+/// The two parameter files of a calibration, as bytes.
+fn params_bytes(dir: &Path, acc: &str, gyr: &str) -> (Vec<u8>, Vec<u8>) {
+    (read_bytes(&dir.join(acc)), read_bytes(&dir.join(gyr)))
+}
+
+/// The same session as one file (with a time column, without one and `--rate`, gzip) and as
+/// the dumper's two files calibrates to the same parameter files, byte for byte.
+#[test]
+fn one_file_calibrates_as_the_two_files_do() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate(d, 61);
+    simulate_one(d, 61, "imu.csv", &["--truth"]);
+    simulate_one(d, 61, "imu6.csv", &["--no-time"]);
+    assert!(read(&d.join("imu.csv")).starts_with("t,ax,ay,az,gx,gy,gz\n0.000000,"));
+    assert!(read(&d.join("imu6.csv")).starts_with("ax,ay,az,gx,gy,gz\n"));
+    assert_eq!(
+        read(&d.join("imu.csv.acc.truth")),
+        read(&d.join("acc.truth"))
+    );
+    gzip(&d.join("imu.csv"), &d.join("imu.csv.gz"));
+
+    run(d, &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"]).expect_ok("two files");
+    let want = params_bytes(d, "acc.params", "gyr.params");
+    let one = run(d, &["calibrate", "--imu-file", "imu.csv"]).expect_ok("one file");
+    assert!(one.stdout.contains("imu.csv.acc.params"), "{one}");
+    assert!(
+        one.stderr
+            .contains("comma separated columns t,ax,ay,az,gx,gy,gz (from the header on line 1)"),
+        "{one}"
+    );
+    assert_eq!(
+        params_bytes(d, "imu.csv.acc.params", "imu.csv.gyr.params"),
+        want
+    );
+    let (a, b) = (
+        json(&d.join("acc.params.json")),
+        json(&d.join("imu.csv.params.json")),
+    );
+    assert_eq!(without_paths(a), without_paths(b), "the same report");
+
+    run(d, &["calibrate", "--imu-file", "imu6.csv", "--rate", "200"]).expect_ok("no time");
+    assert_eq!(
+        params_bytes(d, "imu6.csv.acc.params", "imu6.csv.gyr.params"),
+        want
+    );
+
+    run(
+        d,
+        &["calibrate", "--imu-file", "imu.csv.gz", "--out-dir", "gz"],
+    )
+    .expect_ok("gzip");
+    assert_eq!(
+        params_bytes(d, "gz/imu.csv.acc.params", "gz/imu.csv.gyr.params"),
+        want
+    );
+}
+
+/// The one-file options are checked: a file without time needs `--rate` (64, saying so), a
+/// file with time refuses it, and clap refuses both input forms at once, or none for `apply`.
+#[test]
+fn one_file_options_are_checked() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate_one(d, 62, "imu6.csv", &["--no-time", "--poses", "9"]);
+    simulate_one(d, 62, "imu.csv", &["--poses", "9"]);
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "imu6.csv"],
+        Some(EXIT_USAGE),
+        "no time column, no --rate",
+    );
+    assert!(
+        r.stderr
+            .contains("imu6.csv:1: no time column (columns ax,ay,az,gx,gy,gz): pass --rate HZ"),
+        "{r}"
+    );
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "imu.csv", "--rate", "200"],
+        Some(EXIT_USAGE),
+        "--rate with a time column",
+    );
+    assert!(
+        r.stderr.contains("--rate is only for a file without one"),
+        "{r}"
+    );
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "imu.csv", "--acc-file", "acc"],
+        Some(EXIT_CLAP_USAGE),
+        "both forms",
+    );
+    assert!(r.stderr.contains("cannot be used with"), "{r}");
+    let r = expect_failure_without_output(
+        d,
+        &["apply", "--params", "a", "g", "--out", "x_"],
+        Some(EXIT_CLAP_USAGE),
+        "neither form",
+    );
+    assert!(
+        r.stderr.contains("--acc-file") && r.stderr.contains("--gyr-file"),
+        "{r}"
+    );
+    let r = expect_failure_without_output(
+        d,
+        &[
+            "noise",
+            "--acc-file",
+            "a",
+            "--gyr-file",
+            "g",
+            "--rate",
+            "200",
+        ],
+        Some(EXIT_USAGE),
+        "--rate for the two-file form",
+    );
+    assert!(r.stderr.contains("--rate reads --imu-file"), "{r}");
+    let r = expect_failure_without_output(
+        d,
+        &[
+            "calibrate",
+            "--imu-file",
+            "imu.csv",
+            "--columns",
+            "t,ax,ay,az,gx,gy",
+        ],
+        Some(EXIT_USAGE),
+        "a column spec without gz",
+    );
+    assert!(
+        r.stderr.contains("--columns") && r.stderr.contains("lacks gz"),
+        "{r}"
+    );
+}
+
+/// A header without a column the calibration needs is bad input naming the file, the header
+/// line and the column; two columns for one role name both.
+#[test]
+fn one_file_missing_column_names_the_file_and_the_column() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    let mut text = String::from("# logger 1.0\ntime [s],acc_x,acc_y,acc_z,gyro_x,gyro_y,temp\n");
+    for i in 0..100 {
+        let _ = writeln!(text, "{},1,2,3,4,5,25", f64::from(i) * 0.01);
+    }
+    write(&d.join("log.csv"), &text);
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "log.csv"],
+        Some(EXIT_DATA_ERR),
+        "no gyroscope z",
+    );
+    assert!(
+        r.stderr
+            .contains("log.csv:2: no column for gz in the header `time [s],acc_x"),
+        "{r}"
+    );
+    assert!(
+        r.stderr.contains("gyro_x") && r.stderr.contains("--columns"),
+        "{r}"
+    );
+
+    write(
+        &d.join("two.csv"),
+        "t,ax,ay,az,gx,gy,gz,accel_z\n0,1,2,3,4,5,6,7\n",
+    );
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "two.csv"],
+        Some(EXIT_DATA_ERR),
+        "two columns for az",
+    );
+    assert!(
+        r.stderr.contains("two.csv:1: columns `az` and `accel_z`"),
+        "{r}"
+    );
+
+    // A bad field names the line and the column by its header name.
+    text.clear();
+    text.push_str("t;ax;ay;az;gx;gy;gz\n");
+    for i in 0..50 {
+        let _ = writeln!(text, "{};1;2;3;4;5;6", f64::from(i) * 0.01);
+    }
+    text.push_str("0.5;1;2;3;4;five;6\n");
+    write(&d.join("bad.csv"), &text);
+    let r = expect_failure_without_output(
+        d,
+        &["calibrate", "--imu-file", "bad.csv"],
+        Some(EXIT_DATA_ERR),
+        "a bad field",
+    );
+    assert!(
+        r.stderr
+            .contains("bad.csv:52: column 6 `gy`: expected a number, found `five`"),
+        "{r}"
+    );
+}
+
+/// `apply --imu-file` writes `<PREFIX>imu` in the input's layout: the comment and the header,
+/// the time, the other columns and the separator as they were, the triads calibrated exactly
+/// as `apply` calibrates the two files.
+#[test]
+fn apply_one_file_keeps_the_layout_and_calibrates_as_two_files() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate(d, 63);
+    run(d, &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"]).expect_ok("calibrate");
+    let params = ["--params", "acc.params", "gyr.params"];
+    let mut args = vec!["apply"];
+    args.extend(params);
+    args.extend(["--acc-file", "acc", "--gyr-file", "gyr", "--out", "two_"]);
+    run(d, &args).expect_ok("apply two files");
+
+    // The same samples as a logger might write them: a comment, a header with units, the
+    // gyroscope first, a temperature and a text column, semicolons.
+    let (acc, gyr) = (read(&d.join("acc")), read(&d.join("gyr")));
+    let mut text = String::from(
+        "# bench log\ntime [s]; temp; gyro_x; gyro_y; gyro_z; acc_x; acc_y; acc_z; state\n",
+    );
+    let mut raw_lines = Vec::new();
+    for (i, (a, g)) in acc.lines().zip(gyr.lines()).enumerate() {
+        let (a, g): (Vec<&str>, Vec<&str>) = (
+            a.split_whitespace().collect(),
+            g.split_whitespace().collect(),
+        );
+        let line = format!(
+            "{}; {}; {}; {}; {}; {}; {}; {}; {}",
+            a[0],
+            25 + i % 3,
+            g[1],
+            g[2],
+            g[3],
+            a[1],
+            a[2],
+            a[3],
+            if i % 2 == 0 { "still" } else { "\"moving\"" }
+        );
+        raw_lines.push(line.clone());
+        text.push_str(&line);
+        text.push('\n');
+    }
+    write(&d.join("log.csv"), &text);
+    let mut args = vec!["apply"];
+    args.extend(params);
+    args.extend(["--imu-file", "log.csv", "--out", "one_"]);
+    let r = run(d, &args).expect_ok("apply one file");
+    assert!(r.stdout.contains("one_imu"), "{r}");
+
+    let out = read(&d.join("one_imu"));
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "# bench log");
+    assert_eq!(
+        lines[1],
+        "time [s]; temp; gyro_x; gyro_y; gyro_z; acc_x; acc_y; acc_z; state"
+    );
+    let (cal_acc, cal_gyr) = (read(&d.join("two_acc")), read(&d.join("two_gyr")));
+    let (cal_acc, cal_gyr): (Vec<&str>, Vec<&str>) =
+        (cal_acc.lines().collect(), cal_gyr.lines().collect());
+    assert_eq!(lines.len() - 2, cal_acc.len());
+    for (i, line) in lines[2..].iter().enumerate() {
+        let f: Vec<&str> = line.split("; ").collect();
+        let raw: Vec<&str> = raw_lines[i].split("; ").collect();
+        let a: Vec<&str> = cal_acc[i].split_whitespace().collect();
+        let g: Vec<&str> = cal_gyr[i].split_whitespace().collect();
+        assert_eq!(f.len(), 9, "line {}: {line}", i + 3);
+        assert_eq!(
+            (f[0], f[1], f[8]),
+            (raw[0], raw[1], raw[8]),
+            "passed through"
+        );
+        assert_eq!(&f[2..5], &g[1..4], "line {}: gyroscope", i + 3);
+        assert_eq!(&f[5..8], &a[1..4], "line {}: accelerometer", i + 3);
+    }
+}
+
+/// Lines written twice (the same stamp and values) are dropped with one warning per file that
+/// names the count and the first line, and the calibration is the clean one.
+#[test]
+fn repeated_lines_are_dropped_with_one_warning_per_file() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    simulate(d, 64);
+    run(d, &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"]).expect_ok("clean");
+    let want = params_bytes(d, "acc.params", "gyr.params");
+    let repeat = |name: &str, at: &[usize]| {
+        let text = read(&d.join(name));
+        let mut lines: Vec<&str> = text.lines().collect();
+        for &i in at.iter().rev() {
+            lines.insert(i, lines[i - 1]);
+        }
+        write(&d.join(format!("{name}_rep")), &(lines.join("\n") + "\n"));
+    };
+    repeat("acc", &[1_000, 20_000]);
+    repeat("gyr", &[5_000]);
+    let r = run(
+        d,
+        &[
+            "calibrate",
+            "--acc-file",
+            "acc_rep",
+            "--gyr-file",
+            "gyr_rep",
+        ],
+    )
+    .expect_ok("repeated lines");
+    assert!(
+        r.stderr
+            .contains("acc_rep: 2 repeated lines dropped (duplicates of the line before")
+            && r.stderr.contains("the first on line 1001"),
+        "{r}"
+    );
+    assert!(
+        r.stderr.contains("gyr_rep: 1 repeated line dropped") && r.stderr.contains("line 5001"),
+        "{r}"
+    );
+    assert_eq!(params_bytes(d, "acc_rep.params", "gyr_rep.params"), want);
+}
+
+/// A one-file log with coarse stamps (10 ms at 200 Hz) and lines written twice: the repeats
+/// are dropped, every real sample kept and its time rebuilt, and the calibration is what the
+/// two coarse files without repeats give.
+#[test]
+fn one_file_with_coarse_stamps_and_repeated_lines() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    let coarse = ["--stamp-resolution", "0.01"];
+    let mut args = vec![
+        "simulate",
+        "--rate",
+        "200",
+        "--seed",
+        "65",
+        "--acc-file",
+        "acc",
+        "--gyr-file",
+        "gyr",
+    ];
+    args.extend(coarse);
+    run(d, &args).expect_ok("simulate two files");
+    simulate_one(d, 65, "imu.csv", &coarse);
+    let text = read(&d.join("imu.csv"));
+    let mut lines: Vec<&str> = text.lines().collect();
+    for i in [30_001, 9_001, 777] {
+        lines.insert(i, lines[i - 1]);
+    }
+    write(&d.join("rep.csv"), &(lines.join("\n") + "\n"));
+
+    run(d, &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"]).expect_ok("two files");
+    let r = run(d, &["calibrate", "--imu-file", "rep.csv"]).expect_ok("one file");
+    assert!(
+        r.stderr.contains("rep.csv: 3 repeated lines dropped")
+            && r.stderr.contains("the first on line 778"),
+        "{r}"
+    );
+    assert_eq!(
+        r.stderr.matches("repeated lines dropped").count(),
+        1,
+        "one warning for the one file\n{r}"
+    );
+    assert!(
+        r.stderr
+            .contains("timestamps coarser than the sample period (10.000 ms stamps")
+            && !r.stderr.contains("duplicate timestamps"),
+        "{r}"
+    );
+    assert_eq!(
+        params_bytes(d, "rep.csv.acc.params", "rep.csv.gyr.params"),
+        params_bytes(d, "acc.params", "gyr.params")
+    );
+}
+
+/// `noise` and `evaluate` read the one file as they read the two.
+#[test]
+fn noise_and_evaluate_read_the_one_file_as_the_two_files() {
+    let tmp = tempdir();
+    let d = tmp.path();
+    let still = ["--session", "still", "--duration", "300", "--seed", "66"];
+    let mut args = vec!["simulate", "--acc-file", "sa", "--gyr-file", "sg"];
+    args.extend(still);
+    run(d, &args).expect_ok("still, two files");
+    let mut args = vec!["simulate", "--imu-file", "still.csv"];
+    args.extend(still);
+    run(d, &args).expect_ok("still, one file");
+    let scales = ["--acc-scale", "0.0006", "--gyr-scale", "0.00013"];
+    for (json_out, input) in [
+        ("n_two.json", vec!["--acc-file", "sa", "--gyr-file", "sg"]),
+        ("n_one.json", vec!["--imu-file", "still.csv"]),
+    ] {
+        let mut args = vec!["noise", "--json", json_out];
+        args.extend(input);
+        args.extend(scales);
+        run(d, &args).expect_ok("noise");
+    }
+    let (two, one) = (json(&d.join("n_two.json")), json(&d.join("n_one.json")));
+    assert!(
+        two["accelerometer"]["samples"].as_u64() > Some(50_000),
+        "{two}"
+    );
+    assert_eq!(without_paths(two), without_paths(one));
+
+    simulate(d, 67);
+    run(d, &["calibrate", "--acc-file", "acc", "--gyr-file", "gyr"]).expect_ok("calibrate");
+    let test = ["--session", "test", "--seed", "68", "--unit-seed", "67"];
+    let mut args = vec!["simulate", "--acc-file", "ta", "--gyr-file", "tg"];
+    args.extend(test);
+    run(d, &args).expect_ok("test, two files");
+    let mut args = vec!["simulate", "--imu-file", "test.csv"];
+    args.extend(test);
+    run(d, &args).expect_ok("test, one file");
+    for (json_out, input) in [
+        ("e_two.json", vec!["--test", "ta", "tg"]),
+        ("e_one.json", vec!["--test-imu", "test.csv"]),
+    ] {
+        let mut args = vec![
+            "evaluate",
+            "--params",
+            "acc.params",
+            "gyr.params",
+            "--json",
+            json_out,
+        ];
+        args.extend(input);
+        run(d, &args).expect_ok("evaluate");
+    }
+    let rows = |p: &str| -> Vec<(f64, f64)> {
+        json(&d.join(p))["rows"]
+            .as_array()
+            .expect("rows")
+            .iter()
+            .map(|r| {
+                (
+                    num(&r["orientation_error_deg"], "orientation"),
+                    num(&r["velocity_error_mps"], "velocity"),
+                )
+            })
+            .collect()
+    };
+    let two = rows("e_two.json");
+    assert_eq!(
+        two.len(),
+        4,
+        "baseline and the calibration, two bias policies"
+    );
+    assert_eq!(two, rows("e_one.json"));
+}

@@ -30,7 +30,7 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     )?;
     let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {
-        tracing::warn!("{}", pairing_summary(&pairing));
+        tracing::warn!("{}", pairing_summary(&pairing, source.is_one()));
     }
     let t_read = t_start.elapsed();
     let opts = a.calib.to_options();
@@ -122,7 +122,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     }
     let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {
-        tracing::warn!("{}", pairing_summary(&pairing));
+        tracing::warn!("{}", pairing_summary(&pairing, source.is_one()));
     }
     let (acc_cal, gyr_cal) = calib::apply_recording(&cal, &rec);
     let acc_out = PathBuf::from(format!("{prefix}acc"));
@@ -140,15 +140,31 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     Ok(())
 }
 
-fn pairing_summary(p: &dumper::PairReport) -> String {
+/// What pairing dropped, the counts that are not zero (one count per kind for a one-file log,
+/// whose triads lose the same lines).
+fn pairing_summary(p: &dumper::PairReport, one_file: bool) -> String {
+    let both = |what: &str, a: usize, g: usize| match (a, g, one_file) {
+        (0, 0, _) => None,
+        (a, _, true) => Some(format!("{a} {what}")),
+        (a, g, false) => Some(format!("{a} and {g} {what}")),
+    };
+    let parts: Vec<String> = [
+        (p.acc_only > 0).then(|| format!("{} accelerometer-only samples", p.acc_only)),
+        (p.gyr_only > 0).then(|| format!("{} gyroscope-only samples", p.gyr_only)),
+        both("duplicate timestamps", p.duplicates_acc, p.duplicates_gyr),
+        both("repeated lines", p.repeated_acc, p.repeated_gyr),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     format!(
-        "{} samples matched by timestamp; dropped {} accelerometer-only and {} gyroscope-only samples, {} and {} duplicate timestamps, {} and {} repeated lines",
+        "{} samples{}; dropped {}",
         p.matched,
-        p.acc_only,
-        p.gyr_only,
-        p.duplicates_acc,
-        p.duplicates_gyr,
-        p.repeated_acc,
-        p.repeated_gyr
+        if one_file {
+            ""
+        } else {
+            " matched by timestamp"
+        },
+        parts.join(", ")
     )
 }

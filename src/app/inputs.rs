@@ -34,6 +34,10 @@ impl Source<'_> {
         }
     }
 
+    pub fn is_one(&self) -> bool {
+        matches!(self, Source::One(..))
+    }
+
     /// "a and b", or the one file, for messages.
     pub fn describe(&self) -> String {
         match self {

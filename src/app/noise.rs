@@ -183,18 +183,18 @@ fn panel(title: &str, unit: &str, r: &TriadNoise) -> AllanPanel {
 
 pub fn noise(a: &NoiseArgs) -> Result<()> {
     let t0 = Instant::now();
-    let (acc_tk, gyr_tk) = scales(a)?;
-    let opts = NoiseOptions {
-        per_decade: a.per_decade.max(1),
-        max_tau_s: a.max_tau,
-        ..NoiseOptions::default()
-    };
     let source = inputs::source(
         a.acc_file.as_deref(),
         a.gyr_file.as_deref(),
         a.imu_file.as_deref(),
         &a.table,
     )?;
+    let (acc_tk, gyr_tk) = scales(a)?;
+    let opts = NoiseOptions {
+        per_decade: a.per_decade.max(1),
+        max_tau_s: a.max_tau,
+        ..NoiseOptions::default()
+    };
     let (acc, gyr) = match &source {
         Source::Pair(acc_file, gyr_file) => {
             let (acc, gyr) = rayon::join(

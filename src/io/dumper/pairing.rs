@@ -214,10 +214,11 @@ fn drop_repeated_lines(files: &mut [&mut TriadFile]) -> usize {
         return 0;
     };
     tracing::warn!(
-        "{}: {} repeated lines dropped (the stamp and the values of the line before, written \
-         twice), the first on line {}",
+        "{}: {} repeated {} dropped (duplicates of the line before: the same stamp and values, \
+         written twice), the first on line {}",
         f.path.display(),
         drop.len(),
+        if drop.len() == 1 { "line" } else { "lines" },
         f.line_of(first)
     );
     for f in files.iter_mut() {
