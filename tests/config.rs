@@ -124,7 +124,7 @@ fn check_config_rejects_values_that_are_parsed_later() {
         ("[port]\nparity = \"mark\"\n", "invalid parity `mark`"),
         ("[port]\nflow = \"rts\"\n", "invalid flow control `rts`"),
         ("[port]\nstop_bits = 3\n", "invalid stop bits `3`"),
-        ("[wire]\ntime_unit = \"ns\"\n", "unknown time unit `ns`"),
+        ("[wire]\ntime_unit = \"min\"\n", "unknown time unit `min`"),
         ("[wire]\ncolumns = \"t,ax,ay,az,gx,gy\"\n", "gz"),
         ("[log]\nlevel = \"loud\"\n", "unknown log level `loud`"),
         (

@@ -1074,7 +1074,7 @@ level = "debug"
             format!("{e:#}").contains("wire.columns (--columns)"),
             "{e:#}"
         );
-        let e = resolve("", &["--format", "auto", "--time-unit", "ns"]).expect_err("unit");
+        let e = resolve("", &["--format", "auto", "--time-unit", "min"]).expect_err("unit");
         assert!(format!("{e:#}").contains("--time-unit"), "{e:#}");
         assert!(resolve("", &["--format", "witmotion", "--columns", "t,ax"]).is_ok());
         let a = resolve("[wire]\nformat = \"text\"\n", &[]).expect("valid");

@@ -798,10 +798,19 @@ struct Preamble {
     last_comment: Option<(usize, String)>,
 }
 
-/// Whether every field of `line` (with the separator it suggests) is a number.
-fn all_numbers(line: &[u8]) -> bool {
+/// Whether `line` (the first that is neither blank nor a comment) is a header rather than a
+/// sample: with `--columns`, when a field the columns read is not a number (the other fields
+/// may be text in a sample too); else when any field is not a number.
+fn is_header(line: &[u8], columns: Option<&[Column]>) -> bool {
     let sep = Separator::detect(line);
-    Fields::new(line, sep).all(|(a, b)| parse_number(&line[a..b]).is_ok())
+    let mut fields = Fields::new(line, sep);
+    match columns {
+        Some(cols) => cols
+            .iter()
+            .zip(&mut fields)
+            .any(|(c, (a, b))| Role::of_column(*c).is_read() && parse_number(&line[a..b]).is_err()),
+        None => fields.any(|(a, b)| parse_number(&line[a..b]).is_err()),
+    }
 }
 
 /// The names of a header split with `sep`.
@@ -1006,7 +1015,7 @@ fn drive(
             if line.is_empty() {
             } else if line[0] == b'#' {
                 pre.last_comment = Some((line_no, String::from_utf8_lossy(line).into_owned()));
-            } else if pre.header.is_none() && !all_numbers(line) {
+            } else if pre.header.is_none() && is_header(line, opts.columns.as_deref()) {
                 pre.header = Some((line_no, String::from_utf8_lossy(line).into_owned()));
             } else {
                 let l = resolve_layout(path, opts, &pre, line, line_no)?;
@@ -1586,6 +1595,14 @@ mod tests {
         assert_eq!(f.acc.xyz[0], v(1.0, 2.0, 3.0));
         assert_eq!(f.gyr.xyz[0], v(4.0, 5.0, 6.0));
         assert_eq!(f.acc.t_s[0], 0.0015);
+        // Without a header, a first sample line with text in a skipped column is a sample.
+        let f = read(
+            "4,5,6,1,2,3,imu_link,1500\n4,5,6,1,2,4,imu_link,1600\n",
+            &opts,
+        )
+        .unwrap();
+        assert_eq!(f.acc.t_s, vec![0.0015, 0.0016]);
+        assert_eq!(f.acc.line_of(0), 1);
     }
 
     #[test]
