@@ -9,7 +9,8 @@
 //! # The layout
 //!
 //! - Columns: [`TableOptions::columns`] (`record`'s `--columns` names: `t`, `ax`..`gz`, `temp`,
-//!   `_`), else a header line whose names are recognised ([`role_of`]: case-insensitive,
+//!   `_`; a first line where a column they read is not a number is a header, not read), else a
+//!   header line (the first line that is not numbers only) whose names are recognised ([`role_of`]: case-insensitive,
 //!   quotes, surrounding blanks and a unit in brackets or parentheses ignored), else, with a
 //!   first line of numbers only, `t,ax,ay,az,gx,gy,gz` for 7 or more fields (the others skipped)
 //!   and `ax,ay,az,gx,gy,gz` (no time) for exactly 6. A `#` comment line just before the first
