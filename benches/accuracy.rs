@@ -8,11 +8,18 @@
 //! scale and free misalignment entry of both triads the fraction whose true error lies within 2
 //! and within 3 of its reported standard deviations (targets: 90-98 % and at least 99 %), beside
 //! the same fractions for the textbook independent-residual sigmas.
+//!
+//! `cargo bench --bench accuracy -- rotation [SEEDS]` (default 20) runs only the sweep of the
+//! rotation size between poses (`rotation_cases`): per case its move speed (the fastest true
+//! rate of the session), the largest errors over the seeds as in the default table, the median
+//! of the largest gyroscope scale error with a 95 % interval of the median (order statistics),
+//! that median over the one of its reference (same rate and gyroscope, 60-85 deg poses, 1-2 s
+//! moves), the clipped samples and the seeds whose calibration warned of clipping.
 
 use imu_dumper::calib::CalibOptions;
 use imu_dumper::eval::accuracy::{
-    coverage_cases, imu_tk2_like, normalised_errors, rate_range_cases, run_case, standard_cases,
-    CaseResult, Entry, Normalised, Sensor,
+    coverage_cases, imu_tk2_like, normalised_errors, rate_range_cases, rotation_cases,
+    rotation_reference, run_case, standard_cases, CaseResult, Entry, Normalised, Sensor,
 };
 use rayon::prelude::*;
 
@@ -21,6 +28,8 @@ fn main() {
     let number = args.iter().find_map(|a| a.parse::<u64>().ok());
     if args.iter().any(|a| a == "coverage") {
         coverage(number.unwrap_or(30));
+    } else if args.iter().any(|a| a == "rotation") {
+        rotation(number.unwrap_or(20));
     } else {
         accuracy(number.unwrap_or(5));
     }
@@ -59,6 +68,113 @@ fn accuracy(seeds: u64) {
     }
     println!("targets: acc <= 170 ppm, <= 0.02 deg; gyr <= 500 ppm, <= 0.05 deg; orientation <= 2.5x truth");
     println!("(G err: largest entry error of G, gyro counts per m/s^2; orient x: closed-loop orientation error over that of the true parameters)");
+}
+
+/// The median of `v` and a distribution-free interval of about 95 % for it: the order
+/// statistics `k` and `n + 1 - k` with `k` the largest such that `P(Bin(n, 1/2) < k) <= 2.5 %`.
+fn median_interval(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let med = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    // Binomial(n, 1/2) cumulative probabilities, from the exact terms.
+    let mut cdf = 0.0;
+    let mut term = 0.5f64.powi(n as i32);
+    let mut k = 0;
+    for i in 0..n {
+        cdf += term;
+        if cdf > 0.025 {
+            break;
+        }
+        k = i + 1;
+        term *= (n - i) as f64 / (i + 1) as f64;
+    }
+    let k = k.max(1);
+    (med, v[k - 1], v[n - k])
+}
+
+fn rotation(seeds: u64) {
+    let cases = rotation_cases();
+    let jobs: Vec<(usize, u64)> = (0..cases.len())
+        .flat_map(|c| (1..=seeds).map(move |s| (c, s)))
+        .collect();
+    let results: Vec<CaseResult> = jobs
+        .par_iter()
+        .map(|&(c, s)| run_case(&cases[c], s, &CalibOptions::default()))
+        .collect();
+    let of_case = |c: usize| -> Vec<&CaseResult> {
+        results.iter().filter(|r| r.case == cases[c].name).collect()
+    };
+    let median_gyr = |c: usize| {
+        let ok: Vec<f64> = of_case(c)
+            .iter()
+            .filter(|r| r.error.is_none())
+            .map(|r| r.gyr.max_scale_ppm())
+            .collect();
+        median_interval(ok)
+    };
+    println!("rotation size between poses over seeds 1..={seeds}: maximum over seeds and axes, median of the largest gyro scale error");
+    println!(
+        "{:<36} {:>6} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>13} {:>6} {:>8} {:>6} {:>6}",
+        "case",
+        "rate",
+        "angles",
+        "peak d/s",
+        "acc ppm",
+        "acc deg",
+        "gyr ppm",
+        "gyr deg",
+        "gyr med ppm",
+        "x ref",
+        "clipped",
+        "warned",
+        "failed"
+    );
+    for (ci, case) in cases.iter().enumerate() {
+        let rs = of_case(ci);
+        let ok: Vec<&&CaseResult> = rs.iter().filter(|r| r.error.is_none()).collect();
+        let max = |f: &dyn Fn(&CaseResult) -> f64| ok.iter().map(|r| f(r)).fold(0.0, f64::max);
+        let (med, lo, hi) = median_gyr(ci);
+        let ratio = rotation_reference(&cases, case)
+            .and_then(|r| cases.iter().position(|c| c.name == r.name))
+            .map_or(f64::NAN, |r| med / median_gyr(r).0);
+        let warned = ok
+            .iter()
+            .filter(|r| r.warnings.iter().any(|w| w.contains("clipped")))
+            .count();
+        println!(
+            "{:<36} {:>6.0} {:>9} {:>8.0} {:>8.0} {:>8.4} {:>8.0} {:>8.4} {:>4.0} {:>8} {:>6.2} {:>8} {:>6} {:>6}",
+            case.name,
+            case.rate_hz,
+            format!("{:.0}-{:.0}", case.min_angle_deg, case.max_angle_deg),
+            rs.iter().map(|r| r.peak_rate_dps).fold(0.0, f64::max),
+            max(&|r| r.acc.max_scale_ppm()),
+            max(&|r| r.acc.max_misalignment_deg),
+            max(&|r| r.gyr.max_scale_ppm()),
+            max(&|r| r.gyr.max_misalignment_deg),
+            med,
+            format!("[{lo:.0}-{hi:.0}]"),
+            ratio,
+            rs.iter().map(|r| r.clipped_samples).sum::<usize>(),
+            warned,
+            rs.len() - ok.len()
+        );
+    }
+    println!("(peak d/s: fastest true rate over the seeds; gyr med ppm [95 % interval of the median]; x ref: median over its reference's, same rate and gyroscope with 60-85 deg poses and 1-2 s moves; clipped: samples over all seeds; warned: seeds whose calibration warned of clipping)");
+    for r in results.iter().filter(|r| r.error.is_some()) {
+        println!(
+            "failed: {} seed {}: {}",
+            r.case,
+            r.seed,
+            r.error.as_deref().unwrap_or("")
+        );
+    }
 }
 
 /// One row of the coverage table: entries, fractions within 2 and 3 sigma (report's and

@@ -1,5 +1,9 @@
 //! Accuracy of the calibration on simulated sessions with known truth: the configurations the
 //! targets are stated for, shared by the accuracy tests and the accuracy benchmark.
+//!
+//! Invariant: a [`Case`] field left at the `standard_cases` base value simulates exactly what it
+//! did before the field existed (`None` keeps the session's and the preset's own settings), so
+//! adding a sweep never changes the figures of the existing tables.
 
 use nalgebra::Matrix3;
 use serde::Serialize;
@@ -28,6 +32,12 @@ pub struct Case {
     pub max_angle_deg: f64,
     /// Gyroscope bias random walk relative to the MPU-9250-like preset's (1: the preset).
     pub gyr_drift_factor: f64,
+    /// Durations of the moves by `min_angle_deg` and by `max_angle_deg`, seconds (linear in
+    /// the angle in between); `None`: the session's 1-2 s.
+    pub move_s: Option<(f64, f64)>,
+    /// Gyroscope gain, counts per deg/s (the range is 32768 counts either way); `None`: the
+    /// preset's 32.8 (+-1000 deg/s). Its turn-on bias range stays the same in deg/s.
+    pub gyr_counts_per_dps: Option<f64>,
 }
 
 /// The ends of the supported rate range (100 Hz and 2 kHz), with the same defaults: no option
@@ -63,6 +73,8 @@ pub fn standard_cases() -> Vec<Case> {
         min_angle_deg: 60.0,
         max_angle_deg: 85.0,
         gyr_drift_factor: 1.0,
+        move_s: None,
+        gyr_counts_per_dps: None,
     };
     vec![
         base.clone(),
@@ -102,6 +114,12 @@ pub struct CaseResult {
     /// the gyroscope bias re-estimated from the test's initial still period.
     pub orientation_deg: f64,
     pub orientation_truth_deg: f64,
+    /// Calibration-session samples in which some axis hit the full-scale range (simulator).
+    pub clipped_samples: usize,
+    /// Largest true angular rate of the calibration session, deg/s (the fastest move).
+    pub peak_rate_dps: f64,
+    /// The calibration's warnings, as the report words them.
+    pub warnings: Vec<String>,
     pub error: Option<String>,
 }
 
@@ -110,6 +128,11 @@ fn setup(case: &Case, seed: u64) -> (SensorSpec, SessionConfig) {
     let mut spec = SensorSpec::mpu9250_like();
     spec.gyr_g_counts_per_mps2 = case.gyr_g;
     spec.gyr.bias_random_walk *= case.gyr_drift_factor;
+    if let Some(cpd) = case.gyr_counts_per_dps {
+        // The preset's bias range is 2 deg/s at its 32.8 counts per deg/s.
+        spec.gyr.max_bias_counts *= cpd / 32.8;
+        spec.gyr.counts_per_unit = cpd / 1f64.to_radians();
+    }
     let mut cfg = SessionConfig::calibration(case.rate_hz, seed);
     cfg.jitter_s = case.jitter_s;
     cfg.drop_prob = case.drop_prob;
@@ -118,6 +141,10 @@ fn setup(case: &Case, seed: u64) -> (SensorSpec, SessionConfig) {
     cfg.n_poses = case.n_poses;
     cfg.min_angle_deg = case.min_angle_deg;
     cfg.max_angle_deg = case.max_angle_deg;
+    if let Some((min_s, max_s)) = case.move_s {
+        cfg.min_move_s = min_s;
+        cfg.max_move_s = max_s;
+    }
     (spec, cfg)
 }
 
@@ -144,6 +171,9 @@ pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
         gyr_g_error: 0.0,
         orientation_deg: f64::NAN,
         orientation_truth_deg: f64::NAN,
+        clipped_samples: 0,
+        peak_rate_dps: 0.0,
+        warnings: Vec::new(),
         error: None,
     };
     let session = match sim::simulate(&cfg, &spec, SessionKind::Calibration) {
@@ -153,6 +183,13 @@ pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
             return result;
         }
     };
+    result.clipped_samples = session.clipped_samples;
+    result.peak_rate_dps = session
+        .true_angular_velocity_rads
+        .iter()
+        .map(|w| w.norm())
+        .fold(0.0, f64::max)
+        .to_degrees();
     let mut tcfg = SessionConfig::closed_loop_test(case.rate_hz, seed.wrapping_add(1000));
     tcfg.jitter_s = case.jitter_s;
     let test =
@@ -166,6 +203,7 @@ pub fn run_case(case: &Case, seed: u64, opts: &CalibOptions) -> CaseResult {
     let opts = case_options(case, opts);
     match calib::calibrate(&session.recording, &opts) {
         Ok(o) => {
+            result.warnings = o.warnings.iter().map(|w| w.text.clone()).collect();
             let c = o.calibration;
             result.acc = triad_errors(&c.acc, &session.truth.acc);
             result.gyr = triad_errors(&c.gyr, &session.truth.gyr);
@@ -247,6 +285,96 @@ pub fn coverage_cases() -> Vec<Case> {
             ..base
         },
     ]
+}
+
+/// Fast moves of [`rotation_cases`]: a move by the smallest angle of the range takes 0.3 s, one
+/// by the largest 0.6 s (a quick flip; the minimum-jerk profile peaks at 1.875 times the mean
+/// rate, so 135 deg in 0.3 s peaks near 850 deg/s, inside the preset's +-1000 deg/s).
+pub const FAST_MOVE_S: (f64, f64) = (0.3, 0.6);
+
+/// A +-250 deg/s gyroscope (32768 counts at 250 deg/s), as many MPU-6050/9250 setups use.
+pub const GYR_250_COUNTS_PER_DPS: f64 = 131.0;
+
+/// The sweep of the rotation size between poses (`cargo bench --bench accuracy -- rotation`):
+/// at 100 Hz, 200 Hz and 1 kHz, poses of 60-85 deg (the standard session, the reference),
+/// 90-135 deg and 135-180 deg, each with the standard 1-2 s moves ("slow") and with
+/// [`FAST_MOVE_S`] ("fast"); then at 200 Hz a +-250 deg/s gyroscope with 60-85 deg slow poses
+/// (its reference) and 135-180 deg flips, slow and fast (the fast ones clip it).
+pub fn rotation_cases() -> Vec<Case> {
+    let base = standard_cases()[0].clone();
+    let slow = None;
+    let fast = Some(FAST_MOVE_S);
+    let small = (60.0, 85.0);
+    let mid = (90.0, 135.0);
+    let large = (135.0, 180.0);
+    type Row = (
+        &'static str,
+        f64,
+        (f64, f64),
+        Option<(f64, f64)>,
+        Option<f64>,
+    );
+    let g250 = Some(GYR_250_COUNTS_PER_DPS);
+    let rows: [Row; 21] = [
+        ("100 Hz, 60-85 deg, slow", 100.0, small, slow, None),
+        ("100 Hz, 60-85 deg, fast", 100.0, small, fast, None),
+        ("100 Hz, 90-135 deg, slow", 100.0, mid, slow, None),
+        ("100 Hz, 90-135 deg, fast", 100.0, mid, fast, None),
+        ("100 Hz, 135-180 deg, slow", 100.0, large, slow, None),
+        ("100 Hz, 135-180 deg, fast", 100.0, large, fast, None),
+        ("200 Hz, 60-85 deg, slow", 200.0, small, slow, None),
+        ("200 Hz, 60-85 deg, fast", 200.0, small, fast, None),
+        ("200 Hz, 90-135 deg, slow", 200.0, mid, slow, None),
+        ("200 Hz, 90-135 deg, fast", 200.0, mid, fast, None),
+        ("200 Hz, 135-180 deg, slow", 200.0, large, slow, None),
+        ("200 Hz, 135-180 deg, fast", 200.0, large, fast, None),
+        ("1 kHz, 60-85 deg, slow", 1000.0, small, slow, None),
+        ("1 kHz, 60-85 deg, fast", 1000.0, small, fast, None),
+        ("1 kHz, 90-135 deg, slow", 1000.0, mid, slow, None),
+        ("1 kHz, 90-135 deg, fast", 1000.0, mid, fast, None),
+        ("1 kHz, 135-180 deg, slow", 1000.0, large, slow, None),
+        ("1 kHz, 135-180 deg, fast", 1000.0, large, fast, None),
+        ("200 Hz, 250 dps, 60-85 deg, slow", 200.0, small, slow, g250),
+        (
+            "200 Hz, 250 dps, 135-180 deg, slow",
+            200.0,
+            large,
+            slow,
+            g250,
+        ),
+        (
+            "200 Hz, 250 dps, 135-180 deg, fast",
+            200.0,
+            large,
+            fast,
+            g250,
+        ),
+    ];
+    rows.iter()
+        .map(
+            |&(name, rate_hz, (lo, hi), move_s, gyr_counts_per_dps)| Case {
+                name,
+                rate_hz,
+                min_angle_deg: lo,
+                max_angle_deg: hi,
+                move_s,
+                gyr_counts_per_dps,
+                ..base.clone()
+            },
+        )
+        .collect()
+}
+
+/// The reference of a [`rotation_cases`] case: the case of the same rate and gyroscope with
+/// the standard 60-85 deg poses and 1-2 s moves (itself for a reference).
+pub fn rotation_reference<'a>(cases: &'a [Case], case: &Case) -> Option<&'a Case> {
+    cases.iter().find(|c| {
+        c.rate_hz == case.rate_hz
+            && c.gyr_counts_per_dps == case.gyr_counts_per_dps
+            && c.min_angle_deg == 60.0
+            && c.max_angle_deg == 85.0
+            && c.move_s.is_none()
+    })
 }
 
 /// Which triad and which kind of parameter a coverage entry is.
