@@ -173,20 +173,14 @@ fn datasheet_free_defaults_calibrate_the_unsigned_counts() {
 }
 
 #[test]
-fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
+fn turns_of_up_to_179_degrees_are_not_warned_about() {
     // IMU-TK's authors turned the unit by up to 179 deg between poses: 30 of the 37 pose changes
-    // exceed the 90 deg the integration is good for.
+    // exceed imu_tk2's advice of 90 deg, which used to give as many warnings. The whole
+    // rotation is integrated and on the simulator such turns cost nothing (`calib::quality`),
+    // so none is warned about, on the terminal or in the report, which still lists the angles.
     let (dir, _, stderr) = calibrate_xsens_logged(&["--g_mag=9.81744"]);
     let warn_lines: Vec<&str> = stderr.lines().filter(|l| l.contains("WARN")).collect();
-    assert!(warn_lines.len() <= 5, "{stderr}");
-    let rotation: Vec<&&str> = warn_lines.iter().filter(|l| l.contains("deg")).collect();
-    assert_eq!(rotation.len(), 1, "{stderr}");
-    assert!(
-        rotation[0].contains(
-            "30 of 37 pose changes rotate more than 90 deg (largest 179 deg at t = 147.7 s): keep rotations under 90 deg"
-        ),
-        "{stderr}"
-    );
+    assert!(warn_lines.iter().all(|l| !l.contains("rotat")), "{stderr}");
 
     let text =
         std::fs::read_to_string(dir.path().join("xsens_acc.mat.params.json")).expect("report");
@@ -197,17 +191,26 @@ fn warnings_of_one_kind_are_one_terminal_line_and_all_stay_in_the_report() {
         .iter()
         .filter_map(|w| w.as_str())
         .collect();
-    assert_eq!(warnings.len(), 30, "{warnings:?}");
-    // Each one worded as the engine found it.
     assert!(
-        warnings.iter().all(|w| w.starts_with("rotation of ")
-            && w.contains(" deg between poses at t = ")
-            && w.ends_with(" s (keep rotations under 90 deg)")),
+        warnings.iter().all(|w| !w.contains("rotat")),
         "{warnings:?}"
     );
-    assert!(warnings.contains(
-        &"rotation of 179 deg between poses at t = 147.7 s (keep rotations under 90 deg)"
-    ));
+    let angles: Vec<f64> = v["gyroscope"]["pose_pairs"]
+        .as_array()
+        .expect("pose pairs")
+        .iter()
+        .filter_map(|p| p["angle_deg"].as_f64())
+        .collect();
+    assert_eq!(angles.len(), 37);
+    assert_eq!(
+        angles.iter().filter(|a| **a > 90.0).count(),
+        30,
+        "{angles:?}"
+    );
+    let max = v["quality"]["max_rotation_deg"]
+        .as_f64()
+        .expect("max rotation");
+    assert!((max - 179.0).abs() < 1.0, "{max}");
 }
 
 /// The options of [`ARGS`], for calibrating in process.

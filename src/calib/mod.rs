@@ -121,6 +121,20 @@ const GAP_FACTOR: f64 = 4.0;
 /// A pose change longer than this is not a hand rotation between poses.
 const MAX_SPAN_S: f64 = 20.0;
 
+/// What the clipped gyroscope samples of the pose changes (`clipped[i]`: samples of pose change
+/// `i`) mean for the gyroscope stage, when any: how many of the pose changes, the samples in
+/// them, and what to do.
+fn clipped_rotation_note(clipped: &[usize]) -> Option<String> {
+    let hit = clipped.iter().filter(|k| **k > 0).count();
+    (hit > 0).then(|| {
+        format!(
+            "{hit} of {} pose changes have clipped (saturated) gyroscope samples ({} in all), which spoil their integrated rotations: turn more slowly or use a larger gyroscope range",
+            clipped.len(),
+            clipped.iter().sum::<usize>()
+        )
+    })
+}
+
 fn cancelled(opts: &CalibOptions) -> bool {
     opts.cancel
         .as_ref()
@@ -622,6 +636,39 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     }
 
     phase("pose pairs");
+    // Clipping, before the gyroscope fit: a saturated rate makes the integrated rotation of its
+    // pose change short, and the fit then fails as "implausible" or is biased; the message
+    // should name the cause. Samples outside the static intervals are the moving ones.
+    let moving = {
+        let mut m = vec![true; n];
+        for iv in &acc_stage.intervals {
+            for v in m.iter_mut().take(iv.end + 1).skip(iv.start) {
+                *v = false;
+            }
+        }
+        m
+    };
+    let clipped_acc = quality::clipped_samples(&rec.acc_raw, |i| moving[i]);
+    let gyr_clip_mask = quality::clipped_mask(&rec.gyr_raw, |i| moving[i]);
+    let clipped_gyr = gyr_clip_mask.iter().filter(|c| **c).count();
+    // Clipped gyroscope samples of each pose change (0 for most).
+    let pair_clipped: Vec<usize> = pairs
+        .iter()
+        .map(|p| {
+            gyr_clip_mask[p.start..=p.end]
+                .iter()
+                .filter(|c| **c)
+                .count()
+        })
+        .collect();
+    let clip_note = clipped_rotation_note(&pair_clipped);
+    if let Some(note) = &clip_note {
+        tracing::debug!("calibrate: {note}");
+    }
+    let with_clip_note = |why: String| match &clip_note {
+        Some(note) => format!("{why}; {note}"),
+        None => why,
+    };
     // Scale and misalignment.
     let mut starts = Vec::new();
     if let Some(s) = opts.init_gyr_scale {
@@ -644,11 +691,13 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     }
     let fit = fit.ok_or_else(|| {
         halt(CalibError::GyroSolveFailed {
-            detail: reports
-                .iter()
-                .map(|r| r.termination.to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
+            detail: with_clip_note(
+                reports
+                    .iter()
+                    .map(|r| r.termination.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
         })
     })?;
     let gyr_params = TriadParams::from_tk(&fit.m, gyr_bias).ok_or_else(|| {
@@ -661,7 +710,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         quality::implausibility("gyroscope", &gyr_params, gyr_rms, quality::MAX_GYR_RMS)
     {
         if !live {
-            return Err(CalibError::Implausible(why).into());
+            return Err(CalibError::Implausible(with_clip_note(why)).into());
         }
     }
     let integrated: Vec<rotation::Quat> = pairs
@@ -669,18 +718,26 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         .map(|p| gyro::integrate_pair(&fit.m, p, false).0)
         .collect();
     let mut pair_reports = Vec::with_capacity(pairs.len());
-    for ((p, (t0, t1)), q) in pairs.iter().zip(&pair_times).zip(&integrated) {
+    // No warning for the size of a rotation: on the simulator turns of up to 180 deg, slow or
+    // fast, cost no accuracy (the warning above 90 deg, imu_tk2's advice, went on the figures
+    // of `quality`'s module docs). Only a clipped rate does.
+    for (((p, (t0, t1)), q), &k) in pairs
+        .iter()
+        .zip(&pair_times)
+        .zip(&integrated)
+        .zip(&pair_clipped)
+    {
         let res = rotation::to_matrix(q).transpose() * p.u0 - p.u1;
         let angle_deg = rotation::angle(q).to_degrees();
-        if angle_deg > quality::WARN_ROTATION_DEG {
+        if k > 0 {
             warnings.push(Warning::at(
-                WarningKind::LargeRotation,
+                WarningKind::ClippedRotation,
                 format!(
-                    "rotation of {angle_deg:.0} deg between poses at t = {t0:.1} s (keep rotations under {} deg)",
-                    quality::WARN_ROTATION_DEG
+                    "pose change at t = {t0:.1} s: {k} gyroscope samples clipped (saturated), so its integrated rotation is wrong ({}): turn more slowly or use a larger gyroscope range",
+                    quality::CLIPPING_COST
                 ),
                 *t0,
-                angle_deg,
+                k as f64,
             ));
         }
         pair_reports.push(report::PairReport {
@@ -696,17 +753,6 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         gyr: gyr_params,
         gyr_g,
     };
-    let moving = {
-        let mut m = vec![true; n];
-        for iv in &acc_stage.intervals {
-            for v in m.iter_mut().take(iv.end + 1).skip(iv.start) {
-                *v = false;
-            }
-        }
-        m
-    };
-    let clipped_acc = quality::clipped_samples(&rec.acc_raw, |i| moving[i]);
-    let clipped_gyr = quality::clipped_samples(&rec.gyr_raw, |i| moving[i]);
     if clipped_acc + clipped_gyr > 0 {
         warnings.push(Warning::plain(
             WarningKind::Clipped,
@@ -905,5 +951,116 @@ mod tests {
             "expected poor coverage, got: {err}"
         );
         assert!(err.to_string().contains("every axis points up and down"));
+    }
+
+    /// A case of the accuracy bench's rotation sweep, by name.
+    fn rotation_case(name: &str) -> crate::eval::accuracy::Case {
+        crate::eval::accuracy::rotation_cases()
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap_or_else(|| panic!("no rotation case {name}"))
+    }
+
+    #[test]
+    fn turns_of_135_to_180_degrees_calibrate_the_gyroscope_as_well_as_smaller_ones() {
+        // The conclusion of `quality`'s module docs, cheaply: 200 Hz sessions of 135-180 deg
+        // turns, slow (1-2 s, peaks ~250 deg/s) and fast (0.3-0.6 s, ~840 deg/s), meet the
+        // gyroscope target of the 60-85 deg sessions (500 ppm, tests/accuracy.rs), carry no
+        // warning about their turns, and every scale error is within 3 of its reported sigma
+        // (a systematic integration error of large turns would show as a z beyond 3: the
+        // sigmas are about 50 ppm per axis here). On 20 seeds their median errors are 0.73
+        // and 0.51 of the 60-85 deg case's.
+        use crate::eval::accuracy::{normalised_errors, run_case, Entry, Sensor};
+        let opts = CalibOptions::default();
+        for name in ["200 Hz, 135-180 deg, slow", "200 Hz, 135-180 deg, fast"] {
+            let case = rotation_case(name);
+            for seed in 1..=4 {
+                let r = run_case(&case, seed, &opts);
+                assert!(r.error.is_none(), "{name} seed {seed}: {:?}", r.error);
+                assert_eq!(r.clipped_samples, 0, "{name} seed {seed}");
+                let ppm = r.gyr.max_scale_ppm();
+                assert!(ppm < 500.0, "{name} seed {seed}: gyro scale {ppm:.0} ppm");
+                assert!(
+                    r.warnings
+                        .iter()
+                        .all(|w| !w.contains("rotat") && !w.contains("clipped")),
+                    "{name} seed {seed}: {:?}",
+                    r.warnings
+                );
+                let zs = normalised_errors(&case, seed, &opts).expect("calibration");
+                let gyr_scale: Vec<f64> = zs
+                    .iter()
+                    .filter(|z| z.sensor == Sensor::Gyr && z.entry == Entry::Scale)
+                    .map(|z| z.z)
+                    .collect();
+                assert_eq!(gyr_scale.len(), 3);
+                assert!(
+                    gyr_scale.iter().all(|z| z.abs() < 3.0),
+                    "{name} seed {seed}: gyro scale z {gyr_scale:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fast_flips_that_clip_the_gyroscope_are_named_as_the_cause_of_the_failure() {
+        // +-250 deg/s and 135-180 deg flips in 0.3-0.6 s: every pose change clips, and the fit
+        // is implausible on every seed of the bench; the error says why and what to do.
+        let case = rotation_case("200 Hz, 250 dps, 135-180 deg, fast");
+        let r = crate::eval::accuracy::run_case(&case, 1, &CalibOptions::default());
+        assert!(r.clipped_samples > 0);
+        let err = r.error.expect("a clipped session must not calibrate");
+        assert!(err.starts_with("implausible result: gyroscope"), "{err}");
+        assert!(
+            err.contains("pose changes have clipped (saturated) gyroscope samples")
+                && err.contains("turn more slowly or use a larger gyroscope range"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn clipped_pose_changes_are_warned_one_by_one_and_summarised_in_one_line() {
+        // +-234 deg/s with 1-2 s turns of 135-180 deg: on seed 4 the fastest two turns clip
+        // (43 samples), and the calibration still passes its plausibility checks, with a
+        // gyroscope scale error several times the unclipped sessions'.
+        let case = rotation_case("200 Hz, 234 dps, 135-180 deg, slow");
+        let session =
+            crate::eval::accuracy::calibration_session(&case, 4).expect("simulated session");
+        assert!(session.clipped_samples > 0);
+        let o = calibrate(&session.recording, &CalibOptions::default()).expect("calibration");
+        let clipped: Vec<&Warning> = o
+            .warnings
+            .iter()
+            .filter(|w| w.kind == WarningKind::ClippedRotation)
+            .collect();
+        assert_eq!(clipped.len(), 2, "{:?}", o.warnings);
+        // Every clipped sample the simulator made is found, and all of them in the two pose
+        // changes.
+        assert_eq!(
+            o.report.quality.clipped_gyr_samples,
+            session.clipped_samples
+        );
+        let in_pairs: f64 = clipped.iter().filter_map(|w| w.value).sum();
+        assert_eq!(in_pairs, session.clipped_samples as f64);
+        for w in &clipped {
+            assert!(w.text.starts_with("pose change at t = "), "{}", w.text);
+            assert!(
+                w.text.contains("gyroscope samples clipped (saturated)"),
+                "{}",
+                w.text
+            );
+        }
+        let pose_changes = o.report.gyroscope.n_pose_pairs;
+        let lines = warning::summarize(&o.warnings, pose_changes);
+        let summary: Vec<&String> = lines
+            .iter()
+            .filter(|l| l.contains("pose changes have clipped"))
+            .collect();
+        assert_eq!(summary.len(), 1, "{lines:?}");
+        assert!(
+            summary[0].starts_with(&format!("2 of {pose_changes} pose changes have clipped")),
+            "{}",
+            summary[0]
+        );
     }
 }

@@ -1,6 +1,35 @@
 //! Quality figures and plausibility limits of a calibration.
 //!
 //! The limits are numeric and named so that tests can exercise them and messages can quote them.
+//!
+//! # No limit on the rotation between poses
+//!
+//! imu_tk2 advises rotations under 90 deg between poses, and this engine warned above that. The
+//! gyroscope stage integrates the whole rotation (RK4 on every sample of the span, `rotation`,
+//! `gyro`), so the size of a turn does not matter to it; on the simulator it does not cost
+//! accuracy either. `cargo bench --bench accuracy -- rotation` (20 seeds per case, MPU-9250-like
+//! noise, 40 poses) gives the median of the largest gyroscope scale error, relative to 60-85 deg
+//! poses turned in 1-2 s at the same rate (78, 70 and 82 ppm at 200 Hz, 100 Hz and 1 kHz):
+//!
+//! | poses, moves                         | 100 Hz | 200 Hz | 1 kHz |
+//! |--------------------------------------|--------|--------|-------|
+//! | 60-85 deg in 0.3-0.6 s (~375 deg/s)  | 0.88   | 0.95   | 0.73  |
+//! | 90-135 deg in 1-2 s (~170 deg/s)     | 0.83   | 0.89   | 0.62  |
+//! | 90-135 deg in 0.3-0.6 s (~560 deg/s) | 0.67   | 0.66   | 0.55  |
+//! | 135-180 deg in 1-2 s (~250 deg/s)    | 0.83   | 0.73   | 0.58  |
+//! | 135-180 deg in 0.3-0.6 s (~840 deg/s)| 0.69   | 0.51   | 0.42  |
+//!
+//! Larger turns carry more signal of the scale against the same noise; every 95 % interval of
+//! these medians overlaps its reference's or lies below it, and the largest errors over the
+//! seeds stay within the targets. What does cost is a rate beyond the gyroscope's range
+//! ([`CLIPPING_COST`]): with a +-250 deg/s gyroscope, fast 135-180 deg flips (peaks near
+//! 840 deg/s) clipped every pose change and made all 20 calibrations implausible, while 1-2 s
+//! turns of the same size (peaks near 250 deg/s, at the edge of the range) calibrated as well
+//! as 60-85 deg poses (0.76 of them). With a +-234 deg/s gyroscope the same 1-2 s turns clipped
+//! 1 or 2 pose changes (17 to 43 samples) on 9 of 20 seeds; those gave 98 to 1323 ppm (median
+//! 380) against 18 to 107 ppm (median 60) for the 11 unclipped ones, and passed every
+//! plausibility check. Hence a warning for clipped gyroscope samples in a pose change
+//! ([`clipped_mask`]), and none for the angle.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -21,8 +50,6 @@ pub const MAX_SCALE_RATIO: f64 = 1.25;
 pub const MAX_ACC_RMS_FRACTION_OF_G: f64 = 0.02;
 /// Largest plausible gyroscope residual RMS (difference of unit vectors, about radians).
 pub const MAX_GYR_RMS: f64 = 0.05;
-/// Rotations between poses above this angle get a warning (integration error grows with it).
-pub const WARN_ROTATION_DEG: f64 = 90.0;
 
 /// Eigenvalues (ascending) of the covariance `1/n sum (u - m)(u - m)^T` of unit gravity
 /// directions `u` with mean `m`.
@@ -78,22 +105,40 @@ pub fn implausibility(name: &str, p: &TriadParams, rms: f64, rms_limit: f64) -> 
     None
 }
 
-/// Samples that look clipped: runs of at least three equal readings at an axis' extreme value
-/// while the IMU moves (`moving[i]`), plus integer readings at a 16-bit full-scale value.
-pub fn clipped_samples(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> usize {
-    if values.is_empty() {
-        return 0;
-    }
-    let mut hi = values[0];
-    let mut lo = values[0];
+/// Shortest run of equal readings at an axis' extreme value that counts as clipping (readings at
+/// a 16-bit full-scale value count alone). A noisy, quantised rate peaks with a few equal
+/// readings by chance: on the accuracy bench's rotation sweep (`cargo bench --bench accuracy --
+/// rotation`, 20 seeds per case) 7 of the 400 unclipped sessions (all at 100 or 200 Hz) had a
+/// run of 3 equal gyroscope readings at their fastest turn and were warned of 3 clipped samples
+/// when 3 was the limit; none had a run of 4. A saturated axis stays flat for as long as the
+/// rate exceeds the range (tens of samples in a fast flip).
+pub const MIN_CLIP_RUN: usize = 5;
+
+/// What clipped gyroscope samples in a pose change cost, for the messages that name them (the
+/// +-234 deg/s case of the module docs).
+pub const CLIPPING_COST: &str =
+    "in simulation 1 or 2 such pose changes of 40 cost 100 to 1300 ppm of gyroscope scale";
+
+/// A reading at a 16-bit full-scale value (signed or unsigned): an integer at -32768, -32767,
+/// 32767 or 65535.
+pub fn at_full_scale(v: f64) -> bool {
+    v.fract() == 0.0 && (v == 32767.0 || v == -32768.0 || v == 65535.0 || v == -32767.0)
+}
+
+/// Samples that look clipped: runs of at least [`MIN_CLIP_RUN`] equal readings at an axis'
+/// extreme value while the IMU moves (`moving[i]`), plus readings at a 16-bit full-scale value
+/// ([`at_full_scale`]). `mask[i]`: sample `i` looks clipped on some axis.
+pub fn clipped_mask(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> Vec<bool> {
+    let mut clipped = vec![false; values.len()];
+    let Some(first) = values.first() else {
+        return clipped;
+    };
+    let mut hi = *first;
+    let mut lo = *first;
     for v in values {
         hi = hi.sup(v);
         lo = lo.inf(v);
     }
-    let full_scale = |v: f64| {
-        v.fract() == 0.0 && (v == 32767.0 || v == -32768.0 || v == 65535.0 || v == -32767.0)
-    };
-    let mut clipped = vec![false; values.len()];
     for a in 0..3 {
         if hi[a] == lo[a] {
             // A constant axis (an unused channel, a test signal) is not clipping.
@@ -108,7 +153,7 @@ pub fn clipped_samples(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) 
                         i += 1;
                     }
                     let run_moving = (s..i).any(&moving);
-                    if (i - s >= 3 && run_moving) || full_scale(extreme) {
+                    if (i - s >= MIN_CLIP_RUN && run_moving) || at_full_scale(extreme) {
                         for c in clipped.iter_mut().take(i).skip(s) {
                             *c = true;
                         }
@@ -119,7 +164,12 @@ pub fn clipped_samples(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) 
             }
         }
     }
-    clipped.iter().filter(|c| **c).count()
+    clipped
+}
+
+/// The number of samples [`clipped_mask`] marks.
+pub fn clipped_samples(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> usize {
+    clipped_mask(values, moving).iter().filter(|c| **c).count()
 }
 
 #[cfg(test)]
@@ -180,5 +230,13 @@ mod tests {
         }
         assert_eq!(clipped_samples(&v, |_| true), 5);
         assert_eq!(clipped_samples(&v, |_| false), 0);
+        // A shorter flat top is a quantised peak, not a saturated axis.
+        v[54].x = 19.0;
+        assert_eq!(clipped_samples(&v, |_| true), 0);
+        // A 16-bit full-scale reading is clipped however short, moving or not.
+        v[10].y = 32767.0;
+        let mask = clipped_mask(&v, |_| false);
+        assert_eq!(mask.iter().filter(|c| **c).count(), 1);
+        assert!(mask[10]);
     }
 }

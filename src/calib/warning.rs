@@ -1,8 +1,8 @@
 //! The warnings a calibration carries, and their summary for a terminal.
 //!
 //! Every warning keeps its own sentence: the JSON report lists each one, worded as it was found.
-//! A person at a terminal needs less: 29 lines of "rotation of N deg between poses" hide the one
-//! warning that matters. [`summarize`] gives one line per kind, with how many, the worst case and
+//! A person at a terminal needs less: 29 lines of "pose change at t = ... s: N gyroscope samples
+//! clipped" hide the one warning that matters. [`summarize`] gives one line per kind, with how many, the worst case and
 //! where it is.
 
 /// What a warning is about. Warnings of one kind are summarised together.
@@ -18,10 +18,11 @@ pub enum WarningKind {
     DroppedForGap,
     /// A pose change dropped because it took too long; `value` is its duration in s.
     DroppedTooLong,
-    /// A rotation between poses beyond [`super::quality::WARN_ROTATION_DEG`]; `value` in deg.
-    LargeRotation,
-    /// Samples that look clipped (saturated).
+    /// Samples that look clipped (saturated), anywhere; given once, with the counts.
     Clipped,
+    /// A pose change with clipped gyroscope samples, whose integrated rotation is therefore
+    /// wrong; `value` is the number of clipped samples in it.
+    ClippedRotation,
 }
 
 /// One warning: its sentence, and for the summary, where it is and how bad.
@@ -61,7 +62,7 @@ impl Warning {
 /// One line per kind, in the order the kinds first occur. A kind that occurs once keeps its own
 /// sentence; several of a kind become one line with the count, the worst case and where it is.
 /// `pose_changes` is the number of pose changes the gyroscope stage integrated (the base of the
-/// rotation count).
+/// clipped pose changes' count).
 pub fn summarize(warnings: &[Warning], pose_changes: usize) -> Vec<String> {
     let mut kinds: Vec<WarningKind> = Vec::new();
     for w in warnings {
@@ -93,12 +94,11 @@ fn summary_line(kind: WarningKind, group: &[&Warning], pose_changes: usize) -> S
         None => String::new(),
     };
     match kind {
-        WarningKind::LargeRotation => format!(
-            "{n} of {} pose changes rotate more than {} deg{}: keep rotations under {} deg",
+        WarningKind::ClippedRotation => format!(
+            "{n} of {} pose changes have clipped (saturated) gyroscope samples{}, which spoil their integrated rotations ({}): turn more slowly or use a larger gyroscope range",
             pose_changes.max(n),
-            super::quality::WARN_ROTATION_DEG,
-            worst_at("deg", 0),
-            super::quality::WARN_ROTATION_DEG
+            worst_at("samples", 0),
+            super::quality::CLIPPING_COST
         ),
         WarningKind::DroppedForGap => format!(
             "{n} pose changes dropped for gaps in the data{}: the gyroscope is never integrated across a gap",
@@ -131,12 +131,12 @@ fn largest(kind: WarningKind) -> &'static str {
 mod tests {
     use super::*;
 
-    fn rotation(deg: f64, t: f64) -> Warning {
+    fn clipped(k: usize, t: f64) -> Warning {
         Warning::at(
-            WarningKind::LargeRotation,
-            format!("rotation of {deg:.0} deg between poses at t = {t:.1} s (keep rotations under 90 deg)"),
+            WarningKind::ClippedRotation,
+            format!("pose change at t = {t:.1} s: {k} gyroscope samples clipped (saturated), so its integrated rotation is wrong: turn more slowly or use a larger gyroscope range"),
             t,
-            deg,
+            k as f64,
         )
     }
 
@@ -146,11 +146,7 @@ mod tests {
             WarningKind::FewIntervals,
             "30 static intervals: fewer than the recommended 36".into(),
         )];
-        w.extend([
-            rotation(120.0, 10.0),
-            rotation(178.4, 147.7),
-            rotation(95.0, 200.0),
-        ]);
+        w.extend([clipped(12, 10.0), clipped(41, 147.7), clipped(3, 200.0)]);
         w.push(Warning::at(
             WarningKind::DroppedForGap,
             "pose change at t = 50.00 s dropped: a gap of 45.0 ms in the data (never integrated across)".into(),
@@ -162,7 +158,7 @@ mod tests {
             lines,
             vec![
                 "30 static intervals: fewer than the recommended 36".to_string(),
-                "3 of 37 pose changes rotate more than 90 deg (largest 178 deg at t = 147.7 s): keep rotations under 90 deg".to_string(),
+                "3 of 37 pose changes have clipped (saturated) gyroscope samples (largest 41 samples at t = 147.7 s), which spoil their integrated rotations (in simulation 1 or 2 such pose changes of 40 cost 100 to 1300 ppm of gyroscope scale): turn more slowly or use a larger gyroscope range".to_string(),
                 "pose change at t = 50.00 s dropped: a gap of 45.0 ms in the data (never integrated across)".to_string(),
             ]
         );
@@ -171,8 +167,8 @@ mod tests {
     #[test]
     fn a_single_warning_keeps_its_sentence_and_nothing_gives_nothing() {
         assert_eq!(
-            summarize(&[rotation(100.0, 3.0)], 20),
-            vec![rotation(100.0, 3.0).text]
+            summarize(&[clipped(7, 3.0)], 20),
+            vec![clipped(7, 3.0).text]
         );
         assert!(summarize(&[], 20).is_empty());
     }

@@ -148,6 +148,12 @@ fn setup(case: &Case, seed: u64) -> (SensorSpec, SessionConfig) {
     (spec, cfg)
 }
 
+/// The calibration session of one case and seed, with its truth (what [`run_case`] calibrates).
+pub fn calibration_session(case: &Case, seed: u64) -> Result<sim::SimOutput, sim::SimError> {
+    let (spec, cfg) = setup(case, seed);
+    sim::simulate(&cfg, &spec, SessionKind::Calibration)
+}
+
 /// Options of a case: `opts` plus `use_gyr_G` (with the bias from all static intervals) when
 /// the simulated unit has a `G`.
 fn case_options(case: &Case, opts: &CalibOptions) -> CalibOptions {
@@ -295,11 +301,16 @@ pub const FAST_MOVE_S: (f64, f64) = (0.3, 0.6);
 /// A +-250 deg/s gyroscope (32768 counts at 250 deg/s), as many MPU-6050/9250 setups use.
 pub const GYR_250_COUNTS_PER_DPS: f64 = 131.0;
 
+/// A +-234 deg/s gyroscope: the 1-2 s turns of 135-180 deg (peaks up to about 250 deg/s) clip
+/// it in a few pose changes of some sessions, the cost of a little clipping.
+pub const GYR_234_COUNTS_PER_DPS: f64 = 140.0;
+
 /// The sweep of the rotation size between poses (`cargo bench --bench accuracy -- rotation`):
 /// at 100 Hz, 200 Hz and 1 kHz, poses of 60-85 deg (the standard session, the reference),
 /// 90-135 deg and 135-180 deg, each with the standard 1-2 s moves ("slow") and with
 /// [`FAST_MOVE_S`] ("fast"); then at 200 Hz a +-250 deg/s gyroscope with 60-85 deg slow poses
-/// (its reference) and 135-180 deg flips, slow and fast (the fast ones clip it).
+/// (its reference) and 135-180 deg flips, slow and fast (the fast ones clip it), and a
+/// +-234 deg/s one with slow 135-180 deg flips (a few clip).
 pub fn rotation_cases() -> Vec<Case> {
     let base = standard_cases()[0].clone();
     let slow = None;
@@ -315,7 +326,8 @@ pub fn rotation_cases() -> Vec<Case> {
         Option<f64>,
     );
     let g250 = Some(GYR_250_COUNTS_PER_DPS);
-    let rows: [Row; 21] = [
+    let g234 = Some(GYR_234_COUNTS_PER_DPS);
+    let rows: [Row; 23] = [
         ("100 Hz, 60-85 deg, slow", 100.0, small, slow, None),
         ("100 Hz, 60-85 deg, fast", 100.0, small, fast, None),
         ("100 Hz, 90-135 deg, slow", 100.0, mid, slow, None),
@@ -348,6 +360,14 @@ pub fn rotation_cases() -> Vec<Case> {
             large,
             fast,
             g250,
+        ),
+        ("200 Hz, 234 dps, 60-85 deg, slow", 200.0, small, slow, g234),
+        (
+            "200 Hz, 234 dps, 135-180 deg, slow",
+            200.0,
+            large,
+            slow,
+            g234,
         ),
     ];
     rows.iter()

@@ -32,7 +32,6 @@ use std::fmt::Write as _;
 use std::io::{self, IsTerminal, Write};
 use std::time::{Duration, Instant};
 
-use crate::calib::quality::WARN_ROTATION_DEG;
 use crate::recorder::poses::{Event, Phase, Status, Step};
 use crate::wire::diagnose::grouped;
 use crate::wire::Diagnosis;
@@ -57,8 +56,11 @@ pub fn headline(status: &Status) -> String {
         Phase::Poses => match (status.step, status.seconds_left) {
             (Step::Hold, Some(_)) => status.summary(),
             _ => {
+                // Any angle: turns of up to 180 deg cost the calibration nothing (the figures
+                // are in `calib::quality`'s module docs); only a clipped gyroscope does, and
+                // the pose's warning says so.
                 let mut s = format!(
-                    "pose {}/{}: rotate to a new orientation (less than {WARN_ROTATION_DEG:.0} deg)",
+                    "pose {}/{}: rotate to a new orientation (any angle)",
                     status.current_pose(),
                     status.target
                 );
@@ -501,7 +503,7 @@ mod tests {
         assert_eq!(
             terminal_lines(&st),
             [
-                "pose 17/40: rotate to a new orientation (less than 90 deg), ~35 deg so far",
+                "pose 17/40: rotate to a new orientation (any angle), ~35 deg so far",
                 "moving | 200 Hz | pose 16: ~72 deg | 5/6 axes up, spread 0.21 (still to point up: -z)"
             ]
         );
@@ -513,16 +515,13 @@ mod tests {
         st.last_pose = Some(pose(
             16,
             101.0,
-            vec![Warning::LargeRotation(Rotation {
-                deg: 101.0,
-                source: AngleSource::Gyroscope,
-            })],
+            vec![Warning::ClippedRotation { samples: 14 }],
         ));
         assert_eq!(
             terminal_lines(&st),
             [
                 "pose 17/40: hold 2.1 s",
-                "still | 200 Hz | pose 16: ~101 deg | 5/6 axes up, spread 0.21 (still to point up: -z) | warning: rotated ~101 deg: keep rotations under 90 deg"
+                "still | 200 Hz | pose 16: ~101 deg | 5/6 axes up, spread 0.21 (still to point up: -z) | warning: the gyroscope clipped during the rotation (14 samples at full scale), so this turn cannot be measured: turn more slowly or use a larger gyroscope range"
             ]
         );
         assert_eq!(st.summary(), "pose 17/40: hold 2.1 s");
@@ -610,7 +609,7 @@ mod tests {
             d.update(&st, t0 + Duration::from_millis(1));
         }
         let s = String::from_utf8(out).expect("utf8");
-        let live = "pose 1/40: rotate to a new orientation (less than 90 deg)\n\
+        let live = "pose 1/40: rotate to a new orientation (any angle)\n\
                     still | 200 Hz | coverage: known after a few poses";
         assert_eq!(
             s,
@@ -634,7 +633,7 @@ mod tests {
             d.message("device unplugged, waiting");
         }
         let s = String::from_utf8(out).expect("utf8");
-        let live = "pose 1/40: rotate to a new orientation (less than 90 deg)\n\
+        let live = "pose 1/40: rotate to a new orientation (any angle)\n\
                     still | 200 Hz | coverage: known after a few poses";
         assert_eq!(
             s,

@@ -89,7 +89,8 @@ pub struct SessionConfig {
     pub t_hold_s: f64,
     /// Smallest pose rotation angle, degrees, `0 < min_angle_deg <= max_angle_deg`.
     pub min_angle_deg: f64,
-    /// Largest pose rotation angle, degrees, at most 180 (the method wants under about 90).
+    /// Largest pose rotation angle, degrees, at most 180 (any size up to it calibrates as well:
+    /// `calib::quality`'s module docs).
     pub max_angle_deg: f64,
     /// Duration of a move by `min_angle_deg`, seconds (durations are linear in the angle).
     pub min_move_s: f64,

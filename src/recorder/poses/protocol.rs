@@ -19,6 +19,14 @@
 //! the rotation vector of its turn ([`Pose::turn_body`], body frame), from the same integrated
 //! gyroscope; without a gyroscope scale guess it is `None` rather than an axis of unknown
 //! angle, since the gravity change cannot tell the rotation about gravity.
+//!
+//! # Warnings about a rotation
+//!
+//! The size of a rotation gets no warning: turns of up to 180 deg cost the calibration nothing
+//! (`calib::quality`'s module docs have the figures). A gyroscope reading at a 16-bit
+//! full-scale value during the rotation does ([`Warning::ClippedRotation`]): the calibrator
+//! cannot integrate that pose change correctly. Only full-scale readings are caught here; the
+//! calibrator also finds flat runs at a range it does not know.
 
 use std::collections::VecDeque;
 
@@ -32,7 +40,7 @@ use super::still::{
     INITIAL_QUIET_FACTOR, MAX_QUIET_STD_MPS2,
 };
 use crate::calib::acc::ellipsoid_start;
-use crate::calib::quality::WARN_ROTATION_DEG;
+use crate::calib::quality::at_full_scale;
 use crate::calib::rotation::{self, Quat};
 use crate::sample::Sample;
 
@@ -44,6 +52,9 @@ pub const SAME_POSE_DEG: f64 = 5.0;
 /// A step longer than this many periods is a gap: the rotation across it is not known (the
 /// calibrator drops that pose change).
 pub const GAP_PERIODS: f64 = 4.0;
+/// A full-scale gyroscope reading counts as clipped only this far from the initial still
+/// period's reading, counts: half of a 16-bit range either side.
+const FULL_SCALE_FROM_BIAS: f64 = 16384.0;
 /// Poses (with the initial one) before the ellipsoid fit is tried.
 pub const ELLIPSOID_MIN_POSES: usize = 9;
 /// Steps measured before the detector window is set.
@@ -113,6 +124,8 @@ pub struct Session {
     w_prev: Option<Vector3<f64>>,
     /// Longest step during the current rotation, s (when it was a gap).
     rotation_gap_s: Option<f64>,
+    /// Gyroscope samples at a full-scale value since the last captured pose.
+    rotation_clipped: usize,
     /// Raw acc means: the initial interval first, then every counted pose.
     means: Vec<Vector3<f64>>,
     dirs: Directions,
@@ -152,6 +165,7 @@ impl Session {
             q: rotation::IDENTITY,
             w_prev: None,
             rotation_gap_s: None,
+            rotation_clipped: 0,
             means: Vec::new(),
             dirs: Directions::Unknown,
             dirs_fitted: false,
@@ -479,6 +493,7 @@ impl Session {
         self.q = rotation::IDENTITY;
         self.w_prev = None;
         self.rotation_gap_s = None;
+        self.rotation_clipped = 0;
         self.means.push(acc_mean);
         self.dirs = self.initial_directions(&acc_mean);
         self.update_directions();
@@ -559,6 +574,16 @@ impl Session {
         let Some(initial) = self.initial else { return };
         if dt > GAP_PERIODS * det.period_s {
             self.rotation_gap_s = Some(self.rotation_gap_s.unwrap_or(0.0).max(dt));
+        }
+        // Far from the still reading too: unsigned counts are centred at 32768, where 32767 is
+        // a rate of one count.
+        let clipped = s
+            .gyr_raw
+            .iter()
+            .zip(initial.gyr_bias.iter())
+            .any(|(v, b)| at_full_scale(*v) && (v - b).abs() > FULL_SCALE_FROM_BIAS);
+        if clipped {
+            self.rotation_clipped += 1;
         }
         let Some(scale) = self.cfg.gyr_scale else {
             return;
@@ -686,8 +711,10 @@ impl Session {
         if let Some(gap_s) = self.rotation_gap_s {
             warnings.push(Warning::GapInRotation { gap_s });
         }
-        if let Some(r) = rotation.filter(|r| r.deg > WARN_ROTATION_DEG) {
-            warnings.push(Warning::LargeRotation(r));
+        if self.rotation_clipped > 0 {
+            warnings.push(Warning::ClippedRotation {
+                samples: self.rotation_clipped,
+            });
         }
         if let Some(d) = dir {
             let closest = self
@@ -724,6 +751,7 @@ impl Session {
         self.last_pose = Some(pose.clone());
         self.q = rotation::IDENTITY;
         self.rotation_gap_s = None;
+        self.rotation_clipped = 0;
         self.events.push_back(Event::PoseCaptured(pose));
     }
 }
@@ -789,13 +817,15 @@ mod tests {
                     n(&self.acc_noise, &mut self.rng),
                     n(&self.acc_noise, &mut self.rng),
                 );
-            let gyr = w_body * GYR_CPR
+            // Clipped at the int16 range as a real part's readings are.
+            let gyr = (w_body * GYR_CPR
                 + Vector3::from(GYR_BIAS)
                 + Vector3::new(
                     n(&self.gyr_noise, &mut self.rng),
                     n(&self.gyr_noise, &mut self.rng),
                     n(&self.gyr_noise, &mut self.rng),
-                );
+                ))
+            .map(|v| v.clamp(-32768.0, 32767.0));
             self.out.push(Sample {
                 t_s: self.t,
                 acc_raw: acc,
@@ -1186,24 +1216,34 @@ mod tests {
     }
 
     #[test]
-    fn a_rotation_over_90_degrees_warns() {
+    fn a_turn_of_180_degrees_does_not_warn_but_a_clipped_one_does() {
         let mut sc = Script::new(4);
         sc.still(12.0)
-            .rotate(Vector3::x(), 120.0, 1.5)
+            .rotate(Vector3::x(), 175.0, 1.5)
             .still(3.5)
-            .rotate(Vector3::y(), 50.0, 1.0)
+            // 100 deg in 0.15 s peaks at 1333 deg/s: beyond the +-1000 deg/s of 32.8 counts
+            // per deg/s, so the script clips it at 32767 counts.
+            .rotate(Vector3::y(), 100.0, 0.15)
             .still(3.5);
         let (_, events) = run(config(), &sc.out);
         let p = poses(&events);
         assert_eq!(p.len(), 2);
         let r = p[0].rotation.expect("rotation");
-        assert!((r.deg - 120.0).abs() < 2.0, "{r:?}");
-        assert!(matches!(p[0].warnings[..], [Warning::LargeRotation(_)]));
-        assert!(events
+        assert!((r.deg - 175.0).abs() < 2.0, "{r:?}");
+        assert!(p[0].warnings.is_empty(), "{:?}", p[0].warnings);
+        let clipped = sc
+            .out
             .iter()
-            .any(|e| e.to_string().contains("keep rotations under 90 deg")));
-        assert!(p[1].warnings.is_empty(), "{:?}", p[1].warnings);
-        assert!((p[1].rotation.expect("rotation").deg - 50.0).abs() < 2.0);
+            .filter(|s| s.gyr_raw.iter().any(|v| v.abs() >= 32767.0))
+            .count();
+        assert!(clipped >= 5, "{clipped}");
+        assert_eq!(
+            p[1].warnings[..],
+            [Warning::ClippedRotation { samples: clipped }]
+        );
+        assert!(events.iter().any(|e| e.to_string().contains(&format!(
+            "the gyroscope clipped during the rotation ({clipped} samples at full scale)"
+        ))));
     }
 
     #[test]

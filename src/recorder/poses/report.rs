@@ -11,7 +11,6 @@ use std::fmt;
 use nalgebra::Vector3;
 
 use super::coverage::Coverage;
-use crate::calib::quality::WARN_ROTATION_DEG;
 
 /// Where the session is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -63,8 +62,9 @@ impl fmt::Display for Rotation {
 /// Something the user should know about a pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Warning {
-    /// The rotation to this pose exceeded [`WARN_ROTATION_DEG`].
-    LargeRotation(Rotation),
+    /// Gyroscope samples at a full-scale value during the rotation to this pose: the
+    /// calibrator's integral of this pose change is wrong.
+    ClippedRotation { samples: usize },
     /// Gravity is within [`REPEAT_DEG`](super::REPEAT_DEG) of an earlier pose (0: the initial
     /// still period).
     RepeatedOrientation { pose: usize, deg: f64 },
@@ -75,9 +75,9 @@ pub enum Warning {
 impl fmt::Display for Warning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Warning::LargeRotation(r) => write!(
+            Warning::ClippedRotation { samples } => write!(
                 f,
-                "rotated {r}: keep rotations under {WARN_ROTATION_DEG:.0} deg"
+                "the gyroscope clipped during the rotation ({samples} samples at full scale), so this turn cannot be measured: turn more slowly or use a larger gyroscope range"
             ),
             Warning::RepeatedOrientation { pose: 0, deg } => write!(
                 f,
