@@ -15,8 +15,10 @@
 //!   by the right-hand rule: positive is counter-clockwise when looking from the tip of +X
 //!   towards the origin. The board's up direction then moves by the opposite rotation in body
 //!   axes: turning about X by +90 deg from flat brings +Y up.
-//! - Turns are about one board axis and under 90 degrees (the calibration method wants
-//!   rotations under 90 degrees between poses; turns about a board axis are what a hand can do).
+//! - Turns are about one board axis (what a hand can do) by at most [`MAX_TURN_DEG`]. That is
+//!   not the calibration's limit (it integrates whole rotations, and turns of up to 180 degrees
+//!   cost it nothing: `calib::quality`'s module docs) but the planner's: larger suggestions
+//!   flip the board between opposite faces and cover the sphere later ([`planner`]).
 //!
 //! # Parts
 //!

@@ -31,13 +31,29 @@
 //!    better (rms of the largest scale error at 18 poses 93 against 116 ppm), so it is the
 //!    default.
 //!
+//! The largest turn ([`MAX_TURN_DEG`], 85 degrees) is not the calibration's limit: it
+//! integrates whole rotations, and on the simulator turns of up to 180 degrees cost it nothing
+//! (`calib::quality`'s module docs). It is the coverage's: the balance term grows with the
+//! angle, so the planner mostly takes the largest turn it may, and with a larger limit it flips
+//! the board between opposite faces. With a limit of 180 degrees (135 in brackets) guided
+//! persons on seeds 1-6 reached good coverage after 58 (54) poses in all instead of 40, against
+//! 47 for the random protocol, and twelve followed suggestions left the accelerometer's
+//! information a smallest eigenvalue of 0.017 (0.096) instead of 0.148 (what the tests below
+//! check). On `cargo bench --bench guided` (40 seeds) 180 degrees took 19.3 poses on average to
+//! the stop instead of 18.4 (at most 34 instead of 24), though it lowered the rms over seeds of
+//! the largest true gyroscope scale error at the stop from 141 to 90 ppm. Capping the balance
+//! term at 90 degrees with the limit at 180 covered faster (36 poses) but put twelve poses on
+//! the six faces only, which say nothing of the misalignments. So the limit stays; a planner
+//! that also uses flips for the gyroscope needs a term for them that keeps the coverage.
+//!
 //! Candidates whose up direction is within [`REPEAT_AVOID_DEG`] of a captured pose are left
 //! out (the tracker counts those as repeats; the margin above its 15 degrees allows for a
 //! person missing the target); if every candidate is such a repeat, the best of them is given
 //! anyway.
 //!
 //! Invariants: pure and deterministic (the same poses give the same suggestion); every
-//! suggestion is a turn about one board axis by less than 90 degrees, from the last pose added.
+//! suggestion is a turn about one board axis by [`MIN_TURN_DEG`] to [`MAX_TURN_DEG`] degrees,
+//! from the last pose added.
 
 use std::fmt;
 
@@ -47,7 +63,7 @@ use super::words::{sentence, up_label, BoardAxis};
 
 /// Smallest suggested turn, degrees.
 pub const MIN_TURN_DEG: f64 = 30.0;
-/// Largest suggested turn, degrees (under the method's 90).
+/// Largest suggested turn, degrees: the coverage's choice, not the calibration's (module docs).
 pub const MAX_TURN_DEG: f64 = 85.0;
 /// Step of the candidate angles, degrees.
 pub const TURN_STEP_DEG: f64 = 5.0;
@@ -155,7 +171,7 @@ pub struct Suggestion {
     /// The board axis to turn about.
     pub axis: BoardAxis,
     /// Signed angle of the turn, degrees, right-hand rule about the board's axis (positive:
-    /// counter-clockwise seen from the tip of the axis); `|angle| < 90`.
+    /// counter-clockwise seen from the tip of the axis); `|angle| <= MAX_TURN_DEG`.
     pub angle_deg: f64,
     /// The face, edge or corner of the board nearest to the target up ([`up_label`]).
     pub up_label: String,
@@ -342,12 +358,12 @@ mod tests {
     }
 
     #[test]
-    fn suggestions_are_turns_under_90_degrees_that_reach_their_target() {
+    fn suggestions_are_turns_within_the_limits_that_reach_their_target() {
         let (p, sugg) = follow(30);
         let poses = p.poses();
         for (k, s) in sugg.iter().enumerate() {
             assert!(
-                s.angle_deg.abs() < 90.0 && s.angle_deg.abs() >= MIN_TURN_DEG,
+                s.angle_deg.abs() <= MAX_TURN_DEG && s.angle_deg.abs() >= MIN_TURN_DEG,
                 "{s}"
             );
             let u = up_after_turn(&poses[k], s.axis, s.angle_deg.to_radians());
