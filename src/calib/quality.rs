@@ -9,27 +9,30 @@
 //! `gyro`), so the size of a turn does not matter to it; on the simulator it does not cost
 //! accuracy either. `cargo bench --bench accuracy -- rotation` (20 seeds per case, MPU-9250-like
 //! noise, 40 poses) gives the median of the largest gyroscope scale error, relative to 60-85 deg
-//! poses turned in 1-2 s at the same rate (78, 70 and 82 ppm at 200 Hz, 100 Hz and 1 kHz):
+//! poses turned in 1-2 s at the same rate (70, 78 and 82 ppm at 100 Hz, 200 Hz and 1 kHz):
 //!
-//! | poses, moves                         | 100 Hz | 200 Hz | 1 kHz |
-//! |--------------------------------------|--------|--------|-------|
-//! | 60-85 deg in 0.3-0.6 s (~375 deg/s)  | 0.88   | 0.95   | 0.73  |
-//! | 90-135 deg in 1-2 s (~170 deg/s)     | 0.83   | 0.89   | 0.62  |
-//! | 90-135 deg in 0.3-0.6 s (~560 deg/s) | 0.67   | 0.66   | 0.55  |
-//! | 135-180 deg in 1-2 s (~250 deg/s)    | 0.83   | 0.73   | 0.58  |
-//! | 135-180 deg in 0.3-0.6 s (~840 deg/s)| 0.69   | 0.51   | 0.42  |
+//! | poses, moves (peak rate)              | 100 Hz | 200 Hz | 1 kHz |
+//! |---------------------------------------|--------|--------|-------|
+//! | 60-85 deg in 0.3-0.6 s (375 deg/s)    | 0.88   | 0.95   | 0.73  |
+//! | 90-135 deg in 1-2 s (170 deg/s)       | 0.83   | 0.89   | 0.62  |
+//! | 90-135 deg in 0.3-0.6 s (560 deg/s)   | 0.67   | 0.66   | 0.55  |
+//! | 135-180 deg in 1-2 s (250 deg/s)      | 0.83   | 0.73   | 0.58  |
+//! | 135-180 deg in 0.3-0.6 s (840 deg/s)  | 0.69   | 0.51   | 0.42  |
 //!
 //! Larger turns carry more signal of the scale against the same noise; every 95 % interval of
-//! these medians overlaps its reference's or lies below it, and the largest errors over the
-//! seeds stay within the targets. What does cost is a rate beyond the gyroscope's range
-//! ([`CLIPPING_COST`]): with a +-250 deg/s gyroscope, fast 135-180 deg flips (peaks near
-//! 840 deg/s) clipped every pose change and made all 20 calibrations implausible, while 1-2 s
-//! turns of the same size (peaks near 250 deg/s, at the edge of the range) calibrated as well
-//! as 60-85 deg poses (0.76 of them). With a +-234 deg/s gyroscope the same 1-2 s turns clipped
-//! 1 or 2 pose changes (17 to 43 samples) on 9 of 20 seeds; those gave 98 to 1323 ppm (median
-//! 380) against 18 to 107 ppm (median 60) for the 11 unclipped ones, and passed every
-//! plausibility check. Hence a warning for clipped gyroscope samples in a pose change
-//! ([`clipped_mask`]), and none for the angle.
+//! these medians overlaps its reference's or lies below it, and the largest errors of these
+//! cases over the seeds stay within the accuracy targets (at most 146 ppm and 0.017 deg for the
+//! accelerometer, 167 ppm and 0.015 deg for the gyroscope).
+//!
+//! What does cost is a rate beyond the gyroscope's range ([`CLIPPING_COST`]): with a
+//! +-250 deg/s gyroscope, fast 135-180 deg flips (peaks near 840 deg/s) clipped every pose
+//! change and made all 20 calibrations implausible, while 1-2 s turns of the same size (peaks
+//! near 250 deg/s, at the edge of the range) calibrated as well as 60-85 deg poses (0.76 of
+//! them). With a +-234 deg/s gyroscope the same 1-2 s turns clipped 1 or 2 pose changes (17 to
+//! 43 samples) on 9 of 20 seeds; those gave 98 to 1323 ppm (median 380) against 18 to 107 ppm
+//! (median 60) for the 11 unclipped ones, and passed every plausibility check. Hence a warning
+//! for each pose change with clipped gyroscope samples ([`clipped_mask`]), and none for the
+//! angle.
 
 use nalgebra::{Matrix3, Vector3};
 
