@@ -110,13 +110,20 @@ fn summary_line(kind: WarningKind, group: &[&Warning], pose_changes: usize) -> S
             "{n} pose changes dropped because they took too long{}: keep rotations short",
             worst_at("s", 1)
         ),
+        // The sentences name parameter, value, sigma and poses; the line only the parameters.
+        WarningKind::Undetermined => format!(
+            "{n} parameters are not determined by the poses ({}): add poses (the report's quality.undetermined names the poses for each)",
+            group
+                .iter()
+                .map(|w| w.text.split(" = ").next().unwrap_or(&w.text))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         // Kinds the engine gives at most once; should one repeat, every sentence is kept.
         WarningKind::LowCoverage
         | WarningKind::FewIntervals
         | WarningKind::NoStillCore
-        | WarningKind::Clipped
-        // Each names its own poses to add.
-        | WarningKind::Undetermined => group
+        | WarningKind::Clipped => group
             .iter()
             .map(|w| w.text.as_str())
             .collect::<Vec<_>>()
@@ -166,6 +173,23 @@ mod tests {
                 "pose change at t = 50.00 s dropped: a gap of 45.0 ms in the data (never integrated across)".to_string(),
             ]
         );
+    }
+
+    #[test]
+    fn undetermined_parameters_become_one_line_naming_them() {
+        let u = |p: &str| {
+            Warning::plain(
+                WarningKind::Undetermined,
+                format!("accelerometer {p} = 0.00120 is not determined by the poses (no sigma (too few poses to state one)): add poses with X pointing up and with X pointing down"),
+            )
+        };
+        let lines = summarize(&[u("scale[0]"), u("misalignment[0][1]")], 10);
+        assert_eq!(
+            lines,
+            ["2 parameters are not determined by the poses (accelerometer scale[0], accelerometer misalignment[0][1]): add poses (the report's quality.undetermined names the poses for each)"]
+        );
+        // One alone keeps its whole sentence.
+        assert!(summarize(&[u("scale[2]")], 10)[0].contains("X pointing up"));
     }
 
     #[test]
