@@ -753,9 +753,19 @@ fn the_service_under_a_real_systemd() {
             .collect::<Vec<_>>()
             .join(" | ")
     );
-    // The restart it caused (Restart=on-failure) waits for the device; end it.
+    // The restart it caused (Restart=on-failure) waits for the device; end it. Whether the
+    // restarted process opened the simulated IMU before it was unplugged depends on timing
+    // (under load it did): then it waits as "device unplugged", else for the device to appear.
     c.unplug(&sim);
-    c.wait_status("waiting for /dev/imu0", Duration::from_secs(60));
+    c.wait(
+        "the restarted process to wait for the device",
+        Duration::from_secs(60),
+        || {
+            let s = c.status();
+            (s.contains("waiting for /dev/imu0") || s.contains("device unplugged, waiting"))
+                .then_some(())
+        },
+    );
     c.stop();
 
     // 6. Unplug and replug in the initial still period and during the poses.
