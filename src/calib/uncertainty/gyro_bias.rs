@@ -299,3 +299,49 @@ pub fn gyro_covariance(g: &GyroInputs<'_>) -> Option<Covariance> {
         dof,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Holds every 10 s over 400 s, each 3 s long with 600 samples, reading `d(t)` beyond the
+    /// fitted bias with white-noise variance `nv` per axis.
+    fn model(d: impl Fn(f64) -> Vector3<f64>, nv: f64) -> BiasModel {
+        let times: Vec<f64> = (0..40).map(|k| 10.0 * k as f64 + 1.5).collect();
+        BiasModel {
+            noise_var: Vector3::repeat(nv / 40.0),
+            sources: times.iter().map(|t| (t - 1.5, t + 1.5, 600)).collect(),
+            holds: times
+                .iter()
+                .map(|&t| (t, d(t), Vector3::repeat(nv)))
+                .collect(),
+            fitted_per_axis: 1,
+        }
+    }
+
+    #[test]
+    fn holds_that_agree_with_the_bias_show_no_drift_and_a_flat_track() {
+        let m = model(|_| Vector3::zeros(), 1e-4);
+        assert_eq!(m.drift_rate(), Vector3::zeros());
+        let track = track_drift(&m);
+        assert_eq!(track.len(), 40);
+        assert!(track.iter().all(|(_, x)| x.norm() < 1e-9), "{track:?}");
+    }
+
+    #[test]
+    fn a_drift_far_above_the_noise_is_followed_hold_by_hold() {
+        // 0.01 counts per s on x, the other way on z: 4 counts over the session, against a
+        // noise of 1e-3 counts on each hold's mean.
+        let d = |t: f64| Vector3::new(0.01 * t - 2.0, 0.0, 2.0 - 0.01 * t);
+        let m = model(d, 1e-6);
+        let q = m.drift_rate();
+        assert!(q.x > 0.0 && q.z > 0.0, "{q:?}");
+        for (t, x) in track_drift(&m) {
+            assert!(
+                (x - d(t)).norm() < 0.02,
+                "at {t} s: {x:?} against {:?}",
+                d(t)
+            );
+        }
+    }
+}
