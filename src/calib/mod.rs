@@ -39,7 +39,7 @@ pub mod rotation;
 pub mod uncertainty;
 pub mod warning;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::sample::Recording;
@@ -809,18 +809,17 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     let undetermined: Vec<determined::Undetermined> = {
         let acc_sd = report::acc_std(&acc_std_dev);
         let gyr_sd = report::gyr_std(&gyr_std_dev, &gyr_params.scale);
-        let rows_of = |t: &Matrix3<f64>| [0, 1, 2].map(|r| [0, 1, 2].map(|c| t[(r, c)]));
         let mut found = determined::find(
             determined::Triad::Accelerometer,
             &acc_sd,
             &acc_params.scale.into(),
-            &rows_of(&acc_params.t),
+            &model::rows(&acc_params.t),
         );
         found.extend(determined::find(
             determined::Triad::Gyroscope,
             &gyr_sd,
             &gyr_params.scale.into(),
-            &rows_of(&gyr_params.t),
+            &model::rows(&gyr_params.t),
         ));
         found
     };
