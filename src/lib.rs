@@ -42,9 +42,15 @@
 //!   - [`recorder::display`]: the terminal display of the tracker (in-place redraw, plain log
 //!     fallback).
 //!
+//! - [`session`]: a recording session as a person follows it: one state built from the
+//!   recorder's progress (the pose tracker, the guide, the live calibration, alerts), and its
+//!   views: the terminal display, the log, `STATUS=`, and the watch socket that `imu-dumper
+//!   watch` reads; the session's port lock and device wait.
+//!
 //! Lower layers never import higher ones: nothing below `recorder` and `daemon` knows of them,
-//! and `calib` knows nothing of `io`. No two files import each other. The binary's side (one
-//! file per command) is in `src/app/`, outside the library.
+//! and `calib` knows nothing of `io`; nothing but the binary knows `session`. No two files
+//! import each other. The binary's side (argument parsing, exit codes, one file per command)
+//! is in `src/app/`, outside the library.
 //!
 //! Data flows one way: serial port -> reader thread -> decoder -> timestamps -> journal and
 //! recording -> acc/gyr files -> calibration -> parameter files; each stage owns its output and
@@ -60,6 +66,7 @@ pub mod plot;
 pub mod recorder;
 pub mod sample;
 pub mod serial;
+pub mod session;
 pub mod shutdown;
 pub mod sim;
 pub mod wire;

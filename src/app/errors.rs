@@ -2,12 +2,19 @@
 //!
 //! These live apart from the commands that raise them so that `exit_code` (in the dispatcher)
 //! and every command can name them without the commands importing one another. The library's
-//! errors that choose an exit code (`CalibError`, `FormatError`, `KalibrRefused`) stay in the
-//! library.
+//! errors that choose an exit code (`CalibError`, `FormatError`, `KalibrRefused`, `PortError`,
+//! `WatchError`) stay in the library; [`exit_code`] maps them all.
 
 use std::path::PathBuf;
 
-use imu_dumper::serial::lock::{Holder, LockError};
+use imu_dumper::calib::CalibError;
+use imu_dumper::io::dumper::LayoutProblem;
+use imu_dumper::io::FormatError;
+use imu_dumper::noise::figures::KalibrRefused;
+use imu_dumper::recorder::{RecordError, SaveError};
+use imu_dumper::serial::ports::UdevRuleError;
+use imu_dumper::session::port::PortError;
+use imu_dumper::session::socket::WatchError;
 
 /// Exit codes, documented in docs/options-and-formats.md.
 ///
@@ -45,6 +52,14 @@ pub mod exit {
     /// service, a serial monitor). Worth a later restart, since the other one may end: the only
     /// code of ours besides [`FAILURE`] that the service restarts for.
     pub const PORT_BUSY: u8 = 75;
+    /// EX_UNAVAILABLE for `watch` and `status`: no session is running (or none of the name
+    /// given). The same code as [`DEVICE_MISSING`]: what was asked for is not there.
+    pub const UNAVAILABLE: u8 = DEVICE_MISSING;
+    /// EX_PROTOCOL: `watch` met a session that speaks another version of the watch protocol
+    /// (or something that is not one).
+    pub const PROTOCOL: u8 = 76;
+    /// EX_NOPERM: `watch` may not connect to the session's socket (a group to join).
+    pub const NO_PERMISSION: u8 = 77;
     /// EX_CONFIG: the configuration file of `record` cannot be read or used (not TOML, an
     /// unknown key, a wrong type, a value out of range, an explicitly named file that does not
     /// exist), from `record` and from `check-config`.
@@ -62,87 +77,6 @@ pub struct InvalidOption(pub String);
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct CalibFailed(pub String);
-
-/// The device did not appear within the wait ([`exit::DEVICE_MISSING`], 69: not worth
-/// restarting for).
-#[derive(Debug, thiserror::Error)]
-#[error("{path}: no device after {waited_s:.0} s ({last})")]
-pub struct DeviceMissing {
-    pub path: String,
-    pub waited_s: f64,
-    pub last: String,
-}
-
-/// The device is locked by another live process ([`exit::PORT_BUSY`], 75): the library's
-/// [`LockError::Busy`], and what to do about it.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "{error}. Not recording: two readers of one port each get part of its bytes, which would \
-     corrupt both recordings. {}",
-    advice(.error)
-)]
-pub struct PortBusy {
-    /// Always a [`LockError::Busy`] (see [`PortBusy::from_lock`]).
-    pub error: LockError,
-}
-
-impl PortBusy {
-    /// `Ok(PortBusy)` for a busy port, the error unchanged otherwise.
-    pub fn from_lock(error: LockError) -> Result<PortBusy, LockError> {
-        match error {
-            LockError::Busy { .. } => Ok(PortBusy { error }),
-            other => Err(other),
-        }
-    }
-}
-
-/// A session's lock error as an `anyhow` error: [`PortBusy`] (exit 75) when busy.
-pub fn lock_failed(error: LockError) -> anyhow::Error {
-    match PortBusy::from_lock(error) {
-        Ok(busy) => busy.into(),
-        Err(other) => other.into(),
-    }
-}
-
-/// What to do, as far as the holder is known.
-fn advice(error: &LockError) -> String {
-    const AGAIN: &str = "then start again";
-    let holder = match error {
-        LockError::Busy { holder, .. } => holder.as_deref(),
-        _ => None,
-    };
-    match holder {
-        Some(Holder {
-            unit: Some(unit), ..
-        }) => format!(
-            "It is the system service {unit}: `sudo systemctl stop {unit}` (or let its session \
-             end), {AGAIN}."
-        ),
-        Some(Holder {
-            pid,
-            program: Some(program),
-            ..
-        }) if program == "imu-dumper" => format!(
-            "It is another imu-dumper recording: stop it (Ctrl-C where it runs, or `kill {pid}`), \
-             {AGAIN}."
-        ),
-        Some(Holder {
-            pid,
-            program: Some(program),
-            ..
-        }) => format!("Quit {program} (PID {pid}), which has the port, {AGAIN}."),
-        Some(Holder { pid, .. }) => format!(
-            "Stop PID {pid} first: the service (`sudo systemctl stop imu-dumper`, or \
-             imu-dumper@NAME for an instance), another `imu-dumper record`, or a serial monitor \
-             (minicom, picocom, screen); {AGAIN}."
-        ),
-        None => format!(
-            "Stop the other program first: the service (`sudo systemctl stop imu-dumper`), \
-             another `imu-dumper record`, or a serial monitor (minicom, picocom, screen); \
-             {AGAIN}. A lock file left by a process that has ended is taken over by itself."
-        ),
-    }
-}
 
 /// A configuration of `record` that cannot be used; the `config` module raises it. A file that
 /// cannot be read or used is [`exit::CONFIG`] (78); settings that the command line gets wrong
@@ -183,4 +117,112 @@ pub enum ConfigError {
 
 fn at(position: Option<(usize, usize)>) -> String {
     position.map_or(String::new(), |(l, c)| format!(", line {l}, column {c}"))
+}
+
+/// `watch` or `waiting` stopped by Ctrl-C ([`exit::CANCELLED`]).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted")]
+pub struct Interrupted;
+
+/// The session closed its socket without saying how it ended ([`exit::FAILURE`]).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "session {instance} (PID {pid}) ended without a summary: its recorder was killed or crashed \
+     (the crash journal keeps its samples; see its log: `journalctl -u imu-dumper@{instance}` for \
+     a service)"
+)]
+pub struct SessionLost {
+    pub instance: String,
+    pub pid: u32,
+}
+
+/// What an exit status of `record` means, in a few words (for `watch`).
+pub fn meaning(code: u8) -> &'static str {
+    match code {
+        0 => "a complete session",
+        exit::FAILURE => "failed",
+        exit::USAGE => "an option that cannot be used",
+        exit::DATA_ERR => "the recording cannot support a calibration, or bad input",
+        exit::DEVICE_MISSING => "the device never appeared",
+        exit::WRITTEN_TO_FALLBACK => "the recording went to the fallback folder",
+        exit::SAMPLES_LOST => "samples were lost: the storage failed",
+        exit::PORT_BUSY => "the port was busy",
+        exit::CONFIG => "a bad configuration file",
+        exit::CANCELLED => "cancelled",
+        _ => "see docs/options-and-formats.md",
+    }
+}
+
+/// Map an error chain to the documented exit codes.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if let Some(c) = cause.downcast_ref::<ConfigError>() {
+            return match c {
+                ConfigError::Options { .. } => exit::USAGE,
+                _ => exit::CONFIG,
+            };
+        }
+        if cause.downcast_ref::<InvalidOption>().is_some()
+            || cause.downcast_ref::<UdevRuleError>().is_some()
+        {
+            return exit::USAGE;
+        }
+        if let Some(p) = cause.downcast_ref::<PortError>() {
+            match p {
+                PortError::Missing(_) => return exit::DEVICE_MISSING,
+                PortError::Busy(_) => return exit::PORT_BUSY,
+                _ => {}
+            }
+        }
+        if cause.downcast_ref::<Interrupted>().is_some() {
+            return exit::CANCELLED;
+        }
+        if let Some(w) = cause.downcast_ref::<WatchError>() {
+            return match w {
+                WatchError::NoSession { .. }
+                | WatchError::NoSuchInstance { .. }
+                | WatchError::NotListening { .. } => exit::UNAVAILABLE,
+                WatchError::Several(_) => exit::USAGE,
+                WatchError::PermissionDenied { .. } => exit::NO_PERMISSION,
+                WatchError::Version { .. } | WatchError::Protocol { .. } => exit::PROTOCOL,
+                WatchError::Refused { .. } => exit::PORT_BUSY,
+                WatchError::Io { .. } => exit::FAILURE,
+            };
+        }
+        if cause.downcast_ref::<CalibFailed>().is_some()
+            || cause.downcast_ref::<KalibrRefused>().is_some()
+        {
+            return exit::NOT_POSSIBLE;
+        }
+        if let Some(RecordError::Save(e)) = cause.downcast_ref::<RecordError>() {
+            match e.as_ref() {
+                SaveError::Fallback { .. } => return exit::WRITTEN_TO_FALLBACK,
+                SaveError::Lost { .. } => return exit::SAMPLES_LOST,
+                SaveError::Refused(_) | SaveError::Task(_) => {}
+            }
+        }
+        if let Some(c) = cause.downcast_ref::<CalibError>() {
+            return match c {
+                CalibError::Cancelled => exit::CANCELLED,
+                CalibError::InvalidOptions(_) => exit::USAGE,
+                _ => exit::NOT_POSSIBLE,
+            };
+        }
+        if let Some(f) = cause.downcast_ref::<FormatError>() {
+            return match f {
+                FormatError::Io { .. } | FormatError::Write { .. } => exit::FAILURE,
+                // `--rate` missing, or given for a file with a time column: the options, not
+                // the data, are to change.
+                FormatError::Layout {
+                    problem:
+                        LayoutProblem::NoTime { .. }
+                        | LayoutProblem::RateWithTime { .. }
+                        | LayoutProblem::BadRate { .. },
+                    ..
+                } => exit::USAGE,
+                _ => exit::DATA_ERR,
+            };
+        }
+    }
+    exit::FAILURE
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result};
 use serialport::SerialPort;
 
-use imu_dumper::calib::CalibOptions;
+use imu_dumper::calib::{CalibError, CalibOptions};
 use imu_dumper::daemon::notify::{self, Beats, Service};
 use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
@@ -19,6 +19,14 @@ use imu_dumper::recorder::{self, Progress, RecordOptions, RecordOutcome, SavePol
 use imu_dumper::serial::lock::{default_lock_dir, PortLock};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
+use imu_dumper::session::guide::Guide;
+use imu_dumper::session::log::log_progress;
+use imu_dumper::session::port::{
+    blocking, lock_failed, open_when_present, release_lock, relock_async,
+};
+use imu_dumper::session::socket::{self, End};
+use imu_dumper::session::tracker::{with_nominal, Tracker};
+use imu_dumper::session::{summary, Outlets};
 use imu_dumper::shutdown::Shutdown;
 use imu_dumper::sim::stream::{self, Damage};
 use imu_dumper::sim::{simulated_session, SegmentKind, SimChoice};
@@ -26,10 +34,7 @@ use imu_dumper::sim::{simulated_session, SegmentKind, SimChoice};
 use super::args::{
     DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimWireArgs, WireArgs,
 };
-use super::errors::lock_failed;
-use super::guided::Guide;
-use super::port::{blocking, open_when_present, release_lock, relock_async};
-use super::progress::{log_progress, report, tracker_progress, warn_targets, with_nominal};
+use super::errors::{exit_code, CalibFailed};
 use super::stream::pace;
 use super::wire::{stream_format, wire_format};
 
@@ -211,6 +216,10 @@ fn record_with(
 pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
     let service = Service::from_env();
     let lock_dir = a.port.lock_dir.clone().unwrap_or_else(default_lock_dir);
+    let watch = a.port.port.as_deref().and_then(|p| publish(p, None));
+    let mut outlets = Outlets::new(service.clone(), watch, a.bell);
+    // What the session says at its end, for its watchers too.
+    let mut said = Vec::new();
     let rt = runtime()?;
     // The session's port lock: taken by record_session, released here once the runtime is done
     // with it (on every way out of the session, errors included).
@@ -222,25 +231,118 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
                 .clone()
                 .supervise(beats.clone(), notify::watchdog_interval()),
         );
-        let r = record_session(a, shutdown, &service, beats, &lock_dir, &mut lock).await;
-        let last = match &r {
-            Ok(Some(line)) => line.clone(),
-            Ok(None) => "stopped before the device appeared".to_owned(),
-            Err(e) => format!("failed: {e:#}"),
-        };
-        service.status_now(&last);
+        let r = record_session(
+            a,
+            shutdown,
+            &mut outlets,
+            &mut said,
+            beats,
+            &lock_dir,
+            &mut lock,
+        )
+        .await;
         supervisor.abort();
-        r.map(|_| ())
+        r
     });
     release_lock(lock);
-    r
+    let last = match &r {
+        Ok(Some(line)) => line.clone(),
+        Ok(None) => "stopped before the device appeared".to_owned(),
+        Err(e) => format!("failed: {e:#}"),
+    };
+    said.push(last.clone());
+    let end = match &r {
+        Ok(_) => End {
+            summary: said,
+            exit_status: 0,
+            error: None,
+        },
+        Err(e) => End {
+            summary: said,
+            exit_status: exit_code(e),
+            error: Some(format!("{e:#}")),
+        },
+    };
+    outlets.end(&last, end);
+    r.map(|_| ())
+}
+
+/// The session's watch socket, when one can be opened (a session without one still records).
+fn publish(port: &Path, name: Option<&str>) -> Option<socket::Publisher> {
+    let started = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    match socket::publish(port, name, started) {
+        Ok(p) => {
+            tracing::info!(
+                "watch this session from any terminal: imu-dumper watch {} (socket {})",
+                p.instance(),
+                p.path().display()
+            );
+            Some(p)
+        }
+        Err(e) => {
+            tracing::warn!("no watch socket, `imu-dumper watch` cannot follow this session: {e}");
+            None
+        }
+    }
+}
+
+/// The summary after a recording: samples, decode counts, the calibration (or why not),
+/// printed and kept in `said`.
+fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path, said: &mut Vec<String>) -> Result<()> {
+    let line = summary::recording_line(outcome, acc, gyr);
+    println!("{line}");
+    said.push(line);
+    match &outcome.calibration {
+        None => Ok(()),
+        Some(Ok(o)) => {
+            for w in summary::warning_lines(o) {
+                tracing::warn!("{w}");
+                said.push(format!("warning: {w}"));
+            }
+            for l in summary::calibration_lines(&o.report) {
+                println!("{l}");
+                said.push(l);
+            }
+            Ok(())
+        }
+        // A cancel (a second stop signal) stays a cancel: exit 130, not "not possible".
+        Some(Err(CalibError::Cancelled)) => {
+            Err(anyhow::Error::new(CalibError::Cancelled).context(format!(
+                "the recording is kept in {} and {}; the calibration was cancelled",
+                acc.display(),
+                gyr.display()
+            )))
+        }
+        Some(Err(e)) => Err(
+            anyhow::Error::new(CalibFailed(e.to_string())).context(format!(
+                "the recording is kept in {} and {}; the calibration failed",
+                acc.display(),
+                gyr.display()
+            )),
+        ),
+    }
+}
+
+/// The final calibration against the targets: logged, and kept in `said`.
+fn warn_targets(outcome: &RecordOutcome, goal: &target::Targets, said: &mut Vec<String>) {
+    if let Some((info, warn)) = summary::target_lines(outcome, goal) {
+        tracing::info!("{info}");
+        said.push(info);
+        if let Some(w) = warn {
+            tracing::warn!("{w}");
+            said.push(format!("warning: {w}"));
+        }
+    }
 }
 
 /// One session; the final status line on success.
 async fn record_session(
     a: &RecordArgs,
     shutdown: Shutdown,
-    service: &Service,
+    outlets: &mut Outlets,
+    said: &mut Vec<String>,
     beats: Beats,
     lock_dir: &Path,
     lock: &mut Option<PortLock>,
@@ -274,8 +376,8 @@ async fn record_session(
     .await??;
     // Set up: from here on nothing a start job should wait for remains (the device may never
     // come), so the service is ready; STATUS= says what it waits for.
-    service.status_now(&format!("opening {}", settings.path.display()));
-    service.ready(&beats);
+    outlets.status_now(&format!("opening {}", settings.path.display()));
+    outlets.service().ready(&beats);
     // Validated with the configuration: finite and >= 0, or infinite for "no limit".
     let wait = a
         .port
@@ -286,7 +388,7 @@ async fn record_session(
         &settings,
         wait,
         &shutdown,
-        service,
+        outlets,
         &beats.waiting,
         lock_dir,
         lock,
@@ -295,7 +397,8 @@ async fn record_session(
     else {
         return Ok(None);
     };
-    service.recording(&beats);
+    outlets.service().recording(&beats);
+    outlets.opened();
     tracing::info!("recording from {}", source.describe());
     let targets = match dest {
         Dest::Files(acc, gyr) => Targets {
@@ -364,10 +467,11 @@ async fn record_session(
         max_poses: a.poses,
     };
     let guide = Guide::new(goal, (!a.no_calibrate).then_some(calib_opts));
-    let progress = tracker_progress(scfg, guide, a.bell, shutdown.clone(), service.clone());
-    let out = recorder::record(source, opts, shutdown, progress).await?;
-    report(&out, &targets.acc, &targets.gyr)?;
-    warn_targets(&out, &goal);
+    let mut tracker = Tracker::new(scfg, guide, shutdown.clone(), outlets);
+    let out = recorder::record(source, opts, shutdown, |p| tracker.on(p)).await?;
+    drop(tracker);
+    report(&out, &targets.acc, &targets.gyr, said)?;
+    warn_targets(&out, &goal, said);
     if out.calibration.is_none() {
         return Ok(Some(format!(
             "done: recording in {} (not calibrated)",
@@ -480,7 +584,8 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         (r, master, slave)
     });
     // On a terminal, the display `record` shows (with the live calibration); else log lines.
-    let outcome = if std::io::stdout().is_terminal() {
+    let mut said = Vec::new();
+    let (outcome, outlets) = if std::io::stdout().is_terminal() {
         let goal = target::Targets {
             max_poses: out
                 .trajectory
@@ -495,12 +600,17 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
             ..SessionConfig::from_calib_options(&CalibOptions::default())
         };
         let guide = Guide::new(goal, Some(CalibOptions::default()));
-        let progress = tracker_progress(scfg, guide, false, shutdown.clone(), Service::from_env());
-        let o = record_with(source, opts, shutdown, progress)?;
-        warn_targets(&o, &goal);
-        o
+        // Published as "demo": `imu-dumper watch demo` follows it from another terminal.
+        let watch = publish(&slave_path, Some("demo"));
+        let mut outlets = Outlets::new(Service::from_env(), watch, false);
+        let mut tracker = Tracker::new(scfg, guide, shutdown.clone(), &mut outlets);
+        let o = record_with(source, opts, shutdown, |p| tracker.on(p))?;
+        drop(tracker);
+        outlets.finish_display();
+        warn_targets(&o, &goal, &mut said);
+        (o, Some(outlets))
     } else {
-        record_with(source, opts, shutdown, log_progress())?
+        (record_with(source, opts, shutdown, log_progress())?, None)
     };
     let (streamed, master, slave) = writer
         .join()
@@ -508,7 +618,23 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     drop((master, slave));
     streamed.context("streaming the simulated session")?;
     release_lock(Some(lock));
-    report(&outcome, &acc, &gyr)?;
+    let reported = report(&outcome, &acc, &gyr, &mut said);
+    if let Some(outlets) = outlets {
+        let end = match &reported {
+            Ok(()) => End {
+                summary: said,
+                exit_status: 0,
+                error: None,
+            },
+            Err(e) => End {
+                summary: said,
+                exit_status: exit_code(e),
+                error: Some(format!("{e:#}")),
+            },
+        };
+        outlets.end("demo done", end);
+    }
+    reported?;
     if let Some(Ok(o)) = &outcome.calibration {
         let est = o.calibration;
         let truth = out.truth;

@@ -197,12 +197,37 @@ pub struct Display<W: Write> {
 }
 
 impl Display<io::Stdout> {
-    /// On standard output, redrawing in place when it is a terminal.
+    /// On standard output, redrawing in place when it is a terminal, cut to its width.
     pub fn stdout() -> Self {
         let out = io::stdout();
         let terminal = out.is_terminal();
-        Display::new(out, terminal)
+        let d = Display::new(out, terminal);
+        match terminal_columns() {
+            Some(c) if terminal => d.with_columns(c),
+            _ => d,
+        }
     }
+}
+
+/// The width of the terminal on standard output, when it is one and says.
+pub fn terminal_columns() -> Option<usize> {
+    use std::os::fd::AsRawFd;
+    let mut ws = nix::libc::winsize {
+        ws_row: 0,
+        ws_col: 0,
+        ws_xpixel: 0,
+        ws_ypixel: 0,
+    };
+    // SAFETY: TIOCGWINSZ writes one `winsize` into the struct we pass, on our own descriptor;
+    // nothing else is read or written.
+    let r = unsafe {
+        nix::libc::ioctl(
+            io::stdout().as_raw_fd(),
+            nix::libc::TIOCGWINSZ,
+            &mut ws as *mut nix::libc::winsize,
+        )
+    };
+    (r == 0 && ws.ws_col > 0).then_some(usize::from(ws.ws_col))
 }
 
 impl<W: Write> Display<W> {
@@ -226,9 +251,11 @@ impl<W: Write> Display<W> {
     /// Show `alert` below the live lines until it is cleared with `None` (a terminal only; the
     /// next redraw shows the change).
     pub fn set_alert(&mut self, alert: Option<&str>) {
-        self.alert = alert.map(str::to_owned);
-        // The next update redraws at once (its lines differ from those shown).
-        self.last_draw = None;
+        if self.alert.as_deref() != alert {
+            self.alert = alert.map(str::to_owned);
+            // The next update redraws at once (its lines differ from those shown).
+            self.last_draw = None;
+        }
     }
 
     /// Show `lines` below the two status lines (a terminal only; the next redraw shows them).
@@ -248,8 +275,43 @@ impl<W: Write> Display<W> {
 
     /// The terminal's width, when known.
     pub fn with_columns(mut self, columns: usize) -> Self {
-        self.columns = columns.max(20);
+        self.set_columns(columns);
         self
+    }
+
+    /// The terminal's width changed (a resized window): the next redraw cuts to it.
+    pub fn set_columns(&mut self, columns: usize) {
+        let columns = columns.max(20);
+        if columns != self.columns {
+            self.columns = columns;
+            self.last_draw = None;
+            // Held-back lines were cut to the old width; the next update replaces them.
+            self.pending = None;
+        }
+    }
+
+    /// Draw what the pacing held back, once [`REDRAW_INTERVAL`] has passed since the last
+    /// redraw (a quiet stream: no update would come to draw it).
+    pub fn tick(&mut self, now: Instant) {
+        if !self.active || !self.terminal {
+            return;
+        }
+        let due = self.last_draw.is_none_or(|t| {
+            now.checked_duration_since(t)
+                .is_none_or(|d| d >= REDRAW_INTERVAL)
+        });
+        if let Some(lines) = self.pending.take().filter(|l| due && !l.is_empty()) {
+            self.last_draw = Some(now);
+            if self.drawn > 0 && lines == self.shown {
+                return;
+            }
+            let mut buf = self.home();
+            buf.push_str(&lines.join("\n"));
+            self.shown = lines;
+            if self.write_str(&buf) {
+                self.drawn = self.shown.len();
+            }
+        }
     }
 
     /// False once a write failed: the display is off for good.
@@ -280,12 +342,12 @@ impl<W: Write> Display<W> {
             }
             return;
         }
-        self.draw_live(terminal_lines(status), now);
+        self.draw_live(&terminal_lines(status), now);
     }
 
     /// Show `lines` as the live lines on a terminal, paced and redrawn as [`Display::update`]
     /// does (the next `update` replaces them). Nothing without a terminal: the caller logs.
-    pub fn show(&mut self, lines: [String; 2], now: Instant) {
+    pub fn show(&mut self, lines: &[String], now: Instant) {
         if !self.active || !self.terminal {
             return;
         }
@@ -293,7 +355,7 @@ impl<W: Write> Display<W> {
         self.draw_live(lines, now);
     }
 
-    fn draw_live(&mut self, lines: [String; 2], now: Instant) {
+    fn draw_live(&mut self, lines: &[String], now: Instant) {
         let lines: Vec<String> = lines
             .iter()
             .chain(&self.guide)
@@ -710,7 +772,7 @@ mod tests {
         let mut out = Vec::new();
         {
             let mut d = Display::new(&mut out, true);
-            d.show(lines.clone(), t0);
+            d.show(&lines, t0);
             d.message("samples are arriving now");
             let mut st = status(Phase::InitialStill);
             st.seconds_left = Some(49.0);
@@ -729,7 +791,7 @@ mod tests {
         let mut out = Vec::new();
         {
             let mut d = Display::new(&mut out, false);
-            d.show(lines, t0);
+            d.show(&lines, t0);
         }
         assert!(out.is_empty());
     }

@@ -95,6 +95,9 @@ pub enum Progress {
     /// About the wire settings: the format `--format auto` chose, bytes that decode to nothing
     /// (with the diagnosis), samples arriving after that.
     Wire(WireNotice),
+    /// The recorder's clock turned (every 100 ms, samples or not): a display can draw what its
+    /// pacing held back.
+    Tick,
 }
 
 /// How a recording ended.
@@ -469,6 +472,7 @@ pub async fn record(
                 None => break,
             },
             _ = tick.tick() => {
+                on_progress(&Progress::Tick);
                 if let (Some(since), Some(limit)) = (unplugged_since, opts.unplugged_timeout) {
                     if since.elapsed() >= limit {
                         on_progress(&Progress::GaveUp(limit));

@@ -1,26 +1,123 @@
 //! The port of a recording session: the device's lock (one recorder per device), held from the
 //! first time the path resolves to the end of the session, and the open that waits for a late
 //! device. File and device work runs on blocking threads, never on the async workers.
+//!
+//! Errors are [`PortError`]: a device another process holds ([`PortBusy`], with what to do
+//! about it), a device that never appeared within the wait ([`DeviceMissing`]), a lock folder
+//! that cannot be used. The binary maps them to exit codes.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use crate::heartbeat::Beat;
+use crate::serial::lock::{Holder, LockError, PortLock};
+use crate::serial::reader::SerialSource;
+use crate::serial::{PortSettings, SerialError};
+use crate::shutdown::Shutdown;
 
-use imu_dumper::daemon::notify::Service;
-use imu_dumper::heartbeat::Beat;
-use imu_dumper::serial::lock::{LockError, PortLock};
-use imu_dumper::serial::reader::SerialSource;
-use imu_dumper::serial::{PortSettings, SerialError};
-use imu_dumper::shutdown::Shutdown;
+use super::outlets::Outlets;
 
-use super::errors::{lock_failed, DeviceMissing};
+/// Why a session could not lock or open its port.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    #[error(transparent)]
+    Busy(#[from] PortBusy),
+    #[error(transparent)]
+    Missing(#[from] DeviceMissing),
+    #[error(transparent)]
+    Lock(LockError),
+    #[error(transparent)]
+    Serial(#[from] SerialError),
+    #[error("a blocking task failed: {0}")]
+    Task(#[from] tokio::task::JoinError),
+}
+
+/// The device did not appear within the wait (exit 69: not worth
+/// restarting for).
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: no device after {waited_s:.0} s ({last})")]
+pub struct DeviceMissing {
+    pub path: String,
+    pub waited_s: f64,
+    pub last: String,
+}
+
+/// The device is locked by another live process (exit 75): the library's
+/// [`LockError::Busy`], and what to do about it.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{error}. Not recording: two readers of one port each get part of its bytes, which would \
+     corrupt both recordings. {}",
+    advice(.error)
+)]
+pub struct PortBusy {
+    /// Always a [`LockError::Busy`] (see [`PortBusy::from_lock`]).
+    pub error: LockError,
+}
+
+impl PortBusy {
+    /// `Ok(PortBusy)` for a busy port, the error unchanged otherwise.
+    pub fn from_lock(error: LockError) -> Result<PortBusy, LockError> {
+        match error {
+            LockError::Busy { .. } => Ok(PortBusy { error }),
+            other => Err(other),
+        }
+    }
+}
+
+/// A session's lock error: [`PortError::Busy`] (exit 75) when busy.
+pub fn lock_failed(error: LockError) -> PortError {
+    match PortBusy::from_lock(error) {
+        Ok(busy) => PortError::Busy(busy),
+        Err(other) => PortError::Lock(other),
+    }
+}
+
+/// What to do, as far as the holder is known.
+fn advice(error: &LockError) -> String {
+    const AGAIN: &str = "then start again";
+    let holder = match error {
+        LockError::Busy { holder, .. } => holder.as_deref(),
+        _ => None,
+    };
+    match holder {
+        Some(Holder {
+            unit: Some(unit), ..
+        }) => format!(
+            "It is the system service {unit}: `sudo systemctl stop {unit}` (or let its session \
+             end), {AGAIN}."
+        ),
+        Some(Holder {
+            pid,
+            program: Some(program),
+            ..
+        }) if program == "imu-dumper" => format!(
+            "It is another imu-dumper recording: stop it (Ctrl-C where it runs, or `kill {pid}`), \
+             {AGAIN}."
+        ),
+        Some(Holder {
+            pid,
+            program: Some(program),
+            ..
+        }) => format!("Quit {program} (PID {pid}), which has the port, {AGAIN}."),
+        Some(Holder { pid, .. }) => format!(
+            "Stop PID {pid} first: the service (`sudo systemctl stop imu-dumper`, or \
+             imu-dumper@NAME for an instance), another `imu-dumper record`, or a serial monitor \
+             (minicom, picocom, screen); {AGAIN}."
+        ),
+        None => format!(
+            "Stop the other program first: the service (`sudo systemctl stop imu-dumper`), \
+             another `imu-dumper record`, or a serial monitor (minicom, picocom, screen); \
+             {AGAIN}. A lock file left by a process that has ended is taken over by itself."
+        ),
+    }
+}
 
 /// Make `held` the lock of the device `port` resolves to now: kept when it already is that
 /// device's, else released and the new device locked (until the port first opens, the lock
 /// follows the path: the real device is known only once the path resolves). `Ok(Err(message))`:
 /// the path does not resolve, the device is not there (yet); `held` is kept then.
-pub(super) fn relock(
+pub fn relock(
     port: &Path,
     dir: &Path,
     held: &mut Option<PortLock>,
@@ -67,12 +164,12 @@ pub(super) fn relock(
 }
 
 /// [`relock`] on a blocking thread: `Ok(Err(message))` when the path does not resolve yet; a
-/// busy device is [`PortBusy`](super::errors::PortBusy) (exit 75).
-pub(super) async fn relock_async(
+/// busy device is [`PortError::Busy`] (exit 75).
+pub async fn relock_async(
     port: &Path,
     dir: &Path,
     lock: &mut Option<PortLock>,
-) -> Result<Result<(), String>> {
+) -> Result<Result<(), String>, PortError> {
     let (port, dir, mut held) = (port.to_path_buf(), dir.to_path_buf(), lock.take());
     let (held, r) = blocking(move || {
         let r = relock(&port, &dir, &mut held);
@@ -84,7 +181,7 @@ pub(super) async fn relock_async(
 }
 
 /// Release the session's port lock (if it holds one), saying so when that fails.
-pub(super) fn release_lock(lock: Option<PortLock>) {
+pub fn release_lock(lock: Option<PortLock>) {
     if let Some(l) = lock {
         let file = l.lock_file().to_path_buf();
         match l.release() {
@@ -103,16 +200,16 @@ const WAIT_LOG_EVERY: Duration = Duration::from_secs(60);
 /// at most one a minute after: an absent device is not an error until the wait runs out. The
 /// device is locked in `lock_dir` before every open, into `lock`, which the session keeps
 /// (reopens after a replug included); a device another process holds is an error at once
-/// ([`PortBusy`](super::errors::PortBusy), exit 75), never waited for.
-pub(super) async fn open_when_present(
+/// ([`PortError::Busy`], exit 75), never waited for.
+pub async fn open_when_present(
     settings: &PortSettings,
     wait: Option<Duration>,
     shutdown: &Shutdown,
-    service: &Service,
+    outlets: &mut Outlets,
     beat: &Beat,
     lock_dir: &Path,
     lock: &mut Option<PortLock>,
-) -> Result<Option<SerialSource>> {
+) -> Result<Option<SerialSource>, PortError> {
     let start = Instant::now();
     let mut said_at: Option<Instant> = None;
     let path = settings.path.display();
@@ -153,7 +250,7 @@ pub(super) async fn open_when_present(
                             None => "with no time limit".to_owned(),
                         };
                         tracing::info!("waiting {limit} for the device: {msg}");
-                        service.status_now(&format!("waiting for {path} to appear"));
+                        outlets.waiting(&format!("waiting for {path} to appear"), &msg);
                         said_at = Some(Instant::now());
                     }
                     Some(t) if t.elapsed() >= WAIT_LOG_EVERY => {
@@ -175,10 +272,8 @@ pub(super) async fn open_when_present(
 }
 
 /// Run file-system or device work that ends on a blocking thread, never on an async worker.
-pub(super) async fn blocking<T: Send + 'static>(
+pub async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> T + Send + 'static,
-) -> Result<T> {
-    tokio::task::spawn_blocking(f)
-        .await
-        .context("a blocking task failed")
+) -> Result<T, tokio::task::JoinError> {
+    tokio::task::spawn_blocking(f).await
 }

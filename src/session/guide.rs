@@ -11,16 +11,16 @@
 
 use nalgebra::Vector3;
 
-use imu_dumper::calib::CalibOptions;
-use imu_dumper::recorder::guide::{gravity_map, Planner, Wanted};
-use imu_dumper::recorder::live::{LiveCalibrator, LiveResult};
-use imu_dumper::recorder::poses::{Pose, Status, ELLIPSOID_MIN_POSES};
-use imu_dumper::recorder::target::{self, Targets, Verdict};
-use imu_dumper::sample::Sample;
+use crate::calib::CalibOptions;
+use crate::recorder::guide::{gravity_map, Planner, Wanted};
+use crate::recorder::live::{LiveCalibrator, LiveResult};
+use crate::recorder::poses::{Pose, Status, ELLIPSOID_MIN_POSES};
+use crate::recorder::target::{self, Targets, Verdict};
+use crate::sample::Sample;
 
 /// What the guide has to say after a batch.
 #[derive(Debug, Default)]
-pub(super) struct Said {
+pub struct Said {
     /// New live figures arrived: the line for the log (and `STATUS=`).
     pub figures: Option<String>,
     /// The verdict changed to this, with the words for it.
@@ -28,7 +28,7 @@ pub(super) struct Said {
 }
 
 /// The live calibration and the stop rule of one session.
-pub(super) struct Guide {
+pub struct Guide {
     targets: Targets,
     /// `None`: no calibration (`--no-calibrate`) or the worker could not start.
     live: Option<LiveCalibrator>,
@@ -80,6 +80,16 @@ impl Guide {
         if let Some(l) = &self.live {
             l.request(pose.number);
         }
+    }
+
+    /// The newest live calibration, when one came back.
+    pub fn latest(&self) -> Option<&LiveResult> {
+        self.latest.as_ref()
+    }
+
+    /// The session's targets.
+    pub fn targets(&self) -> &Targets {
+        &self.targets
     }
 
     /// The `next:` line, for the log and `STATUS=`.

@@ -1,0 +1,225 @@
+//! The options of the offline commands: `simulate`, `evaluate` and `noise`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::calib::{CalibOptionArgs, TableArgs};
+use super::live::SimWireArgs;
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// What to record: a calibration session, a closed-loop test recording, or a still one.
+    #[arg(long, value_enum, default_value_t = SessionArg::Calibration)]
+    pub session: SessionArg,
+    /// Sample rate [Hz].
+    #[arg(long, default_value_t = 200.0)]
+    pub rate: f64,
+    /// Random seed (everything is reproducible from it).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of poses (calibration session).
+    #[arg(long, default_value_t = 40)]
+    pub poses: usize,
+    /// Output accelerometer file.
+    #[arg(long = "acc-file", visible_alias = "acc_file", required_unless_present_any = ["port", "pty", "imu_file"])]
+    pub acc_file: Option<PathBuf>,
+    /// Output gyroscope file.
+    #[arg(long = "gyr-file", visible_alias = "gyr_file", required_unless_present_any = ["port", "pty", "imu_file"])]
+    pub gyr_file: Option<PathBuf>,
+    /// Write one file with both sensors instead of --acc-file and --gyr-file: a header line,
+    /// then t,ax,ay,az,gx,gy,gz comma separated (the truth, with --truth, in
+    /// <FILE>.acc.truth and <FILE>.gyr.truth).
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file", "port", "pty"])]
+    pub imu_file: Option<PathBuf>,
+    /// With --imu-file: no time column (ax,ay,az,gx,gy,gz); read it back with --rate.
+    #[arg(
+        long = "no-time",
+        requires = "imu_file",
+        conflicts_with = "stamp_resolution"
+    )]
+    pub no_time: bool,
+    /// Length of a still recording (--session still) [s].
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration: f64,
+    /// Accelerometer white noise, as the Allan white-noise coefficient (Kalibr's
+    /// accelerometer_noise_density) [m/s^2/sqrt(Hz)]; replaces the simulated part's.
+    #[arg(long = "acc-noise-density")]
+    pub acc_noise_density: Option<f64>,
+    /// Accelerometer bias random walk (Kalibr's accelerometer_random_walk) [m/s^3/sqrt(Hz)].
+    #[arg(long = "acc-random-walk")]
+    pub acc_random_walk: Option<f64>,
+    /// Gyroscope white noise (Kalibr's gyroscope_noise_density) [rad/s/sqrt(Hz)].
+    #[arg(long = "gyr-noise-density")]
+    pub gyr_noise_density: Option<f64>,
+    /// Gyroscope bias random walk (Kalibr's gyroscope_random_walk) [rad/s^2/sqrt(Hz)].
+    #[arg(long = "gyr-random-walk")]
+    pub gyr_random_walk: Option<f64>,
+    /// Seed of the simulated unit (its scale, misalignment and bias errors), default --seed:
+    /// sessions with the same unit seed and different --seed are one IMU recorded several times
+    /// (calibration trials and test recordings for `evaluate`).
+    #[arg(long = "unit-seed")]
+    pub unit_seed: Option<u64>,
+    /// Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout).
+    #[arg(long)]
+    pub truth: bool,
+    /// Write the timestamps truncated to this resolution [s], as a logger with a coarse clock
+    /// does (10 ms stamps at 200 Hz: two samples a stamp); `calibrate` rebuilds the sample times.
+    #[arg(long = "stamp-resolution", value_name = "S")]
+    pub stamp_resolution: Option<f64>,
+    /// Stream to this serial port (or pty slave) instead of writing files.
+    #[arg(long, conflicts_with = "pty")]
+    pub port: Option<PathBuf>,
+    /// Create a pseudo-terminal, print its path, and stream to it.
+    #[arg(long)]
+    pub pty: bool,
+    /// Replay speed when streaming (times real time).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Multiply the simulated noise densities and bias random walks (0: noise-free).
+    #[arg(long = "noise-scale", default_value_t = 1.0)]
+    pub noise_scale: f64,
+    /// Multiply the simulated unit's error ranges (gain errors, axis tilts, biases).
+    #[arg(long = "error-scale", default_value_t = 1.0)]
+    pub error_scale: f64,
+    #[command(flatten)]
+    pub wire: SimWireArgs,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SessionArg {
+    /// A calibration session: t_init still, then the poses.
+    Calibration,
+    /// A closed-loop test recording for `evaluate`: still, six full turns, still.
+    Test,
+    /// A level IMU lying still for --duration seconds, for `noise`.
+    Still,
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("imu_file").args(["calib_imu", "test_imu"]).multiple(true)))]
+pub struct EvaluateArgs {
+    /// A calibration to judge: accelerometer and gyroscope parameter files (IMU-TK layout).
+    /// Repeatable.
+    #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], action = clap::ArgAction::Append)]
+    pub params: Vec<PathBuf>,
+    /// A calibration recording (acc and gyr files), calibrated here under each --option-sets
+    /// entry. Repeatable.
+    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append)]
+    pub calib: Vec<PathBuf>,
+    /// A calibration recording in one file with both sensors (as calibrate's --imu-file; read
+    /// with --columns, --time-unit and --rate). Repeatable; listed after the --calib ones.
+    #[arg(long = "calib-imu", value_name = "FILE", action = clap::ArgAction::Append)]
+    pub calib_imu: Vec<PathBuf>,
+    /// Option sets for --calib, comma-separated: base, opt_gyr_b, acc_use_means,
+    /// acc_use_means+opt_gyr_b, opt_gyr_b+use_gyr_G (the report's five, the default), or any
+    /// `+`-joined combination of opt_gyr_b, acc_use_means and use_gyr_G. `base` is the
+    /// calibration options given here (defaults otherwise).
+    #[arg(
+        long = "option-sets",
+        value_delimiter = ',',
+        default_value = "base,opt_gyr_b,acc_use_means,acc_use_means+opt_gyr_b,opt_gyr_b+use_gyr_G"
+    )]
+    pub option_sets: Vec<String>,
+    /// A closed-loop test recording (acc and gyr files). Repeatable; at least one (or
+    /// --test-imu).
+    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append, required_unless_present = "test_imu")]
+    pub test: Vec<PathBuf>,
+    /// A closed-loop test recording in one file with both sensors. Repeatable; listed after the
+    /// --test ones.
+    #[arg(long = "test-imu", value_name = "FILE", action = clap::ArgAction::Append)]
+    pub test_imu: Vec<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
+    #[command(flatten)]
+    pub calib_options: CalibOptionArgs,
+    /// Madgwick filter gain [rad/s].
+    #[arg(long, default_value_t = 0.05)]
+    pub beta: f64,
+    /// Gravity removed from the world-frame acceleration [m/s^2].
+    #[arg(long = "g", default_value_t = 9.805622)]
+    pub g: f64,
+    /// Seconds at the start of each test given to the filter to converge (the IMU is still);
+    /// velocity is integrated after them.
+    #[arg(long, default_value_t = 20.0)]
+    pub discard: f64,
+    /// Length [s] of each test's initial still period, for the re-estimated gyroscope bias.
+    #[arg(long, default_value_t = 10.0)]
+    pub still: f64,
+    /// Uncalibrated baseline: accelerometer datasheet sensitivity [counts per g].
+    #[arg(long = "baseline-acc-counts-per-g", default_value_t = 16384.0)]
+    pub baseline_acc_counts_per_g: f64,
+    /// Uncalibrated baseline: gyroscope datasheet full scale [deg/s for 32768 counts].
+    #[arg(long = "baseline-gyr-full-scale-dps", default_value_t = 250.0)]
+    pub baseline_gyr_full_scale_dps: f64,
+    /// Uncalibrated baseline: accelerometer zero offset [counts] (32768 for unsigned counts).
+    #[arg(
+        long = "baseline-acc-offset",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub baseline_acc_offset: f64,
+    /// Write every row (calibration, test, bias policy, both errors) and the parameters as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write every row as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Write the SVG plots into this folder: errors per trial and per option set (box plots,
+    /// uncalibrated first) and the dispersion of every parameter across trials (histograms).
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct NoiseArgs {
+    /// Accelerometer file of a still recording (IMUCalibDumper format; streamed, never held).
+    #[arg(
+        long = "acc-file",
+        visible_alias = "acc_file",
+        required_unless_present = "imu_file"
+    )]
+    pub acc_file: Option<PathBuf>,
+    /// Gyroscope file of the same recording.
+    #[arg(
+        long = "gyr-file",
+        visible_alias = "gyr_file",
+        required_unless_present = "imu_file"
+    )]
+    pub gyr_file: Option<PathBuf>,
+    /// One file with both sensors instead of --acc-file and --gyr-file (as for calibrate;
+    /// streamed once for both).
+    #[arg(long = "imu-file", visible_alias = "imu_file", value_name = "FILE", conflicts_with_all = ["acc_file", "gyr_file"])]
+    pub imu_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub table: TableArgs,
+    /// Calibration giving the SI scale of the raw counts (T K; biases do not matter here).
+    #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], conflicts_with_all = ["acc_scale", "gyr_scale"])]
+    pub params: Vec<PathBuf>,
+    /// Or explicit scales: accelerometer [m/s^2 per count] (1 when the file is already in SI).
+    #[arg(long = "acc-scale")]
+    pub acc_scale: Option<f64>,
+    /// Gyroscope [rad/s per count].
+    #[arg(long = "gyr-scale")]
+    pub gyr_scale: Option<f64>,
+    /// Averaging times per decade of tau.
+    #[arg(long = "per-decade", default_value_t = 10)]
+    pub per_decade: usize,
+    /// Longest averaging time [s] (default: a ninth of the recording, at least 8 independent
+    /// clusters).
+    #[arg(long = "max-tau")]
+    pub max_tau: Option<f64>,
+    /// Write the curves and figures as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write a log-log SVG plot of both sensors with the fitted lines.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Write Kalibr's imu.yaml: each figure of a sensor is the largest of the axes that show it
+    /// (refused when none does).
+    #[arg(long)]
+    pub kalibr: Option<PathBuf>,
+    /// The IMU topic written into imu.yaml.
+    #[arg(long, default_value = "/imu0")]
+    pub rostopic: String,
+}
