@@ -274,11 +274,7 @@ fn publish(port: &Path, name: Option<&str>) -> Option<socket::Publisher> {
         .map_or(0, |d| d.as_secs());
     match socket::publish(port, name, started) {
         Ok(p) => {
-            tracing::info!(
-                "watch this session from any terminal: imu-dumper watch {} (socket {})",
-                p.instance(),
-                p.path().display()
-            );
+            tracing::debug!("watch socket {}", p.path().display());
             Some(p)
         }
         Err(e) => {
@@ -400,6 +396,12 @@ async fn record_session(
     outlets.service().recording(&beats);
     outlets.opened();
     tracing::info!("recording from {}", source.describe());
+    if let Some((name, path)) = outlets.watch_socket() {
+        tracing::info!(
+            "watch this session from any terminal: imu-dumper watch {name} (socket {})",
+            path.display()
+        );
+    }
     let targets = match dest {
         Dest::Files(acc, gyr) => Targets {
             acc,

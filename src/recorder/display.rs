@@ -300,7 +300,10 @@ impl<W: Write> Display<W> {
             now.checked_duration_since(t)
                 .is_none_or(|d| d >= REDRAW_INTERVAL)
         });
-        if let Some(lines) = self.pending.take().filter(|l| due && !l.is_empty()) {
+        if !due {
+            return;
+        }
+        if let Some(lines) = self.pending.take() {
             self.last_draw = Some(now);
             if self.drawn > 0 && lines == self.shown {
                 return;
@@ -742,6 +745,29 @@ mod tests {
             String::from_utf8(out).unwrap().matches("\r\x1b[J").count(),
             1
         );
+    }
+
+    #[test]
+    fn a_tick_draws_what_the_pacing_held_back_once_it_is_due() {
+        let t0 = Instant::now();
+        let mut out = Vec::new();
+        {
+            let mut d = Display::new(&mut out, true);
+            let mut st = status(Phase::InitialStill);
+            st.seconds_left = Some(41.3);
+            d.update(&st, t0);
+            st.seconds_left = Some(40.3);
+            // Held back: 50 ms after the last redraw.
+            d.update(&st, t0 + Duration::from_millis(50));
+            // A tick before the interval keeps it; the next one draws it (a quiet stream).
+            d.tick(t0 + Duration::from_millis(60));
+            assert!(!String::from_utf8_lossy(d.get_ref()).contains("41 s left"));
+            d.tick(t0 + Duration::from_millis(110));
+            assert!(String::from_utf8_lossy(d.get_ref()).contains("41 s left"));
+            let drawn = d.get_ref().len();
+            d.tick(t0 + Duration::from_millis(300));
+            assert_eq!(d.get_ref().len(), drawn, "nothing new, nothing drawn");
+        }
     }
 
     fn text_read_as_witmotion() -> Diagnosis {

@@ -68,9 +68,9 @@ impl Outlets {
         &self.service
     }
 
-    /// The socket's path, when the session publishes one.
-    pub fn socket_path(&self) -> Option<&std::path::Path> {
-        self.socket.as_ref().map(Publisher::path)
+    /// The session's instance name and socket, when it publishes one.
+    pub fn watch_socket(&self) -> Option<(&str, &std::path::Path)> {
+        self.socket.as_ref().map(|s| (s.instance(), s.path()))
     }
 
     /// A status line sent at once ("opening /dev/imu0", "device unplugged, waiting").

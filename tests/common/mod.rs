@@ -2,6 +2,8 @@
 //! Each test crate uses a different subset, hence the `dead_code` allowance.
 #![allow(dead_code)]
 
+pub mod manager;
+
 use std::io::Write;
 use std::path::Path;
 use std::process::{Child, Command};

@@ -125,8 +125,15 @@ impl Message {
 mod tests {
     use super::*;
 
+    /// docs/watch.schema.json, which documents the protocol.
+    fn schema() -> jsonschema::Validator {
+        let text = include_str!("../../../docs/watch.schema.json");
+        let v: serde_json::Value = serde_json::from_str(text).expect("the schema is JSON");
+        jsonschema::validator_for(&v).expect("a valid schema")
+    }
+
     #[test]
-    fn each_message_is_one_line_with_its_type() {
+    fn each_message_is_one_line_with_its_type_and_fits_the_schema() {
         let msgs = [
             Message::Hello(Hello::new("imu0", "/dev/imu0", 1_766_000_000)),
             Message::Refused {
@@ -146,9 +153,24 @@ mod tests {
                 exit_status: 0,
                 error: None,
             }),
+            Message::End(End {
+                summary: Vec::new(),
+                exit_status: 69,
+                error: Some("/dev/imu0: no device after 5 s".into()),
+            }),
+            Message::Line(Line {
+                seq: 2,
+                text: "device unplugged".into(),
+            }),
         ];
+        let validator = schema();
         for m in msgs {
             let line = m.to_line();
+            let errors: Vec<String> = validator
+                .iter_errors(&serde_json::from_str(&line).expect("json"))
+                .map(|e| e.to_string())
+                .collect();
+            assert!(errors.is_empty(), "{line}: {errors:?}");
             assert_eq!(line.matches('\n').count(), 1, "{line}");
             assert!(line.ends_with('\n'));
             let v: serde_json::Value = serde_json::from_str(&line).expect("json");
@@ -157,6 +179,12 @@ mod tests {
             assert_eq!(back, m);
         }
         let hello = Message::Hello(Hello::new("imu0", "/dev/imu0", 5)).to_line();
+        let mut v: serde_json::Value = serde_json::from_str(&hello).expect("json");
+        v["version"] = serde_json::json!(VERSION + 1);
+        assert!(
+            !validator.is_valid(&v),
+            "the schema is of this version only"
+        );
         let v: serde_json::Value = serde_json::from_str(&hello).expect("json");
         assert_eq!(v["type"], "hello");
         assert_eq!(v["schema"], SCHEMA);

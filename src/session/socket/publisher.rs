@@ -426,3 +426,216 @@ fn gone(mut stream: &UnixStream) -> bool {
     };
     gone || stream.set_nonblocking(false).is_err()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::socket::client::{Connection, Next};
+    use crate::session::socket::WatchError;
+    use std::os::unix::fs::PermissionsExt;
+
+    fn publisher(dir: &Path) -> Publisher {
+        Publisher::bind(&dir.join("watch.sock"), Hello::new("imu0", "/dev/imu0", 7)).expect("bind")
+    }
+
+    /// Messages until (and with) the first one `stop` accepts.
+    fn read_until(c: &mut Connection, stop: impl Fn(&Message) -> bool) -> Vec<Message> {
+        let mut got = Vec::new();
+        loop {
+            match c.read().expect("read") {
+                Next::Message(m, _) => {
+                    let done = stop(&m);
+                    got.push(*m);
+                    if done {
+                        return got;
+                    }
+                }
+                Next::Quiet => {}
+                Next::Closed => panic!("closed before the end: {got:?}"),
+            }
+        }
+    }
+
+    /// Every line in order, or a fresh state that counts the ones missed: never a silent gap.
+    /// The last line's number, and how many times lines were missed.
+    fn no_silent_gap(got: &[Message]) -> (u64, usize) {
+        let (mut seq, mut resyncs) = (0, 0);
+        for m in got {
+            match m {
+                Message::Line(l) => {
+                    assert_eq!(l.seq, seq + 1, "lines in order");
+                    seq = l.seq;
+                }
+                Message::State { lines, missed, .. } => {
+                    let first = lines.first().map_or(seq + 1, |l| l.seq.max(seq + 1));
+                    assert_eq!(*missed, first - seq - 1, "the count of lines not sent");
+                    resyncs += usize::from(*missed > 0);
+                    seq = lines.last().map_or(seq, |l| l.seq.max(seq));
+                }
+                _ => {}
+            }
+        }
+        (seq, resyncs)
+    }
+
+    fn view(status: &str) -> View {
+        View::starting(status)
+    }
+
+    #[test]
+    fn a_watcher_gets_the_state_then_lines_views_and_the_end_in_order() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = publisher(dir.path());
+        let mode = std::fs::metadata(p.path())
+            .expect("socket")
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o777, 0o660, "group members must be able to connect");
+        p.view(&view("opening /dev/imu0"));
+        p.line("before the watcher");
+        let mut c = Connection::open(p.path()).expect("connect");
+        assert_eq!(c.hello.instance, "imu0");
+        assert_eq!(c.hello.port, "/dev/imu0");
+        // Attaching mid-session: the whole current state at once.
+        match c.read().expect("state") {
+            Next::Message(m, _) => match *m {
+                Message::State {
+                    view,
+                    lines,
+                    missed,
+                } => {
+                    assert_eq!(view.status, "opening /dev/imu0");
+                    assert_eq!(
+                        lines,
+                        [Line {
+                            seq: 1,
+                            text: "before the watcher".into()
+                        }]
+                    );
+                    assert_eq!(missed, 0);
+                }
+                other => panic!("expected the state, got {other:?}"),
+            },
+            other => panic!("expected the state, got {other:?}"),
+        }
+        p.line("pose 1/40 captured");
+        p.hold_complete(1);
+        p.view(&view("pose 2/40"));
+        p.line("pose 2/40 captured");
+        let path = p.path().to_path_buf();
+        let ender = std::thread::spawn(move || {
+            p.end(End {
+                summary: vec!["recording: 12 samples".into()],
+                exit_status: 0,
+                error: None,
+            })
+        });
+        let got = read_until(&mut c, |m| matches!(m, Message::End(_)));
+        ender.join().expect("end");
+        let lines: Vec<&str> = got
+            .iter()
+            .filter_map(|m| match m {
+                Message::Line(l) => Some(l.text.as_str()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(lines, ["pose 1/40 captured", "pose 2/40 captured"]);
+        assert!(got.contains(&Message::HoldComplete { pose: 1 }));
+        // The newest view reaches the watcher before the end, however soon the end comes.
+        let last_view = got.iter().rev().find_map(|m| match m {
+            Message::View { view } => Some(view.status.clone()),
+            _ => None,
+        });
+        assert_eq!(last_view.as_deref(), Some("pose 2/40"));
+        assert!(
+            matches!(got.last(), Some(Message::End(e)) if e.summary == ["recording: 12 samples"])
+        );
+        assert!(matches!(c.read().expect("eof"), Next::Closed));
+        assert!(!path.exists(), "the socket is removed at the end");
+    }
+
+    #[test]
+    fn a_live_socket_is_not_taken_over_and_a_dead_one_is() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = publisher(dir.path());
+        let e = Publisher::bind(p.path(), Hello::new("imu0", "/dev/imu0", 7))
+            .err()
+            .expect("a second session on a live socket");
+        assert_eq!(e.kind(), io::ErrorKind::AddrInUse);
+        // A socket file nobody listens on (a session killed with SIGKILL leaves one).
+        let stale = dir.path().join("stale.sock");
+        drop(UnixListener::bind(&stale).expect("bind"));
+        assert!(stale.exists());
+        let q = Publisher::bind(&stale, Hello::new("imu1", "/dev/imu1", 7)).expect("replaced");
+        let c = Connection::open(q.path()).expect("connect");
+        assert_eq!(c.hello.instance, "imu1");
+    }
+
+    #[test]
+    fn the_watcher_after_the_most_is_refused_with_a_reason() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = publisher(dir.path());
+        let mut held = Vec::new();
+        for _ in 0..MAX_WATCHERS {
+            held.push(Connection::open(p.path()).expect("room"));
+        }
+        match Connection::open(p.path()) {
+            Err(WatchError::Refused { reason, .. }) => {
+                assert!(reason.contains("16 watchers"), "{reason}")
+            }
+            Err(e) => panic!("expected a refusal, got {e}"),
+            Ok(_) => panic!("expected a refusal, got a connection"),
+        }
+        // A watcher that leaves makes room (its thread notices within a second).
+        held.pop();
+        let mut admitted = None;
+        for _ in 0..50 {
+            match Connection::open(p.path()) {
+                Ok(c) => {
+                    admitted = Some(c);
+                    break;
+                }
+                Err(WatchError::Refused { .. }) => std::thread::sleep(Duration::from_millis(100)),
+                Err(e) => panic!("{e}"),
+            }
+        }
+        assert!(
+            admitted.is_some(),
+            "the slot of a watcher that left is free again"
+        );
+        assert!(p.watchers() <= MAX_WATCHERS);
+    }
+
+    #[test]
+    fn a_watcher_that_never_reads_holds_nothing_up_and_gets_a_fresh_state_later() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = publisher(dir.path());
+        let mut stuck = Connection::open(p.path()).expect("connect");
+        let mut reading = Connection::open(p.path()).expect("connect");
+        // Far more than a socket buffer holds: the publisher's calls return all the same.
+        let long = "x".repeat(1000);
+        let n: u64 = 5_000;
+        let reader =
+            std::thread::spawn(move || read_until(&mut reading, |m| matches!(m, Message::End(_))));
+        for k in 0..n {
+            p.line(&format!("{k} {long}"));
+            p.view(&view(&format!("view {k}")));
+        }
+        let ender = std::thread::spawn(move || {
+            p.end(End {
+                summary: Vec::new(),
+                exit_status: 0,
+                error: None,
+            })
+        });
+        // The stuck watcher reads now: what its socket buffer held, then fresh full states in
+        // place of what it fell behind by, then the newest lines and the end.
+        let stuck_got = read_until(&mut stuck, |m| matches!(m, Message::End(_)));
+        ender.join().expect("end");
+        let (last, resyncs) = no_silent_gap(&stuck_got);
+        assert_eq!(last, n, "the stuck watcher ends with the last line");
+        assert!(resyncs > 0, "it fell behind and was told so");
+        let (last, _) = no_silent_gap(&reader.join().expect("reader"));
+        assert_eq!(last, n, "the reading watcher ends with the last line");
+    }
+}
