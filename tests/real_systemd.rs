@@ -58,6 +58,65 @@ done
 exit 1
 ";
 const STATE: &str = "/var/lib/imu-dumper";
+/// The services' runtime directories: the watch sockets.
+const RUN: &str = "/run/imu-dumper";
+
+/// `imu-dumper watch` on a terminal of the host's tmux, run inside the container: what a person
+/// sees over SSH. `None` (and said) without tmux on the host.
+struct HostTmux {
+    socket: String,
+}
+
+impl HostTmux {
+    fn start(c: &Container, command: &str) -> Option<HostTmux> {
+        if !have("tmux") {
+            eprintln!("no tmux on the host: the watcher's screen is not captured");
+            return None;
+        }
+        let t = HostTmux {
+            socket: format!("imu-dumper-ci-{}", std::process::id()),
+        };
+        let line = format!(
+            "nsenter -t {} -a -- /bin/sh -c {}; sleep 600",
+            c.leader,
+            shell_quote(command)
+        );
+        let out = run(Command::new("tmux").args([
+            "-L", &t.socket, "new-session", "-d", "-x", "100", "-y", "40", &line,
+        ]));
+        assert!(out.status.success(), "tmux: {}", text(&out.stderr));
+        Some(t)
+    }
+
+    fn screen(&self) -> String {
+        let out = run(Command::new("tmux").args(["-L", &self.socket, "capture-pane", "-p"]));
+        text(&out.stdout)
+    }
+
+    fn wait_for(&self, needle: &str) -> String {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let s = self.screen();
+            if s.contains(needle) || Instant::now() > deadline {
+                assert!(s.contains(needle), "no {needle:?} on the watcher's screen:\n{s}");
+                return s;
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+}
+
+impl Drop for HostTmux {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux")
+            .args(["-L", &self.socket, "kill-server"])
+            .output();
+    }
+}
+
+fn shell_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
 
 /// Why the test cannot run here: fails under CI, passes with the reason elsewhere.
 fn unavailable(why: &str) {
@@ -515,6 +574,8 @@ fn the_service_under_a_real_systemd() {
         assert_eq!(c.ok("id -gn imu-dumper"), "imu-dumper");
         assert!(c.ok("id -Gn imu-dumper").split(' ').any(|g| g == "dialout"));
         c.ok("test -d /run/imu-dumper-fallback");
+        // A robot's account in the service's group (may watch its sessions), and one outside it.
+        c.ok("useradd -m -G imu-dumper robot && useradd -m guest");
         c.ok(&format!(
             "mkdir -p /etc/systemd/system/{UNIT}.d && printf '{}' > /etc/systemd/system/{UNIT}.d/ci.conf",
             DROP_IN.replace('\n', "\\n")
@@ -579,10 +640,51 @@ fn the_service_under_a_real_systemd() {
     let sim = c.plug(1, 10.0, "");
     c.wait_pose(1, Duration::from_secs(90));
     let id = c.show(UNIT, "InvocationID");
+    // Watching the service: its socket in a runtime directory of its own, for its group only.
+    assert_eq!(
+        c.ok(&format!("stat -c '%U:%G %a' {RUN}/default {RUN}/default/watch.sock")),
+        "imu-dumper:imu-dumper 750\nimu-dumper:imu-dumper 660"
+    );
+    c.ok("systemd-run --unit=imu-watch --uid=robot --property=StandardOutput=file:/tmp/watch.jsonl \
+          /usr/bin/imu-dumper watch --json");
+    let tmux = HostTmux::start(&c, "runuser -u robot -- /usr/bin/imu-dumper watch --bell");
+    let status = c.ok("runuser -u robot -- imu-dumper status");
+    assert!(status.starts_with("session default (imu-dumper "), "{status}");
+    let denied = c.sh("runuser -u guest -- imu-dumper status");
+    assert_eq!(denied.status.code(), Some(77), "{}", text(&denied.stderr));
+    assert!(
+        text(&denied.stderr).contains("join the group (`sudo usermod -aG imu-dumper $USER`"),
+        "{}",
+        text(&denied.stderr)
+    );
+    c.wait_pose(12, Duration::from_secs(120));
+    if let Some(t) = &tmux {
+        let screen = t.screen();
+        eprintln!("2. `imu-dumper watch` over the service's socket, as user robot (tmux, 100x40):\n{screen}");
+        assert!(screen.contains("next: ") && screen.contains("acc scale"), "{screen}");
+        assert!(screen.contains(" captured"), "{screen}");
+    }
     c.wait("the auto-stop", Duration::from_secs(300), || {
         c.status();
         (c.active() != "active").then_some(())
     });
+    // Both watchers followed the session to its end; the socket went with the unit.
+    c.wait("the watcher's end", Duration::from_secs(30), || {
+        (c.show("imu-watch.service", "ActiveState") != "active").then_some(())
+    });
+    assert_eq!(c.show("imu-watch.service", "ExecMainStatus"), "0");
+    let lines = c.ok("cat /tmp/watch.jsonl");
+    let first: serde_json::Value =
+        serde_json::from_str(lines.lines().next().unwrap_or_default()).expect("a hello");
+    assert_eq!(first["instance"], "default", "{lines}");
+    let last: serde_json::Value =
+        serde_json::from_str(lines.lines().last().unwrap_or_default()).expect("an end");
+    assert_eq!((last["type"].as_str(), last["exit_status"].as_u64()), (Some("end"), Some(0)));
+    if let Some(t) = &tmux {
+        let screen = t.wait_for("session default ended: exit status 0 (a complete session)");
+        eprintln!("2. watch at the end of the session:\n{screen}");
+    }
+    c.ok(&format!("test ! -e {RUN}/default && test -d {RUN}"));
     c.unplug(&sim);
     let log = c.invocation_log(&id);
     assert_eq!(c.show(UNIT, "Result"), "success", "{log}");
@@ -631,6 +733,19 @@ fn the_service_under_a_real_systemd() {
     c.wait("the instance's session", Duration::from_secs(90), || {
         (pose_of(&c.show(&instance, "StatusText")) >= Some(10)).then_some(())
     });
+    // A third instance, waiting for its device: each has its own socket, `watch` without a name
+    // asks which, and one stopping leaves the other's socket alone.
+    c.ok("systemctl start imu-dumper@imu2");
+    c.wait("the second socket", Duration::from_secs(30), || {
+        c.sh(&format!("test -S {RUN}/imu2/watch.sock")).status.success().then_some(())
+    });
+    let both = c.sh("runuser -u robot -- imu-dumper watch");
+    assert_eq!(both.status.code(), Some(64), "{}", text(&both.stderr));
+    assert!(text(&both.stderr).contains("2 sessions are running (imu1, imu2)"), "{}", text(&both.stderr));
+    let waiting = c.ok("runuser -u robot -- imu-dumper status imu2");
+    assert!(waiting.contains("waiting for /dev/imu2 to appear"), "{waiting}");
+    c.ok("systemctl stop imu-dumper@imu2");
+    c.ok(&format!("test -S {RUN}/imu1/watch.sock && test ! -e {RUN}/imu2"));
     c.ok(&format!("systemctl stop {instance}"));
     c.ok(&format!("rm -f /dev/imu1; systemctl stop {sim}"));
     assert_eq!(c.show(&instance, "ExecMainStatus"), "0");

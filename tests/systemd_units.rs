@@ -634,10 +634,21 @@ fn check_settings(unit: &Unit) {
             .any(|p| p.trim_start_matches('-') == fallback),
         "{name}: ReadWritePaths= must contain the fallback folder {fallback}"
     );
+    let runtime: Vec<String> = unit
+        .words("Service", "RuntimeDirectory")
+        .iter()
+        .map(|d| format!("/run/{d}"))
+        .collect();
     assert!(
-        !fallback.starts_with("/dev/shm") && unit.service("RuntimeDirectory").is_none(),
-        "{name}: the fallback must outlive the unit"
+        !fallback.starts_with("/dev/shm") && !runtime.iter().any(|r| fallback.starts_with(r.as_str())),
+        "{name}: the fallback must outlive the unit (not in {runtime:?})"
     );
+    // The watch socket's folder: one per instance under /run/imu-dumper, open to the group.
+    assert!(
+        matches!(runtime.as_slice(), [r] if r.starts_with("/run/imu-dumper/")),
+        "{name}: RuntimeDirectory= must be one folder below imu-dumper/: {runtime:?}"
+    );
+    unit.expect("RuntimeDirectoryMode", "0750");
 
     // Devices: never PrivateDevices (no /dev/ttyUSB* then), a closed device policy that lets
     // the serial drivers through read-write.
@@ -730,12 +741,12 @@ fn template_settings() {
 /// cannot silently miss the other.
 #[test]
 fn template_matches_unit() {
-    // Lines that differ on purpose: the instance's device and state folder, the description
+    // Lines that differ on purpose: the instance's device, state and runtime folders, the description
     // naming the device, and the default instance.
     let instance_specific = |e: &Entry| {
         matches!(
             e.key.as_str(),
-            "ExecStart" | "StateDirectory" | "Description" | "DefaultInstance"
+            "ExecStart" | "StateDirectory" | "RuntimeDirectory" | "Description" | "DefaultInstance"
         )
     };
     for variant in VARIANTS {

@@ -55,8 +55,14 @@ _imu__dumper() {
             imu__dumper,simulate)
                 cmd="imu__dumper__subcmd__simulate"
                 ;;
+            imu__dumper,status)
+                cmd="imu__dumper__subcmd__status"
+                ;;
             imu__dumper,udev-rule)
                 cmd="imu__dumper__subcmd__udev__subcmd__rule"
+                ;;
+            imu__dumper,watch)
+                cmd="imu__dumper__subcmd__watch"
                 ;;
             imu__dumper__subcmd__help,apply)
                 cmd="imu__dumper__subcmd__help__subcmd__apply"
@@ -97,8 +103,14 @@ _imu__dumper() {
             imu__dumper__subcmd__help,simulate)
                 cmd="imu__dumper__subcmd__help__subcmd__simulate"
                 ;;
+            imu__dumper__subcmd__help,status)
+                cmd="imu__dumper__subcmd__help__subcmd__status"
+                ;;
             imu__dumper__subcmd__help,udev-rule)
                 cmd="imu__dumper__subcmd__help__subcmd__udev__subcmd__rule"
+                ;;
+            imu__dumper__subcmd__help,watch)
+                cmd="imu__dumper__subcmd__help__subcmd__watch"
                 ;;
             *)
                 ;;
@@ -107,7 +119,7 @@ _imu__dumper() {
 
     case "${cmd}" in
         imu__dumper)
-            opts="-h -V --help --version calibrate apply simulate record recover ports demo evaluate noise check-config udev-rule completions man help"
+            opts="-h -V --help --version calibrate apply simulate record recover ports demo watch status evaluate noise check-config udev-rule completions man help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -673,7 +685,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__help)
-            opts="calibrate apply simulate record recover ports demo evaluate noise check-config udev-rule completions man help"
+            opts="calibrate apply simulate record recover ports demo watch status evaluate noise check-config udev-rule completions man help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -868,7 +880,35 @@ _imu__dumper() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        imu__subcmd__dumper__subcmd__help__subcmd__status)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         imu__subcmd__dumper__subcmd__help__subcmd__udev__subcmd__rule)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        imu__subcmd__dumper__subcmd__help__subcmd__watch)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -1434,6 +1474,28 @@ _imu__dumper() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        imu__subcmd__dumper__subcmd__status)
+            opts="-h --socket --json --sessions-dir --help"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --socket)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --sessions-dir)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         imu__subcmd__dumper__subcmd__udev__subcmd__rule)
             opts="-h --port --name --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
@@ -1446,6 +1508,32 @@ _imu__dumper() {
                     return 0
                     ;;
                 --name)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        imu__subcmd__dumper__subcmd__watch)
+            opts="-h --socket --json --sessions-dir --bell --wait --help"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --socket)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --sessions-dir)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --bell)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
