@@ -3,7 +3,9 @@
 //! from SIGINT to durable files for a 10-minute 1 kHz recording.
 //!
 //! `cargo bench --bench recorder`. Targets: at most 2 % of one core at 1 kHz, at most 100 bytes
-//! per sample, at most 0.3 s from SIGINT to durable files.
+//! per sample, at most 0.3 s from SIGINT to durable files; with 10 watchers attached
+//! (`imu-dumper watch`, here reader threads of the bench), at most 0.2 % of a core and 1 MB
+//! more than with none, measured in the same run, turn about.
 
 use std::fs;
 use std::io::Write;
@@ -38,6 +40,7 @@ fn write_fully(master: &mut TTYPort, mut data: &[u8]) {
 
 fn spawn(slave: &str, dir: &Path) -> Child {
     Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
+        .env("IMU_DUMPER_RUNTIME_DIR", dir.join("run"))
         .args([
             "record",
             "--port",
@@ -88,6 +91,68 @@ fn wait_samples(dir: &Path, n: u64) {
         std::thread::sleep(Duration::from_millis(20));
     }
     panic!("the recorder did not keep up");
+}
+
+/// `n` watchers of the session on `socket`, each a thread that reads everything until the
+/// session ends; their count of messages when joined.
+fn watchers(socket: &Path, n: usize) -> Vec<std::thread::JoinHandle<u64>> {
+    use imu_dumper::session::socket::{Connection, Next};
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !socket.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "no watch socket {}",
+            socket.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (0..n)
+        .map(|_| {
+            let mut c = Connection::open(socket).expect("watch");
+            std::thread::spawn(move || {
+                let mut got = 0;
+                while let Ok(Next::Message(..) | Next::Quiet) = c.read() {
+                    got += 1;
+                }
+                got
+            })
+        })
+        .collect()
+}
+
+/// CPU (% of one core) and RSS (kB, at the end) of a recorder with `n` watchers over the first
+/// 20 s of `s`, streamed in real time; and the messages each watcher got.
+fn with_watchers(s: &stream::Stream, n: usize) -> (f64, u64, u64) {
+    let dir = tempfile::tempdir().expect("dir");
+    let (mut master, slave) = pty();
+    let name = slave.name().expect("name");
+    let child = spawn(&name, dir.path());
+    let socket = dir
+        .path()
+        .join("run")
+        .join(Path::new(&name).file_name().expect("pty name"))
+        .join("watch.sock");
+    let readers = watchers(&socket, n);
+    std::thread::sleep(Duration::from_millis(300));
+    let cpu0 = cpu_s(child.id());
+    let t0 = Instant::now();
+    for c in s.chunks.iter().take_while(|c| c.send_s < 20.0) {
+        let due = Duration::from_secs_f64(c.send_s);
+        if let Some(w) = due.checked_sub(t0.elapsed()) {
+            std::thread::sleep(w);
+        }
+        write_fully(&mut master, &c.bytes);
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_s(child.id()) - cpu0;
+    let rss = rss_kb(child.id());
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let _ = child.wait_with_output();
+    let got: Vec<u64> = readers.into_iter().map(|r| r.join().unwrap_or(0)).collect();
+    drop(slave);
+    (100.0 * cpu / wall, rss, got.into_iter().min().unwrap_or(0))
 }
 
 fn main() {
@@ -174,4 +239,38 @@ fn main() {
         durable * 1e3
     );
     drop(slave);
+
+    // 4. The cost of watchers: 0, 1 and 10 at 1 kHz, each case twice, turn about.
+    let mut runs: Vec<(usize, f64, u64, u64)> = Vec::new();
+    for _ in 0..2 {
+        for w in [0, 1, 10] {
+            let (cpu, rss, got) = with_watchers(&s, w);
+            runs.push((w, cpu, rss, got));
+        }
+    }
+    let mean = |w: usize| {
+        let r: Vec<_> = runs.iter().filter(|r| r.0 == w).collect();
+        let k = r.len() as f64;
+        (
+            r.iter().map(|r| r.1).sum::<f64>() / k,
+            r.iter().map(|r| r.2 as f64).sum::<f64>() / k,
+            r.iter().map(|r| r.3).min().unwrap_or(0),
+        )
+    };
+    let (cpu0, rss0, _) = mean(0);
+    for w in [0, 1, 10] {
+        let (cpu, rss, got) = mean(w);
+        println!(
+            "recorder at 1 kHz with {w:>2} watchers: {cpu:.2} % of one core, RSS {rss:.0} kB; +{:.2} % and {:+.0} kB against none{}",
+            cpu - cpu0,
+            rss - rss0,
+            if w > 0 { format!(" (each watcher got {got} messages or more in 20 s)") } else { String::new() }
+        );
+    }
+    let (cpu10, rss10, _) = mean(10);
+    println!(
+        "10 watchers cost {:.2} % of a core and {:.0} kB (targets 0.2 % and 1024 kB)",
+        cpu10 - cpu0,
+        rss10 - rss0
+    );
 }

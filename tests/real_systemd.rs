@@ -82,7 +82,15 @@ impl HostTmux {
             shell_quote(command)
         );
         let out = run(Command::new("tmux").args([
-            "-L", &t.socket, "new-session", "-d", "-x", "100", "-y", "40", &line,
+            "-L",
+            &t.socket,
+            "new-session",
+            "-d",
+            "-x",
+            "100",
+            "-y",
+            "40",
+            &line,
         ]));
         assert!(out.status.success(), "tmux: {}", text(&out.stderr));
         Some(t)
@@ -98,7 +106,10 @@ impl HostTmux {
         loop {
             let s = self.screen();
             if s.contains(needle) || Instant::now() > deadline {
-                assert!(s.contains(needle), "no {needle:?} on the watcher's screen:\n{s}");
+                assert!(
+                    s.contains(needle),
+                    "no {needle:?} on the watcher's screen:\n{s}"
+                );
                 return s;
             }
             std::thread::sleep(Duration::from_millis(200));
@@ -642,14 +653,21 @@ fn the_service_under_a_real_systemd() {
     let id = c.show(UNIT, "InvocationID");
     // Watching the service: its socket in a runtime directory of its own, for its group only.
     assert_eq!(
-        c.ok(&format!("stat -c '%U:%G %a' {RUN}/default {RUN}/default/watch.sock")),
+        c.ok(&format!(
+            "stat -c '%U:%G %a' {RUN}/default {RUN}/default/watch.sock"
+        )),
         "imu-dumper:imu-dumper 750\nimu-dumper:imu-dumper 660"
     );
-    c.ok("systemd-run --unit=imu-watch --uid=robot --property=StandardOutput=file:/tmp/watch.jsonl \
-          /usr/bin/imu-dumper watch --json");
+    c.ok(
+        "systemd-run --unit=imu-watch --uid=robot --property=StandardOutput=file:/tmp/watch.jsonl \
+          /usr/bin/imu-dumper watch --json",
+    );
     let tmux = HostTmux::start(&c, "runuser -u robot -- /usr/bin/imu-dumper watch --bell");
     let status = c.ok("runuser -u robot -- imu-dumper status");
-    assert!(status.starts_with("session default (imu-dumper "), "{status}");
+    assert!(
+        status.starts_with("session default (imu-dumper "),
+        "{status}"
+    );
     let denied = c.sh("runuser -u guest -- imu-dumper status");
     assert_eq!(denied.status.code(), Some(77), "{}", text(&denied.stderr));
     assert!(
@@ -661,7 +679,10 @@ fn the_service_under_a_real_systemd() {
     if let Some(t) = &tmux {
         let screen = t.screen();
         eprintln!("2. `imu-dumper watch` over the service's socket, as user robot (tmux, 100x40):\n{screen}");
-        assert!(screen.contains("next: ") && screen.contains("acc scale"), "{screen}");
+        assert!(
+            screen.contains("next: ") && screen.contains("acc scale"),
+            "{screen}"
+        );
         assert!(screen.contains(" captured"), "{screen}");
     }
     c.wait("the auto-stop", Duration::from_secs(300), || {
@@ -679,7 +700,10 @@ fn the_service_under_a_real_systemd() {
     assert_eq!(first["instance"], "default", "{lines}");
     let last: serde_json::Value =
         serde_json::from_str(lines.lines().last().unwrap_or_default()).expect("an end");
-    assert_eq!((last["type"].as_str(), last["exit_status"].as_u64()), (Some("end"), Some(0)));
+    assert_eq!(
+        (last["type"].as_str(), last["exit_status"].as_u64()),
+        (Some("end"), Some(0))
+    );
     if let Some(t) = &tmux {
         let screen = t.wait_for("session default ended: exit status 0 (a complete session)");
         eprintln!("2. watch at the end of the session:\n{screen}");
@@ -737,15 +761,27 @@ fn the_service_under_a_real_systemd() {
     // asks which, and one stopping leaves the other's socket alone.
     c.ok("systemctl start imu-dumper@imu2");
     c.wait("the second socket", Duration::from_secs(30), || {
-        c.sh(&format!("test -S {RUN}/imu2/watch.sock")).status.success().then_some(())
+        c.sh(&format!("test -S {RUN}/imu2/watch.sock"))
+            .status
+            .success()
+            .then_some(())
     });
     let both = c.sh("runuser -u robot -- imu-dumper watch");
     assert_eq!(both.status.code(), Some(64), "{}", text(&both.stderr));
-    assert!(text(&both.stderr).contains("2 sessions are running (imu1, imu2)"), "{}", text(&both.stderr));
+    assert!(
+        text(&both.stderr).contains("2 sessions are running (imu1, imu2)"),
+        "{}",
+        text(&both.stderr)
+    );
     let waiting = c.ok("runuser -u robot -- imu-dumper status imu2");
-    assert!(waiting.contains("waiting for /dev/imu2 to appear"), "{waiting}");
+    assert!(
+        waiting.contains("waiting for /dev/imu2 to appear"),
+        "{waiting}"
+    );
     c.ok("systemctl stop imu-dumper@imu2");
-    c.ok(&format!("test -S {RUN}/imu1/watch.sock && test ! -e {RUN}/imu2"));
+    c.ok(&format!(
+        "test -S {RUN}/imu1/watch.sock && test ! -e {RUN}/imu2"
+    ));
     c.ok(&format!("systemctl stop {instance}"));
     c.ok(&format!("rm -f /dev/imu1; systemctl stop {sim}"));
     assert_eq!(c.show(&instance, "ExecMainStatus"), "0");

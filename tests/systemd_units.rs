@@ -640,7 +640,8 @@ fn check_settings(unit: &Unit) {
         .map(|d| format!("/run/{d}"))
         .collect();
     assert!(
-        !fallback.starts_with("/dev/shm") && !runtime.iter().any(|r| fallback.starts_with(r.as_str())),
+        !fallback.starts_with("/dev/shm")
+            && !runtime.iter().any(|r| fallback.starts_with(r.as_str())),
         "{name}: the fallback must outlive the unit (not in {runtime:?})"
     );
     // The watch socket's folder: one per instance under /run/imu-dumper, open to the group.

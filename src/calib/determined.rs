@@ -19,8 +19,6 @@
 
 use serde::Serialize;
 
-use super::report::StdDevJson;
-
 /// Largest relative scale standard deviation that counts as determined (0.3 %).
 pub const MAX_SCALE_SIGMA: f64 = 3e-3;
 /// Largest misalignment standard deviation that counts as determined, rad.
@@ -71,14 +69,17 @@ impl Undetermined {
     }
 }
 
+/// A triad's reported standard deviations, in the report's layout (absolute scales); `None`
+/// where the report gives none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sigmas {
+    pub scale: [Option<f64>; 3],
+    pub misalignment_rows: [[Option<f64>; 3]; 3],
+}
+
 /// The parameters of one triad that are not determined: `sd` its reported standard
 /// deviations, `scale` and `t` its estimated scales and misalignment matrix.
-pub fn find(
-    triad: Triad,
-    sd: &StdDevJson,
-    scale: &[f64; 3],
-    t: &[[f64; 3]; 3],
-) -> Vec<Undetermined> {
+pub fn find(triad: Triad, sd: &Sigmas, scale: &[f64; 3], t: &[[f64; 3]; 3]) -> Vec<Undetermined> {
     let mut out = Vec::new();
     for a in 0..3 {
         let rel = sd.scale[a].map(|s| s / scale[a].abs().max(f64::MIN_POSITIVE));
@@ -134,11 +135,10 @@ pub fn find(
 mod tests {
     use super::*;
 
-    fn sd(scale: [Option<f64>; 3], mis: [[Option<f64>; 3]; 3]) -> StdDevJson {
-        StdDevJson {
+    fn sd(scale: [Option<f64>; 3], mis: [[Option<f64>; 3]; 3]) -> Sigmas {
+        Sigmas {
             misalignment_rows: mis,
             scale,
-            bias_counts: [Some(1.0); 3],
         }
     }
 
