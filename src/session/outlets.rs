@@ -157,8 +157,12 @@ impl Outlets {
         self.send_view();
     }
 
-    /// Redraw what the terminal's pacing held back, at the terminal's current width.
+    /// Redraw what the terminal's pacing held back, at the terminal's current width, and send
+    /// the watchers a view their pacing held back.
     pub fn tick(&mut self, now: Instant) {
+        if let Some(s) = &self.socket {
+            s.flush();
+        }
         if self.display.is_terminal() {
             if let Some(c) = display::terminal_columns() {
                 self.display.set_columns(c);

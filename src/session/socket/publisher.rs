@@ -5,6 +5,12 @@
 //! - The recorder never waits for a watcher. Its calls ([`Publisher::view`],
 //!   [`Publisher::line`], ...) only replace or append under a lock held for the copy; the
 //!   writing happens on a thread per watcher, and the accepting on a thread of its own.
+//! - The live view goes out at most every [`REDRAW_INTERVAL`], serialised once for all
+//!   watchers: [`Publisher::view`] keeps the newest and publishes it when the interval has
+//!   passed, [`Publisher::flush`] (the recorder's tick) publishes one held back, so the last
+//!   state of a stream that went quiet reaches every watcher within two intervals. Watcher
+//!   threads wake only for something to send (and once a second to see whether their watcher
+//!   is still there).
 //! - What a watcher can hold up is bounded: the session keeps the newest [`KEPT_EVENTS`] lines
 //!   and notices in one ring shared by all watchers, and the newest view. A watcher's thread
 //!   builds its next write from them only once its last write went through, so a watcher that
@@ -44,6 +50,9 @@ struct Inner {
     hello: Hello,
     view: View,
     view_seq: u64,
+    /// The newest view published to the watchers, `(view_seq, its line)`, and when.
+    published: Option<(u64, Arc<str>)>,
+    published_at: Option<Instant>,
     /// `(event number, message)`, oldest first; lines and notices.
     events: VecDeque<(u64, Message)>,
     next_event: u64,
@@ -55,6 +64,26 @@ struct Inner {
 }
 
 impl Inner {
+    /// Publish the newest view when it is not yet and `force` or the interval passed; whether
+    /// it did (the watchers are to be woken).
+    fn publish_view(&mut self, force: bool) -> bool {
+        let behind = self.published.as_ref().is_none_or(|(seq, _)| *seq < self.view_seq);
+        let due = force
+            || self
+                .published_at
+                .is_none_or(|t| t.elapsed() >= REDRAW_INTERVAL);
+        if !behind || !due || self.watchers == 0 {
+            return false;
+        }
+        let line = Message::View {
+            view: self.view.clone(),
+        }
+        .to_line();
+        self.published = Some((self.view_seq, Arc::from(line)));
+        self.published_at = Some(Instant::now());
+        true
+    }
+
     fn first_event(&self) -> u64 {
         self.events.front().map_or(self.next_event, |(n, _)| *n)
     }
@@ -119,6 +148,8 @@ impl Publisher {
                 hello,
                 view: View::starting(""),
                 view_seq: 0,
+                published: None,
+                published_at: None,
                 events: VecDeque::new(),
                 next_event: 0,
                 next_line: 1,
@@ -155,15 +186,25 @@ impl Publisher {
         self.shared.lock().watchers
     }
 
-    /// The live state is now `view`.
+    /// The live state is now `view` (published now, or by a later call or [`Self::flush`]
+    /// once the interval has passed).
     pub fn view(&self, view: &View) {
         let mut g = self.shared.lock();
         if g.view != *view {
             g.view = view.clone();
             g.view_seq += 1;
-            if g.watchers > 0 {
-                self.shared.wake.notify_all();
-            }
+        }
+        if g.publish_view(false) {
+            self.shared.wake.notify_all();
+        }
+    }
+
+    /// Publish a view held back by the interval, once it has passed (the recorder calls this
+    /// on its clock's tick, samples or not).
+    pub fn flush(&self) {
+        let mut g = self.shared.lock();
+        if g.publish_view(false) {
+            self.shared.wake.notify_all();
         }
     }
 
@@ -192,6 +233,7 @@ impl Publisher {
     pub fn end(mut self, end: End) {
         {
             let mut g = self.shared.lock();
+            g.publish_view(true);
             g.end = Some(end);
             self.shared.wake.notify_all();
         }
@@ -288,7 +330,6 @@ struct Cursor {
     event: u64,
     view: u64,
     line: u64,
-    view_at: Instant,
 }
 
 /// Follow the session for one watcher until it ends or the watcher goes.
@@ -298,14 +339,12 @@ fn serve(stream: UnixStream, shared: &Shared) {
     let mut at = {
         let g = shared.lock();
         out.push_str(&Message::Hello(g.hello.clone()).to_line());
-        let at = Cursor {
+        out.push_str(&state(&g, 0).to_line());
+        Cursor {
             event: g.next_event,
             view: g.view_seq,
             line: g.next_line - 1,
-            view_at: Instant::now(),
-        };
-        out.push_str(&state(&g, 0).to_line());
-        at
+        }
     };
     loop {
         if !write_all(&stream, out.as_bytes(), shared) {
@@ -318,22 +357,16 @@ fn serve(stream: UnixStream, shared: &Shared) {
                 return;
             }
             let events = g.next_event > at.event;
-            let view = g.view_seq > at.view;
-            let due = view && at.view_at.elapsed() >= REDRAW_INTERVAL;
-            if events || due || g.end.is_some() {
+            let view = g.published.as_ref().is_some_and(|(seq, _)| *seq > at.view);
+            if events || view || g.end.is_some() {
                 break;
             }
-            let wait = if view {
-                REDRAW_INTERVAL.saturating_sub(at.view_at.elapsed())
-            } else {
-                IDLE_CHECK
-            };
             let (g2, timeout) = shared
                 .wake
-                .wait_timeout(g, wait)
+                .wait_timeout(g, IDLE_CHECK)
                 .unwrap_or_else(PoisonError::into_inner);
             g = g2;
-            if timeout.timed_out() && !view {
+            if timeout.timed_out() {
                 drop(g);
                 if gone(&stream) {
                     return;
@@ -341,25 +374,17 @@ fn serve(stream: UnixStream, shared: &Shared) {
                 g = shared.lock();
             }
         }
-        let ending = g.end.is_some();
         if at.event < g.first_event() {
             // Fell behind the ring: a fresh full state instead of what was lost.
             out.push_str(&state(&g, at.line).to_line());
             at.view = g.view_seq;
-            at.view_at = Instant::now();
         } else {
             for (_, m) in g.events.iter().filter(|(n, _)| *n >= at.event) {
                 out.push_str(&m.to_line());
             }
-            if g.view_seq > at.view && (ending || at.view_at.elapsed() >= REDRAW_INTERVAL) {
-                out.push_str(
-                    &Message::View {
-                        view: g.view.clone(),
-                    }
-                    .to_line(),
-                );
-                at.view = g.view_seq;
-                at.view_at = Instant::now();
+            if let Some((seq, line)) = g.published.as_ref().filter(|(seq, _)| *seq > at.view) {
+                out.push_str(line);
+                at.view = *seq;
             }
         }
         at.event = g.next_event;
