@@ -94,8 +94,12 @@ fn wait_samples(dir: &Path, n: u64) {
 }
 
 /// `n` watchers of the session on `socket`, each a thread that reads everything until the
-/// session ends; their count of messages when joined.
-fn watchers(socket: &Path, n: usize) -> Vec<std::thread::JoinHandle<u64>> {
+/// session ends; their count of messages, and the last view, when joined.
+fn watchers(
+    socket: &Path,
+    n: usize,
+) -> Vec<std::thread::JoinHandle<(u64, Option<imu_dumper::session::View>)>> {
+    use imu_dumper::session::socket::Message;
     use imu_dumper::session::socket::{Connection, Next};
     let deadline = Instant::now() + Duration::from_secs(30);
     while !socket.exists() {
@@ -110,19 +114,72 @@ fn watchers(socket: &Path, n: usize) -> Vec<std::thread::JoinHandle<u64>> {
         .map(|_| {
             let mut c = Connection::open(socket).expect("watch");
             std::thread::spawn(move || {
-                let mut got = 0;
-                while let Ok(Next::Message(..) | Next::Quiet) = c.read() {
-                    got += 1;
+                let (mut got, mut last) = (0, None);
+                while let Ok(next) = c.read() {
+                    match next {
+                        Next::Message(m, _) => {
+                            got += 1;
+                            if let Message::View { view } = *m {
+                                last = Some(view);
+                            }
+                        }
+                        Next::Quiet => {}
+                        Next::Closed => break,
+                    }
                 }
-                got
+                (got, last)
             })
         })
         .collect()
 }
 
-/// CPU (% of one core) and RSS (kB, at the end) of a recorder with `n` watchers over the first
-/// 20 s of `s`, streamed in real time; and the messages each watcher got.
-fn with_watchers(s: &stream::Stream, n: usize) -> (f64, u64, u64) {
+/// CPU time, seconds, of the threads of `pid` named one of `names` (`/proc/<pid>/task/*`:
+/// `comm`, and `schedstat`'s time on CPU, in nanoseconds).
+fn threads_cpu_s(pid: u32, names: &[&str]) -> f64 {
+    let mut ns = 0u64;
+    for t in fs::read_dir(format!("/proc/{pid}/task")).into_iter().flatten().flatten() {
+        let comm = fs::read_to_string(t.path().join("comm")).unwrap_or_default();
+        if names.contains(&comm.trim()) {
+            let sched = fs::read_to_string(t.path().join("schedstat")).unwrap_or_default();
+            ns += sched
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .unwrap_or(0);
+        }
+    }
+    ns as f64 * 1e-9
+}
+
+/// Wait for `child` and its CPU time, seconds: user + system from `wait4`'s rusage, to the
+/// microsecond (`/proc/<pid>/stat` counts in 10 ms ticks, too coarse for 0.2 % of 20 s).
+fn wait_cpu_s(child: Child) -> f64 {
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value for wait4 to overwrite.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: waits for our own child and writes only into `status` and `ru`.
+    let r = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut ru) };
+    assert_eq!(r, child.id() as libc::pid_t, "wait4");
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(ru.ru_utime) + tv(ru.ru_stime)
+}
+
+/// A recorder with `n` watchers, the first 20 s of `s` streamed in real time.
+struct WatchedRun {
+    /// The whole process, start and stop included, over the 20 s of stream: % of one core.
+    cpu_pct: f64,
+    /// The watchers' threads (accept, one a watcher) over the same 20 s: % of one core.
+    watcher_threads_pct: f64,
+    /// At the end of the stream, kB.
+    rss_kb: u64,
+    /// The fewest messages a watcher got.
+    got: u64,
+    /// The views the session published (what a watcher got of them).
+    views: u64,
+    last_view: Option<imu_dumper::session::View>,
+}
+
+fn with_watchers(s: &stream::Stream, n: usize) -> WatchedRun {
     let dir = tempfile::tempdir().expect("dir");
     let (mut master, slave) = pty();
     let name = slave.name().expect("name");
@@ -134,7 +191,6 @@ fn with_watchers(s: &stream::Stream, n: usize) -> (f64, u64, u64) {
         .join("watch.sock");
     let readers = watchers(&socket, n);
     std::thread::sleep(Duration::from_millis(300));
-    let cpu0 = cpu_s(child.id());
     let t0 = Instant::now();
     for c in s.chunks.iter().take_while(|c| c.send_s < 20.0) {
         let due = Duration::from_secs_f64(c.send_s);
@@ -144,15 +200,23 @@ fn with_watchers(s: &stream::Stream, n: usize) -> (f64, u64, u64) {
         write_fully(&mut master, &c.bytes);
     }
     let wall = t0.elapsed().as_secs_f64();
-    let cpu = cpu_s(child.id()) - cpu0;
     let rss = rss_kb(child.id());
+    let watcher_threads = threads_cpu_s(child.id(), &["watcher", "watch-accept"]);
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
-    let _ = child.wait_with_output();
-    let got: Vec<u64> = readers.into_iter().map(|r| r.join().unwrap_or(0)).collect();
+    let cpu = wait_cpu_s(child);
+    let got: Vec<(u64, Option<imu_dumper::session::View>)> =
+        readers.into_iter().filter_map(|r| r.join().ok()).collect();
     drop(slave);
-    (100.0 * cpu / wall, rss, got.into_iter().min().unwrap_or(0))
+    WatchedRun {
+        cpu_pct: 100.0 * cpu / wall,
+        watcher_threads_pct: 100.0 * watcher_threads / wall,
+        rss_kb: rss,
+        got: got.iter().map(|g| g.0).min().unwrap_or(0),
+        views: got.iter().map(|g| g.0).max().unwrap_or(0),
+        last_view: got.into_iter().find_map(|g| g.1),
+    }
 }
 
 fn main() {
@@ -240,37 +304,69 @@ fn main() {
     );
     drop(slave);
 
-    // 4. The cost of watchers: 0, 1 and 10 at 1 kHz, each case twice, turn about.
-    let mut runs: Vec<(usize, f64, u64, u64)> = Vec::new();
-    for _ in 0..2 {
+    // 4. The cost of watchers: 0, 1 and 10 at 1 kHz, each case three times, turn about. The
+    //    whole process's CPU varies by a few tenths of a percent from run to run whatever the
+    //    watchers, so the cost is also measured where it is spent: the watchers' threads (to
+    //    the nanosecond, from schedstat) and the view's serialisation on the recorder's thread
+    //    (timed here on the session's own last view, times the views it published).
+    let mut runs: Vec<(usize, WatchedRun)> = Vec::new();
+    for _ in 0..3 {
         for w in [0, 1, 10] {
-            let (cpu, rss, got) = with_watchers(&s, w);
-            runs.push((w, cpu, rss, got));
+            let r = with_watchers(&s, w);
+            eprintln!(
+                "  {w:>2} watchers: {:.3} % of one core, watcher threads {:.4} %, RSS {} kB",
+                r.cpu_pct, r.watcher_threads_pct, r.rss_kb
+            );
+            runs.push((w, r));
         }
     }
-    let mean = |w: usize| {
-        let r: Vec<_> = runs.iter().filter(|r| r.0 == w).collect();
-        let k = r.len() as f64;
-        (
-            r.iter().map(|r| r.1).sum::<f64>() / k,
-            r.iter().map(|r| r.2 as f64).sum::<f64>() / k,
-            r.iter().map(|r| r.3).min().unwrap_or(0),
-        )
+    let of = |w: usize| runs.iter().filter(move |r| r.0 == w).map(|r| &r.1);
+    let mean = |w: usize, f: &dyn Fn(&WatchedRun) -> f64| {
+        of(w).map(f).sum::<f64>() / of(w).count() as f64
     };
-    let (cpu0, rss0, _) = mean(0);
+    // One view's serialisation, as the publisher does it once per interval for all watchers.
+    let view = runs
+        .iter()
+        .find_map(|r| r.1.last_view.clone())
+        .expect("a watcher got a view");
+    let line = imu_dumper::session::socket::Message::View { view: view.clone() };
+    let k = 20_000;
+    let t = Instant::now();
+    let mut bytes = 0;
+    for _ in 0..k {
+        bytes += std::hint::black_box(&line).to_line().len();
+    }
+    let serialise_s = t.elapsed().as_secs_f64() / k as f64;
+    let cpu0 = mean(0, &|r| r.cpu_pct);
+    let rss0 = mean(0, &|r| r.rss_kb as f64);
     for w in [0, 1, 10] {
-        let (cpu, rss, got) = mean(w);
+        let cpu = mean(w, &|r| r.cpu_pct);
+        let rss = mean(w, &|r| r.rss_kb as f64);
+        let threads = mean(w, &|r| r.watcher_threads_pct);
+        let views = mean(w, &|r| r.views as f64);
+        // Serialised only while a watcher is attached.
+        let serial = if w > 0 { 100.0 * views * serialise_s / 20.0 } else { 0.0 };
         println!(
-            "recorder at 1 kHz with {w:>2} watchers: {cpu:.2} % of one core, RSS {rss:.0} kB; +{:.2} % and {:+.0} kB against none{}",
+            "recorder at 1 kHz with {w:>2} watchers: process {cpu:.2} % of one core ({:+.2} % against none, run-to-run noise included), RSS {rss:.0} kB ({:+.0} kB); watcher threads {threads:.3} % + view serialisation {serial:.4} % = {:.3} % of a core{}",
             cpu - cpu0,
             rss - rss0,
-            if w > 0 { format!(" (each watcher got {got} messages or more in 20 s)") } else { String::new() }
+            threads + serial,
+            if w > 0 {
+                format!(
+                    " (each watcher got {} messages or more in 20 s)",
+                    of(w).map(|r| r.got).min().unwrap_or(0)
+                )
+            } else {
+                String::new()
+            }
         );
     }
-    let (cpu10, rss10, _) = mean(10);
+    let cost10 = mean(10, &|r| r.watcher_threads_pct)
+        + 100.0 * mean(10, &|r| r.views as f64) * serialise_s / 20.0;
     println!(
-        "10 watchers cost {:.2} % of a core and {:.0} kB (targets 0.2 % and 1024 kB)",
-        cpu10 - cpu0,
-        rss10 - rss0
+        "10 watchers cost {cost10:.3} % of a core (their threads and the view's serialisation, {:.1} us a view of {} bytes) and {:.0} kB (targets 0.2 % and 1024 kB)",
+        serialise_s * 1e6,
+        bytes / k,
+        mean(10, &|r| r.rss_kb as f64) - rss0
     );
 }

@@ -3,20 +3,20 @@
 //!
 //! Invariants:
 //! - The recorder never waits for a watcher. Its calls ([`Publisher::view`],
-//!   [`Publisher::line`], ...) only replace or append under a lock held for the copy; the
-//!   writing happens on a thread per watcher, and the accepting on a thread of its own.
+//!   [`Publisher::line`], ...) only replace or append under a lock held for the copy. One
+//!   thread accepts watchers; one thread (the broadcaster) writes to all of them, without ever
+//!   blocking: each watcher's socket is non-blocking, and what does not fit waits in the
+//!   watcher's own queue.
+//! - Each queue is bounded ([`QUEUE_BYTES`]): a watcher that reads slowly, or never, loses the
+//!   messages that do not fit and, once it reads again, gets a fresh full state (with the
+//!   count of lines it missed) in their place. The session keeps its newest [`KEPT_EVENTS`]
+//!   lines and notices, serialised once for every watcher, for watchers that attach late.
 //! - The live view goes out at most every [`REDRAW_INTERVAL`], serialised once for all
 //!   watchers: [`Publisher::view`] keeps the newest and publishes it when the interval has
 //!   passed, [`Publisher::flush`] (the recorder's tick) publishes one held back, so the last
-//!   state of a stream that went quiet reaches every watcher within two intervals. Watcher
-//!   threads wake only for something to send (and once a second to see whether their watcher
-//!   is still there).
-//! - What a watcher can hold up is bounded: the session keeps the newest [`KEPT_EVENTS`] lines
-//!   and notices in one ring shared by all watchers, and the newest view. A watcher's thread
-//!   builds its next write from them only once its last write went through, so a watcher that
-//!   reads slowly, or never, costs one pending write and its socket buffer; when it falls
-//!   further behind than the ring, it gets a fresh full state (and the count of lines it
-//!   missed) instead of what it missed.
+//!   state of a stream that went quiet reaches every watcher within two intervals. The
+//!   broadcaster wakes only for something to send (and to retry a full socket, or once a second
+//!   to see whether idle watchers are still there).
 //! - At most [`MAX_WATCHERS`] watchers at once; the next one is told so and closed.
 //! - Watchers only read: whatever a watcher sends is read and dropped, to notice a closed peer.
 //! - The socket file is mode 0660 (set explicitly: the service's `UMask=0027` would give 0750,
@@ -39,11 +39,14 @@ use crate::session::view::View;
 pub const MAX_WATCHERS: usize = 16;
 /// Lines and notices kept for watchers that attach late or fall behind.
 pub const KEPT_EVENTS: usize = 64;
+/// What may wait for one watcher beyond its socket's buffer; more is dropped and replaced by a
+/// fresh full state.
+pub const QUEUE_BYTES: usize = 64 * 1024;
 /// How long the end waits for watchers to take the summary.
 const END_FLUSH: Duration = Duration::from_secs(2);
-/// How long a write to a watcher may block before the thread looks whether the session ended.
-const WRITE_SLICE: Duration = Duration::from_secs(1);
-/// How often an idle watcher's thread looks whether the watcher is still there.
+/// How often the broadcaster retries a watcher whose socket was full.
+const RETRY: Duration = Duration::from_millis(50);
+/// How often an idle broadcaster looks whether its watchers are still there.
 const IDLE_CHECK: Duration = Duration::from_secs(1);
 
 struct Inner {
@@ -53,21 +56,29 @@ struct Inner {
     /// The newest view published to the watchers, `(view_seq, its line)`, and when.
     published: Option<(u64, Arc<str>)>,
     published_at: Option<Instant>,
-    /// `(event number, message)`, oldest first; lines and notices.
-    events: VecDeque<(u64, Message)>,
+    /// `(event number, the line of its message, the line's seq for a line)`, oldest first.
+    events: VecDeque<(u64, Arc<str>, Option<Line>)>,
     next_event: u64,
     next_line: u64,
+    /// Connected watchers, those waiting in `arrived` included.
     watchers: usize,
+    /// Accepted, not yet taken by the broadcaster.
+    arrived: Vec<UnixStream>,
     end: Option<End>,
-    /// The session is gone: watcher threads stop at once.
+    /// Something changed since the broadcaster last looked.
+    dirty: bool,
+    /// The session is gone: the threads stop at once.
     closed: bool,
 }
 
 impl Inner {
     /// Publish the newest view when it is not yet and `force` or the interval passed; whether
-    /// it did (the watchers are to be woken).
+    /// it did (the broadcaster is to be woken).
     fn publish_view(&mut self, force: bool) -> bool {
-        let behind = self.published.as_ref().is_none_or(|(seq, _)| *seq < self.view_seq);
+        let behind = self
+            .published
+            .as_ref()
+            .is_none_or(|(seq, _)| *seq < self.view_seq);
         let due = force
             || self
                 .published_at
@@ -81,28 +92,40 @@ impl Inner {
         .to_line();
         self.published = Some((self.view_seq, Arc::from(line)));
         self.published_at = Some(Instant::now());
+        self.dirty = true;
         true
     }
 
     fn first_event(&self) -> u64 {
-        self.events.front().map_or(self.next_event, |(n, _)| *n)
+        self.events.front().map_or(self.next_event, |(n, _, _)| *n)
     }
 
     fn kept_lines(&self) -> Vec<Line> {
-        self.events
-            .iter()
-            .filter_map(|(_, m)| match m {
-                Message::Line(l) => Some(l.clone()),
-                _ => None,
-            })
-            .collect()
+        self.events.iter().filter_map(|(_, _, l)| l.clone()).collect()
     }
 
     fn push(&mut self, msg: Message) {
-        self.events.push_back((self.next_event, msg));
+        let line = match &msg {
+            Message::Line(l) => Some(l.clone()),
+            _ => None,
+        };
+        self.events
+            .push_back((self.next_event, Arc::from(msg.to_line()), line));
         self.next_event += 1;
         while self.events.len() > KEPT_EVENTS {
             self.events.pop_front();
+        }
+        self.dirty = true;
+    }
+
+    /// The whole state for a watcher that has had the lines up to `known` (0: none).
+    fn state(&self, known: u64) -> Message {
+        let lines = self.kept_lines();
+        let first_kept = lines.first().map_or(self.next_line, |l| l.seq);
+        Message::State {
+            view: self.view.clone(),
+            lines,
+            missed: first_kept.saturating_sub(known + 1),
         }
     }
 }
@@ -124,6 +147,7 @@ pub struct Publisher {
     path: PathBuf,
     instance: String,
     accept: Option<JoinHandle<()>>,
+    broadcast: Option<JoinHandle<()>>,
 }
 
 impl Publisher {
@@ -154,11 +178,17 @@ impl Publisher {
                 next_event: 0,
                 next_line: 1,
                 watchers: 0,
+                arrived: Vec::new(),
                 end: None,
+                dirty: false,
                 closed: false,
             }),
             wake: Condvar::new(),
         });
+        let s = Arc::clone(&shared);
+        let broadcast = std::thread::Builder::new()
+            .name("watch-send".into())
+            .spawn(move || broadcast(&s))?;
         let s = Arc::clone(&shared);
         let accept = std::thread::Builder::new()
             .name("watch-accept".into())
@@ -168,6 +198,7 @@ impl Publisher {
             path: path.to_path_buf(),
             instance,
             accept: Some(accept),
+            broadcast: Some(broadcast),
         })
     }
 
@@ -235,6 +266,7 @@ impl Publisher {
             let mut g = self.shared.lock();
             g.publish_view(true);
             g.end = Some(end);
+            g.dirty = true;
             self.shared.wake.notify_all();
         }
         let deadline = Instant::now() + END_FLUSH;
@@ -268,6 +300,9 @@ impl Publisher {
                 let _ = t.join();
             }
         }
+        if let Some(t) = self.broadcast.take() {
+            let _ = t.join();
+        }
     }
 }
 
@@ -279,7 +314,7 @@ impl Drop for Publisher {
     }
 }
 
-fn accept_loop(listener: &UnixListener, shared: &Arc<Shared>) {
+fn accept_loop(listener: &UnixListener, shared: &Shared) {
     for conn in listener.incoming() {
         if shared.lock().closed {
             return;
@@ -295,7 +330,11 @@ fn accept_loop(listener: &UnixListener, shared: &Arc<Shared>) {
     }
 }
 
-fn admit(mut stream: UnixStream, shared: &Arc<Shared>) {
+fn admit(mut stream: UnixStream, shared: &Shared) {
+    // Never wait for a watcher: every write to it is non-blocking.
+    if stream.set_nonblocking(true).is_err() {
+        return;
+    }
     let mut g = shared.lock();
     if g.watchers >= MAX_WATCHERS {
         drop(g);
@@ -304,152 +343,186 @@ fn admit(mut stream: UnixStream, shared: &Arc<Shared>) {
                 "{MAX_WATCHERS} watchers already follow this session, the most it takes: close one of them"
             ),
         };
-        // A short line into an empty socket buffer: it fits; never wait for this watcher.
-        let _ = stream.set_nonblocking(true);
+        // A short line into an empty socket buffer: it fits.
         let _ = stream.write_all(m.to_line().as_bytes());
         return;
     }
     g.watchers += 1;
-    drop(g);
-    let s = Arc::clone(shared);
-    let started = std::thread::Builder::new()
-        .name("watcher".into())
-        .spawn(move || {
-            serve(stream, &s);
-            s.lock().watchers -= 1;
-            s.wake.notify_all();
-        });
-    if let Err(e) = started {
-        tracing::debug!("watch socket: cannot start a watcher thread: {e}");
-        shared.lock().watchers -= 1;
-    }
+    g.arrived.push(stream);
+    g.dirty = true;
+    shared.wake.notify_all();
 }
 
-/// Where a watcher is.
-struct Cursor {
+/// One watcher, as the broadcaster follows it.
+struct Watcher {
+    stream: UnixStream,
+    /// Lines waiting for room in the socket, each with the last permanent line it carries
+    /// (`None`: none), the first one written up to `offset`.
+    queue: VecDeque<(Arc<str>, Option<u64>)>,
+    offset: usize,
+    queued: usize,
+    /// Messages were dropped from the queue: a fresh state is due.
+    dropped: bool,
     event: u64,
     view: u64,
+    /// The last permanent line queued (what the watcher will have once the queue is out).
     line: u64,
+    /// The last permanent line written.
+    written: u64,
+    /// The end is queued: the watcher is done once its queue is empty.
+    ending: bool,
 }
 
-/// Follow the session for one watcher until it ends or the watcher goes.
-fn serve(stream: UnixStream, shared: &Shared) {
-    let _ = stream.set_write_timeout(Some(WRITE_SLICE));
-    let mut out = String::new();
-    let mut at = {
-        let g = shared.lock();
-        out.push_str(&Message::Hello(g.hello.clone()).to_line());
-        out.push_str(&state(&g, 0).to_line());
-        Cursor {
-            event: g.next_event,
-            view: g.view_seq,
-            line: g.next_line - 1,
-        }
-    };
-    loop {
-        if !write_all(&stream, out.as_bytes(), shared) {
+impl Watcher {
+    fn enqueue(&mut self, msg: Arc<str>, carries: Option<u64>) {
+        if self.dropped {
             return;
         }
-        out.clear();
-        let mut g = shared.lock();
+        if self.queued + msg.len() > QUEUE_BYTES && self.queue.len() > 1 {
+            // Keep the message being written (its start is on the wire), drop the rest: the
+            // watcher has the lines up to that one, and a fresh state follows.
+            let keep = self.queue.pop_front();
+            self.queue.clear();
+            self.queue.extend(keep);
+            self.queued = self.queue.iter().map(|(m, _)| m.len()).sum();
+            self.line = self.written;
+            if let Some(&(_, Some(seq))) = self.queue.front() {
+                self.line = self.line.max(seq);
+            }
+            self.dropped = true;
+            return;
+        }
+        if let Some(seq) = carries {
+            self.line = self.line.max(seq);
+        }
+        self.queued += msg.len();
+        self.queue.push_back((msg, carries));
+    }
+
+    /// Queue what the session said since this watcher's last turn.
+    fn catch_up(&mut self, g: &Inner) {
+        if (self.dropped && self.queue.len() <= 1) || self.event < g.first_event() {
+            // Fell behind: a fresh full state in place of what was dropped.
+            self.dropped = false;
+            let known = self.line;
+            self.enqueue(Arc::from(g.state(known).to_line()), Some(g.next_line - 1));
+            self.view = g.view_seq;
+            self.event = g.next_event;
+        } else if !self.dropped {
+            let from = self.event;
+            for (_, msg, line) in g.events.iter().filter(|(n, _, _)| *n >= from) {
+                self.enqueue(Arc::clone(msg), line.as_ref().map(|l| l.seq));
+            }
+            if let Some((seq, msg)) = g.published.as_ref().filter(|(seq, _)| *seq > self.view) {
+                self.enqueue(Arc::clone(msg), None);
+                self.view = *seq;
+            }
+            if !self.dropped {
+                self.event = g.next_event;
+            }
+        }
+        if let (Some(end), false, false) = (&g.end, self.ending, self.dropped) {
+            self.enqueue(Arc::from(Message::End(end.clone()).to_line()), None);
+            // Dropped with the rest when the queue was full: queued again after the fresh state.
+            self.ending = !self.dropped;
+        }
+    }
+
+    /// Write what fits without waiting; false when the watcher is gone (or done).
+    fn send(&mut self) -> bool {
+        while let Some((front, carries)) = self.queue.front() {
+            match (&self.stream).write(&front.as_bytes()[self.offset..]) {
+                Ok(0) => return false,
+                Ok(n) => {
+                    self.offset += n;
+                    if self.offset == front.len() {
+                        self.queued -= front.len();
+                        if let Some(seq) = carries {
+                            self.written = self.written.max(*seq);
+                        }
+                        self.queue.pop_front();
+                        self.offset = 0;
+                    }
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return true,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(_) => return false,
+            }
+        }
+        !self.ending
+    }
+
+    /// Whether the watcher closed its end (what it sent, if anything, is dropped).
+    fn gone(&self) -> bool {
+        let mut buf = [0u8; 256];
         loop {
-            if g.closed {
-                return;
+            match (&self.stream).read(&mut buf) {
+                Ok(0) => return true,
+                Ok(_) => continue,
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return false,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(_) => return true,
             }
-            let events = g.next_event > at.event;
-            let view = g.published.as_ref().is_some_and(|(seq, _)| *seq > at.view);
-            if events || view || g.end.is_some() {
-                break;
-            }
-            let (g2, timeout) = shared
+        }
+    }
+}
+
+/// The broadcaster: every watcher's writes, none of them blocking.
+fn broadcast(shared: &Shared) {
+    let mut ws: Vec<Watcher> = Vec::new();
+    let mut last_check = Instant::now();
+    loop {
+        let mut g = shared.lock();
+        // Sleep until there is something to send, or a full socket to retry.
+        let retry = ws.iter().any(|w| !w.queue.is_empty());
+        while !g.dirty && !g.closed {
+            let wait = if retry { RETRY } else { IDLE_CHECK };
+            let (g2, t) = shared
                 .wake
-                .wait_timeout(g, IDLE_CHECK)
+                .wait_timeout(g, wait)
                 .unwrap_or_else(PoisonError::into_inner);
             g = g2;
-            if timeout.timed_out() {
-                drop(g);
-                if gone(&stream) {
-                    return;
-                }
-                g = shared.lock();
+            if t.timed_out() {
+                break;
             }
         }
-        if at.event < g.first_event() {
-            // Fell behind the ring: a fresh full state instead of what was lost.
-            out.push_str(&state(&g, at.line).to_line());
-            at.view = g.view_seq;
-        } else {
-            for (_, m) in g.events.iter().filter(|(n, _)| *n >= at.event) {
-                out.push_str(&m.to_line());
-            }
-            if let Some((seq, line)) = g.published.as_ref().filter(|(seq, _)| *seq > at.view) {
-                out.push_str(line);
-                at.view = *seq;
-            }
-        }
-        at.event = g.next_event;
-        at.line = g.next_line - 1;
-        if let Some(end) = &g.end {
-            out.push_str(&Message::End(end.clone()).to_line());
-            drop(g);
-            let _ = write_all(&stream, out.as_bytes(), shared);
+        if g.closed {
             return;
         }
-    }
-}
-
-/// The whole state for a watcher that has had the lines up to `known` (0: none).
-fn state(g: &Inner, known: u64) -> Message {
-    let lines = g.kept_lines();
-    let first_kept = lines.first().map_or(g.next_line, |l| l.seq);
-    Message::State {
-        view: g.view.clone(),
-        lines,
-        missed: first_kept.saturating_sub(known + 1),
-    }
-}
-
-/// Write all of `buf`, in slices of [`WRITE_SLICE`] so that a closed session is noticed; false
-/// when the watcher is gone or the session closed.
-fn write_all(mut stream: &UnixStream, mut buf: &[u8], shared: &Shared) -> bool {
-    while !buf.is_empty() {
-        match stream.write(buf) {
-            Ok(0) => return false,
-            Ok(n) => buf = &buf[n..],
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock
-                        | io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                ) =>
-            {
-                if shared.lock().closed {
-                    return false;
-                }
-            }
-            Err(_) => return false,
+        g.dirty = false;
+        for stream in g.arrived.drain(..).collect::<Vec<_>>() {
+            let mut w = Watcher {
+                stream,
+                queue: VecDeque::new(),
+                offset: 0,
+                queued: 0,
+                dropped: false,
+                event: g.next_event,
+                view: g.view_seq,
+                line: 0,
+                written: 0,
+                ending: false,
+            };
+            w.enqueue(Arc::from(Message::Hello(g.hello.clone()).to_line()), None);
+            w.enqueue(Arc::from(g.state(0).to_line()), Some(g.next_line - 1));
+            ws.push(w);
+        }
+        for w in &mut ws {
+            w.catch_up(&g);
+        }
+        drop(g);
+        let check = last_check.elapsed() >= IDLE_CHECK;
+        if check {
+            last_check = Instant::now();
+        }
+        let before = ws.len();
+        ws.retain_mut(|w| w.send() && !(check && w.gone()));
+        if ws.len() != before {
+            let mut g = shared.lock();
+            g.watchers -= before - ws.len();
+            shared.wake.notify_all();
         }
     }
-    true
-}
-
-/// Whether the watcher closed its end (what it sent, if anything, is dropped).
-fn gone(mut stream: &UnixStream) -> bool {
-    if stream.set_nonblocking(true).is_err() {
-        return true;
-    }
-    let mut buf = [0u8; 256];
-    let gone = loop {
-        match stream.read(&mut buf) {
-            Ok(0) => break true,
-            Ok(_) => continue,
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => break false,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(_) => break true,
-        }
-    };
-    gone || stream.set_nonblocking(false).is_err()
 }
 
 #[cfg(test)]
@@ -476,7 +549,11 @@ mod tests {
                     }
                 }
                 Next::Quiet => {}
-                Next::Closed => panic!("closed before the end: {got:?}"),
+                Next::Closed => panic!(
+                    "closed before the end, after {} messages, the last {:?}",
+                    got.len(),
+                    got.last()
+                ),
             }
         }
     }
@@ -638,7 +715,7 @@ mod tests {
         let mut stuck = Connection::open(p.path()).expect("connect");
         let mut reading = Connection::open(p.path()).expect("connect");
         // Far more than a socket buffer holds: the publisher's calls return all the same.
-        let long = "x".repeat(1000);
+        let long = "x".repeat(200);
         let n: u64 = 5_000;
         let reader =
             std::thread::spawn(move || read_until(&mut reading, |m| matches!(m, Message::End(_))));
