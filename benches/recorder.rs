@@ -137,7 +137,11 @@ fn watchers(
 /// `comm`, and `schedstat`'s time on CPU, in nanoseconds).
 fn threads_cpu_s(pid: u32, names: &[&str]) -> f64 {
     let mut ns = 0u64;
-    for t in fs::read_dir(format!("/proc/{pid}/task")).into_iter().flatten().flatten() {
+    for t in fs::read_dir(format!("/proc/{pid}/task"))
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
         let comm = fs::read_to_string(t.path().join("comm")).unwrap_or_default();
         if names.contains(&comm.trim()) {
             let sched = fs::read_to_string(t.path().join("schedstat")).unwrap_or_default();
@@ -168,7 +172,7 @@ fn wait_cpu_s(child: Child) -> f64 {
 struct WatchedRun {
     /// The whole process, start and stop included, over the 20 s of stream: % of one core.
     cpu_pct: f64,
-    /// The watchers' threads (accept, one a watcher) over the same 20 s: % of one core.
+    /// The watch socket's threads (accept, broadcast) over the same 20 s: % of one core.
     watcher_threads_pct: f64,
     /// At the end of the stream, kB.
     rss_kb: u64,
@@ -201,7 +205,7 @@ fn with_watchers(s: &stream::Stream, n: usize) -> WatchedRun {
     }
     let wall = t0.elapsed().as_secs_f64();
     let rss = rss_kb(child.id());
-    let watcher_threads = threads_cpu_s(child.id(), &["watcher", "watch-accept"]);
+    let watcher_threads = threads_cpu_s(child.id(), &["watch-send", "watch-accept"]);
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
@@ -321,9 +325,8 @@ fn main() {
         }
     }
     let of = |w: usize| runs.iter().filter(move |r| r.0 == w).map(|r| &r.1);
-    let mean = |w: usize, f: &dyn Fn(&WatchedRun) -> f64| {
-        of(w).map(f).sum::<f64>() / of(w).count() as f64
-    };
+    let mean =
+        |w: usize, f: &dyn Fn(&WatchedRun) -> f64| of(w).map(f).sum::<f64>() / of(w).count() as f64;
     // One view's serialisation, as the publisher does it once per interval for all watchers.
     let view = runs
         .iter()
@@ -345,7 +348,11 @@ fn main() {
         let threads = mean(w, &|r| r.watcher_threads_pct);
         let views = mean(w, &|r| r.views as f64);
         // Serialised only while a watcher is attached.
-        let serial = if w > 0 { 100.0 * views * serialise_s / 20.0 } else { 0.0 };
+        let serial = if w > 0 {
+            100.0 * views * serialise_s / 20.0
+        } else {
+            0.0
+        };
         println!(
             "recorder at 1 kHz with {w:>2} watchers: process {cpu:.2} % of one core ({:+.2} % against none, run-to-run noise included), RSS {rss:.0} kB ({:+.0} kB); watcher threads {threads:.3} % + view serialisation {serial:.4} % = {:.3} % of a core{}",
             cpu - cpu0,

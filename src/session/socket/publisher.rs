@@ -101,7 +101,10 @@ impl Inner {
     }
 
     fn kept_lines(&self) -> Vec<Line> {
-        self.events.iter().filter_map(|(_, _, l)| l.clone()).collect()
+        self.events
+            .iter()
+            .filter_map(|(_, _, l)| l.clone())
+            .collect()
     }
 
     fn push(&mut self, msg: Message) {
