@@ -70,19 +70,24 @@ impl Undetermined {
 }
 
 /// A triad's reported standard deviations, in the report's layout (absolute scales); `None`
-/// where the report gives none.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sigmas {
-    pub scale: [Option<f64>; 3],
-    pub misalignment_rows: [[Option<f64>; 3]; 3],
+/// where the report gives none. The report's standard deviations are one
+/// ([`report`](super::report) implements it: this module does not import the report).
+pub trait Sigmas {
+    fn scale(&self) -> [Option<f64>; 3];
+    fn misalignment_rows(&self) -> [[Option<f64>; 3]; 3];
 }
 
 /// The parameters of one triad that are not determined: `sd` its reported standard
 /// deviations, `scale` and `t` its estimated scales and misalignment matrix.
-pub fn find(triad: Triad, sd: &Sigmas, scale: &[f64; 3], t: &[[f64; 3]; 3]) -> Vec<Undetermined> {
+pub fn find(
+    triad: Triad,
+    sd: &impl Sigmas,
+    scale: &[f64; 3],
+    t: &[[f64; 3]; 3],
+) -> Vec<Undetermined> {
     let mut out = Vec::new();
     for a in 0..3 {
-        let rel = sd.scale[a].map(|s| s / scale[a].abs().max(f64::MIN_POSITIVE));
+        let rel = sd.scale()[a].map(|s| s / scale[a].abs().max(f64::MIN_POSITIVE));
         if !rel.is_some_and(|r| r <= MAX_SCALE_SIGMA) {
             out.push(Undetermined {
                 triad,
@@ -110,7 +115,7 @@ pub fn find(triad: Triad, sd: &Sigmas, scale: &[f64; 3], t: &[[f64; 3]; 3]) -> V
             if !free {
                 continue;
             }
-            let s = sd.misalignment_rows[r][c];
+            let s = sd.misalignment_rows()[r][c];
             if !s.is_some_and(|s| s <= MAX_MISALIGNMENT_SIGMA) {
                 out.push(Undetermined {
                     triad,
@@ -135,11 +140,22 @@ pub fn find(triad: Triad, sd: &Sigmas, scale: &[f64; 3], t: &[[f64; 3]; 3]) -> V
 mod tests {
     use super::*;
 
-    fn sd(scale: [Option<f64>; 3], mis: [[Option<f64>; 3]; 3]) -> Sigmas {
-        Sigmas {
-            misalignment_rows: mis,
-            scale,
+    struct Sd {
+        scale: [Option<f64>; 3],
+        mis: [[Option<f64>; 3]; 3],
+    }
+
+    impl Sigmas for Sd {
+        fn scale(&self) -> [Option<f64>; 3] {
+            self.scale
         }
+        fn misalignment_rows(&self) -> [[Option<f64>; 3]; 3] {
+            self.mis
+        }
+    }
+
+    fn sd(scale: [Option<f64>; 3], mis: [[Option<f64>; 3]; 3]) -> Sd {
+        Sd { scale, mis }
     }
 
     const T: [[f64; 3]; 3] = [[1.0, 0.023, -0.001], [0.0, 1.0, 0.002], [0.0, 0.0, 1.0]];

@@ -807,12 +807,8 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     ];
     // Parameters the poses leave loose: named, with the poses that would pin them.
     let undetermined: Vec<determined::Undetermined> = {
-        let sigmas = |sd: report::StdDevJson| determined::Sigmas {
-            scale: sd.scale,
-            misalignment_rows: sd.misalignment_rows,
-        };
-        let acc_sd = sigmas(report::acc_std(&acc_std_dev));
-        let gyr_sd = sigmas(report::gyr_std(&gyr_std_dev, &gyr_params.scale));
+        let acc_sd = report::acc_std(&acc_std_dev);
+        let gyr_sd = report::gyr_std(&gyr_std_dev, &gyr_params.scale);
         let mut found = determined::find(
             determined::Triad::Accelerometer,
             &acc_sd,

@@ -109,6 +109,15 @@ pub struct StdDevJson {
     pub bias_counts: [Option<f64>; 3],
 }
 
+impl super::determined::Sigmas for StdDevJson {
+    fn scale(&self) -> [Option<f64>; 3] {
+        self.scale
+    }
+    fn misalignment_rows(&self) -> [[Option<f64>; 3]; 3] {
+        self.misalignment_rows
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct AccJson {
     pub params: TriadParamsJson,
