@@ -93,6 +93,19 @@ fn wait_samples(dir: &Path, n: u64) {
     panic!("the recorder did not keep up");
 }
 
+/// Write the chunks of `s` sent before `until_s`, in real time; the seconds it took.
+fn stream_real_time(master: &mut TTYPort, s: &stream::Stream, until_s: f64) -> f64 {
+    let t0 = Instant::now();
+    for c in s.chunks.iter().take_while(|c| c.send_s < until_s) {
+        let due = Duration::from_secs_f64(c.send_s);
+        if let Some(w) = due.checked_sub(t0.elapsed()) {
+            std::thread::sleep(w);
+        }
+        write_fully(master, &c.bytes);
+    }
+    t0.elapsed().as_secs_f64()
+}
+
 /// `n` watchers of the session on `socket`, each a thread that reads everything until the
 /// session ends; their count of messages, and the last view, when joined.
 fn watchers(
@@ -195,15 +208,7 @@ fn with_watchers(s: &stream::Stream, n: usize) -> WatchedRun {
         .join("watch.sock");
     let readers = watchers(&socket, n);
     std::thread::sleep(Duration::from_millis(300));
-    let t0 = Instant::now();
-    for c in s.chunks.iter().take_while(|c| c.send_s < 20.0) {
-        let due = Duration::from_secs_f64(c.send_s);
-        if let Some(w) = due.checked_sub(t0.elapsed()) {
-            std::thread::sleep(w);
-        }
-        write_fully(&mut master, &c.bytes);
-    }
-    let wall = t0.elapsed().as_secs_f64();
+    let wall = stream_real_time(&mut master, s, 20.0);
     let rss = rss_kb(child.id());
     let watcher_threads = threads_cpu_s(child.id(), &["watch-send", "watch-accept"]);
     let _ = Command::new("kill")
@@ -245,15 +250,7 @@ fn main() {
     let child = spawn(&slave.name().expect("name"), dir.path());
     std::thread::sleep(Duration::from_millis(300));
     let cpu0 = cpu_s(child.id());
-    let t0 = Instant::now();
-    for c in s.chunks.iter().take_while(|c| c.send_s < 20.0) {
-        let due = Duration::from_secs_f64(c.send_s);
-        if let Some(w) = due.checked_sub(t0.elapsed()) {
-            std::thread::sleep(w);
-        }
-        write_fully(&mut master, &c.bytes);
-    }
-    let wall = t0.elapsed().as_secs_f64();
+    let wall = stream_real_time(&mut master, &s, 20.0);
     let cpu = cpu_s(child.id()) - cpu0;
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])

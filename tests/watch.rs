@@ -444,6 +444,20 @@ fn open_session(dir: &Path, name: &str) -> (Publisher, PathBuf) {
     (p, socket)
 }
 
+/// `imu-dumper watch --socket SOCKET`: its exit code and what it said.
+fn watch_socket(socket: &Path) -> (Option<i32>, String) {
+    let out = Command::new(BIN)
+        .arg("watch")
+        .arg("--socket")
+        .arg(socket)
+        .output()
+        .expect("run");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 #[test]
 fn a_full_session_refuses_the_next_watcher_and_says_why() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -451,14 +465,8 @@ fn a_full_session_refuses_the_next_watcher_and_says_why() {
     let held: Vec<_> = (0..MAX_WATCHERS)
         .map(|_| imu_dumper::session::socket::Connection::open(&socket).expect("room"))
         .collect();
-    let out = Command::new(BIN)
-        .arg("watch")
-        .arg("--socket")
-        .arg(&socket)
-        .output()
-        .expect("run");
-    assert_eq!(out.status.code(), Some(75), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
+    let (code, err) = watch_socket(&socket);
+    assert_eq!(code, Some(75), "{err}");
     assert!(
         err.contains("refused") && err.contains("16 watchers"),
         "{err}"
@@ -479,14 +487,8 @@ fn a_session_of_another_protocol_version_is_named_with_both_versions() {
         // Held open until the watcher gives up.
         let _ = BufReader::new(s).lines().count();
     });
-    let out = Command::new(BIN)
-        .arg("watch")
-        .arg("--socket")
-        .arg(&socket)
-        .output()
-        .expect("run");
-    assert_eq!(out.status.code(), Some(76), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
+    let (code, err) = watch_socket(&socket);
+    assert_eq!(code, Some(76), "{err}");
     assert!(
         err.contains("watch protocol version 2 (imu-dumper 0.9.0)") && err.contains("speaks 1"),
         "{err}"

@@ -251,20 +251,24 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
         Err(e) => format!("failed: {e:#}"),
     };
     said.push(last.clone());
-    let end = match &r {
-        Ok(_) => End {
-            summary: said,
+    outlets.end(&last, end_of(said, r.as_ref().map(|_| ())));
+    r.map(|_| ())
+}
+
+/// How a session ended, for its watchers: what it said, and its exit status and error.
+fn end_of(summary: Vec<String>, r: Result<(), &anyhow::Error>) -> End {
+    match r {
+        Ok(()) => End {
+            summary,
             exit_status: 0,
             error: None,
         },
         Err(e) => End {
-            summary: said,
+            summary,
             exit_status: exit_code(e),
             error: Some(format!("{e:#}")),
         },
-    };
-    outlets.end(&last, end);
-    r.map(|_| ())
+    }
 }
 
 /// The session's watch socket, when one can be opened (a session without one still records).
@@ -622,19 +626,7 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     release_lock(Some(lock));
     let reported = report(&outcome, &acc, &gyr, &mut said);
     if let Some(outlets) = outlets {
-        let end = match &reported {
-            Ok(()) => End {
-                summary: said,
-                exit_status: 0,
-                error: None,
-            },
-            Err(e) => End {
-                summary: said,
-                exit_status: exit_code(e),
-                error: Some(format!("{e:#}")),
-            },
-        };
-        outlets.end("demo done", end);
+        outlets.end("demo done", end_of(said, reported.as_ref().map(|_| ())));
     }
     reported?;
     if let Some(Ok(o)) = &outcome.calibration {

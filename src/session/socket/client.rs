@@ -96,17 +96,7 @@ fn permission_error(path: &Path) -> WatchError {
 }
 
 fn user_name(uid: u32) -> String {
-    std::fs::read_to_string("/etc/passwd")
-        .ok()
-        .and_then(|p| {
-            p.lines().find_map(|l| {
-                let mut f = l.split(':');
-                let name = f.next()?;
-                let id = f.nth(1)?.parse::<u32>().ok()?;
-                (id == uid).then(|| name.to_string())
-            })
-        })
-        .unwrap_or_else(|| format!("user {uid}"))
+    place::name_in("/etc/passwd", uid).unwrap_or_else(|| format!("user {uid}"))
 }
 
 /// Whether a session listens on `socket`.

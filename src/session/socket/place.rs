@@ -198,17 +198,18 @@ pub fn search(roots: &[PathBuf]) -> Search {
 
 /// The name of group `gid` (from /etc/group), or the number.
 pub fn group_name(gid: u32) -> String {
-    std::fs::read_to_string("/etc/group")
-        .ok()
-        .and_then(|g| {
-            g.lines().find_map(|l| {
-                let mut f = l.split(':');
-                let name = f.next()?;
-                let id = f.nth(1)?.parse::<u32>().ok()?;
-                (id == gid).then(|| name.to_string())
-            })
-        })
-        .unwrap_or_else(|| gid.to_string())
+    name_in("/etc/group", gid).unwrap_or_else(|| gid.to_string())
+}
+
+/// The name of the entry with number `id` in `file`, a passwd(5) or group(5) file: `name`,
+/// a password field, then the number.
+pub fn name_in(file: &str, id: u32) -> Option<String> {
+    std::fs::read_to_string(file).ok()?.lines().find_map(|l| {
+        let mut f = l.split(':');
+        let name = f.next()?;
+        let n = f.nth(1)?.parse::<u32>().ok()?;
+        (n == id).then(|| name.to_string())
+    })
 }
 
 #[cfg(test)]
