@@ -40,6 +40,9 @@ pub struct DecodeStats {
     pub resync_bytes: u64,
     /// Halves of a sample that never found their other half (e.g. `0x51` without `0x52`).
     pub incomplete_pairs: u64,
+    /// Binary frames of messages the format's definitions do not know (another MAVLink
+    /// dialect), skipped whole.
+    pub other_frames: u64,
 }
 
 /// What a decoder that chooses its format from the bytes (`--format auto`) recognised.

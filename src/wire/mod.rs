@@ -13,6 +13,8 @@
 //! - [`witmotion`]: WitMotion / HiWonder 11-byte binary frames, a `0x51` acceleration frame and
 //!   a `0x52` angular-rate frame making one sample ([`WitmotionConfig`]).
 //! - [`auto`]: either of them, recognised from the first bytes ([`AutoConfig`]): `--format auto`.
+//! - [`mavlink`]: MAVLink v1/v2 frames of a flight controller and their IMU messages
+//!   ([`mavlink::MavlinkConfig`]); a decoder of its own, not yet offered by `--format`.
 //!
 //! # Layout
 //!
@@ -68,6 +70,7 @@ pub mod auto;
 pub mod decode;
 pub mod diagnose;
 pub mod factory;
+pub mod mavlink;
 pub mod sniff;
 pub mod text;
 pub mod witmotion;
