@@ -11,6 +11,7 @@ use std::hint::black_box;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use imu_dumper::wire::mavlink::{encode_v2, MavlinkConfig, MavlinkDecoder};
 use imu_dumper::wire::{
     decoder, encode_witmotion_frame, encode_witmotion_pair, AutoConfig, Decoder, TextConfig,
     TimeUnit, WireConfigError, WireFormat, WireSample, WitmotionConfig,
@@ -130,11 +131,20 @@ fn witmotion_full(rng: &mut XorShift) -> Vec<u8> {
 
 /// Decode `input` in `chunk`-byte feeds `RUNS` times; (best time, samples decoded).
 fn measure(format: &WireFormat, input: &[u8], chunk: usize) -> (Duration, u64) {
+    measure_with(&|| decoder(format), input, chunk)
+}
+
+/// [`measure`] with any decoder `make` builds.
+fn measure_with(
+    make: &dyn Fn() -> Box<dyn Decoder>,
+    input: &[u8],
+    chunk: usize,
+) -> (Duration, u64) {
     let mut best = Duration::MAX;
     let mut samples = 0;
     let mut out: Vec<WireSample> = Vec::with_capacity(chunk);
     for _ in 0..RUNS {
-        let mut d: Box<dyn Decoder> = decoder(format);
+        let mut d: Box<dyn Decoder> = make();
         let start = Instant::now();
         for piece in input.chunks(chunk) {
             d.feed(black_box(piece), &mut out);
@@ -202,6 +212,29 @@ fn run() -> Result<bool, WireConfigError> {
         "format", "chunk", "MB", "MB/s", "samples/s", "x 921600bd"
     );
     let mut complete = true;
+    // MAVLink (not a --format yet): RAW_IMU frames as a 1 kHz autopilot stream sends them, with
+    // an ATTITUDE frame (another message, skipped) after every tenth.
+    let (mavlink, mavlink_frames) = mavlink_raw_imu(&mut rng);
+    for chunk in CHUNKS {
+        let make =
+            || -> Box<dyn Decoder> { Box::new(MavlinkDecoder::new(MavlinkConfig::default())) };
+        let (best, samples) = measure_with(&make, &mavlink, chunk);
+        let secs = best.as_secs_f64().max(1e-9);
+        let bytes_per_s = mavlink.len() as f64 / secs;
+        println!(
+            "{:<16} {:>7} {:>9.1} {:>10.0} {:>14.0} {:>11.0}",
+            "mavlink RAW_IMU",
+            chunk,
+            mavlink.len() as f64 / 1e6,
+            bytes_per_s / 1e6,
+            samples as f64 / secs,
+            bytes_per_s / LINE_RATE_BYTES_PER_S,
+        );
+        if samples != mavlink_frames {
+            eprintln!("mavlink: decoded {samples} samples, input holds {mavlink_frames}");
+            complete = false;
+        }
+    }
     for (label, format, input) in &cases {
         // Every case ends on a complete sample, so each line or pair must come out.
         let expected = expected_samples(format, input);
@@ -225,6 +258,38 @@ fn run() -> Result<bool, WireConfigError> {
         }
     }
     Ok(complete)
+}
+
+/// RAW_IMU v2 frames (IMU 0) with noisy counts, an ATTITUDE frame after every tenth; and the
+/// number of RAW_IMU frames.
+fn mavlink_raw_imu(rng: &mut XorShift) -> (Vec<u8>, u64) {
+    use mavlink::dialects::common::{MavMessage, ATTITUDE_DATA, RAW_IMU_DATA};
+    let mut out = Vec::with_capacity(TARGET_BYTES + 64);
+    let mut k: u64 = 0;
+    while out.len() < TARGET_BYTES {
+        let m = MavMessage::RAW_IMU(RAW_IMU_DATA {
+            time_usec: 1000 * k,
+            xacc: rng.around(0, 40),
+            yacc: rng.around(0, 40),
+            zacc: rng.around(1000, 40),
+            xgyro: rng.around(0, 20),
+            ygyro: rng.around(0, 20),
+            zgyro: rng.around(0, 20),
+            temperature: 2500,
+            ..RAW_IMU_DATA::default()
+        });
+        out.extend(encode_v2(&m, k as u8));
+        if k % 10 == 9 {
+            let a = MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: k as u32,
+                roll: 0.1,
+                ..ATTITUDE_DATA::default()
+            });
+            out.extend(encode_v2(&a, k as u8));
+        }
+        k += 1;
+    }
+    (out, k)
 }
 
 /// Samples the generated input holds: one per line, or one per 0x52 frame.
