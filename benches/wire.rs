@@ -219,17 +219,7 @@ fn run() -> Result<bool, WireConfigError> {
         let make =
             || -> Box<dyn Decoder> { Box::new(MavlinkDecoder::new(MavlinkConfig::default())) };
         let (best, samples) = measure_with(&make, &mavlink, chunk);
-        let secs = best.as_secs_f64().max(1e-9);
-        let bytes_per_s = mavlink.len() as f64 / secs;
-        println!(
-            "{:<16} {:>7} {:>9.1} {:>10.0} {:>14.0} {:>11.0}",
-            "mavlink RAW_IMU",
-            chunk,
-            mavlink.len() as f64 / 1e6,
-            bytes_per_s / 1e6,
-            samples as f64 / secs,
-            bytes_per_s / LINE_RATE_BYTES_PER_S,
-        );
+        print_row("mavlink RAW_IMU", chunk, mavlink.len(), best, samples);
         if samples != mavlink_frames {
             eprintln!("mavlink: decoded {samples} samples, input holds {mavlink_frames}");
             complete = false;
@@ -240,17 +230,7 @@ fn run() -> Result<bool, WireConfigError> {
         let expected = expected_samples(format, input);
         for chunk in CHUNKS {
             let (best, samples) = measure(format, input, chunk);
-            let secs = best.as_secs_f64().max(1e-9);
-            let bytes_per_s = input.len() as f64 / secs;
-            println!(
-                "{:<16} {:>7} {:>9.1} {:>10.0} {:>14.0} {:>11.0}",
-                label,
-                chunk,
-                input.len() as f64 / 1e6,
-                bytes_per_s / 1e6,
-                samples as f64 / secs,
-                bytes_per_s / LINE_RATE_BYTES_PER_S,
-            );
+            print_row(label, chunk, input.len(), best, samples);
             if samples != expected {
                 eprintln!("{label}: decoded {samples} samples, input holds {expected}");
                 complete = false;
@@ -290,6 +270,21 @@ fn mavlink_raw_imu(rng: &mut XorShift) -> (Vec<u8>, u64) {
         k += 1;
     }
     (out, k)
+}
+
+/// One row of the table: `bytes` decoded in `best` in chunks of `chunk`, giving `samples`.
+fn print_row(label: &str, chunk: usize, bytes: usize, best: Duration, samples: u64) {
+    let secs = best.as_secs_f64().max(1e-9);
+    let bytes_per_s = bytes as f64 / secs;
+    println!(
+        "{:<16} {:>7} {:>9.1} {:>10.0} {:>14.0} {:>11.0}",
+        label,
+        chunk,
+        bytes as f64 / 1e6,
+        bytes_per_s / 1e6,
+        samples as f64 / secs,
+        bytes_per_s / LINE_RATE_BYTES_PER_S,
+    );
 }
 
 /// Samples the generated input holds: one per line, or one per 0x52 frame.

@@ -337,7 +337,6 @@ fn watch_draws_what_record_draws_and_follows_the_session_to_its_end() {
     // The script's watcher: every line fits the schema, in the documented order.
     let out = scripted.wait().expect("scripted watcher");
     assert!(out.success());
-    let _ = scripted.stderr.take();
     let lines = json_lines(&json_out);
     let values: Vec<serde_json::Value> = lines.iter().map(|l| assert_valid(&schema, l)).collect();
     assert_eq!(values[0]["type"], "hello");

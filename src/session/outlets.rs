@@ -33,31 +33,14 @@ impl Outlets {
     /// On standard output (a terminal or not), `service` and, when it could be opened,
     /// `socket`.
     pub fn new(service: Service, socket: Option<Publisher>, bell: bool) -> Self {
-        Self::with_display(Display::stdout(), service, socket, bell)
-    }
-
-    pub fn with_display(
-        display: Display<Stdout>,
-        service: Service,
-        socket: Option<Publisher>,
-        bell: bool,
-    ) -> Self {
         Self {
-            display,
+            display: Display::stdout(),
             service,
             socket,
             view: View::starting(""),
             bell,
             logged: None,
         }
-    }
-
-    pub fn is_terminal(&self) -> bool {
-        self.display.is_terminal()
-    }
-
-    pub fn view(&self) -> &View {
-        &self.view
     }
 
     pub fn view_mut(&mut self) -> &mut View {

@@ -87,12 +87,12 @@ fn imu_sample(msg: &MavMessage) -> Option<(ImuMessage, u8, WireSample)> {
         MavMessage::RAW_IMU(m) => Some((
             ImuMessage::Raw,
             m.id,
-            WireSample {
-                device_time_s: Some(m.time_usec as f64 / 1e6),
-                acc: [m.xacc, m.yacc, m.zacc].map(f64::from),
-                gyr: [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
-                temperature_c: cdeg(m.temperature),
-            },
+            sample(
+                m.time_usec as f64 / 1e6,
+                [m.xacc, m.yacc, m.zacc].map(f64::from),
+                [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
+                cdeg(m.temperature),
+            ),
         )),
         MavMessage::SCALED_IMU(m) => Some(scaled(
             0,
@@ -118,12 +118,12 @@ fn imu_sample(msg: &MavMessage) -> Option<(ImuMessage, u8, WireSample)> {
         MavMessage::HIGHRES_IMU(m) => Some((
             ImuMessage::Highres,
             m.id,
-            WireSample {
-                device_time_s: Some(m.time_usec as f64 / 1e6),
-                acc: [m.xacc, m.yacc, m.zacc].map(f64::from),
-                gyr: [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
-                temperature_c: Some(f64::from(m.temperature)).filter(|t| t.is_finite()),
-            },
+            sample(
+                m.time_usec as f64 / 1e6,
+                [m.xacc, m.yacc, m.zacc].map(f64::from),
+                [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
+                Some(f64::from(m.temperature)).filter(|t| t.is_finite()),
+            ),
         )),
         _ => None,
     }
@@ -136,16 +136,22 @@ fn scaled(
     gyr: [i16; 3],
     temperature_c: Option<f64>,
 ) -> (ImuMessage, u8, WireSample) {
-    (
-        ImuMessage::Scaled,
-        index,
-        WireSample {
-            device_time_s: Some(f64::from(time_boot_ms) / 1e3),
-            acc: acc.map(f64::from),
-            gyr: gyr.map(f64::from),
-            temperature_c,
-        },
-    )
+    let s = sample(
+        f64::from(time_boot_ms) / 1e3,
+        acc.map(f64::from),
+        gyr.map(f64::from),
+        temperature_c,
+    );
+    (ImuMessage::Scaled, index, s)
+}
+
+fn sample(t_s: f64, acc: [f64; 3], gyr: [f64; 3], temperature_c: Option<f64>) -> WireSample {
+    WireSample {
+        device_time_s: Some(t_s),
+        acc,
+        gyr,
+        temperature_c,
+    }
 }
 
 /// CRC-16/MCRF4XX (X.25) of `bytes`, continued from `crc`.

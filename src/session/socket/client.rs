@@ -99,11 +99,6 @@ fn user_name(uid: u32) -> String {
     place::name_in("/etc/passwd", uid).unwrap_or_else(|| format!("user {uid}"))
 }
 
-/// Whether a session listens on `socket`.
-fn live(socket: &Path) -> bool {
-    UnixStream::connect(socket).is_ok()
-}
-
 /// The socket of the session to follow: `instance` by name, else the only one running.
 /// Folders whose socket nobody listens on (a session killed before it could remove it) are
 /// skipped.
@@ -148,11 +143,6 @@ pub fn find(instance: Option<&str>, search: &Search) -> Result<PathBuf, WatchErr
             _ => Err(WatchError::Several(names())),
         },
     }
-}
-
-/// Whether any session can be found now (for `--wait`).
-pub fn any_live(search: &Search) -> bool {
-    search.found.iter().any(|f| live(&f.socket))
 }
 
 /// A connection to a session, past its hello.
