@@ -175,10 +175,7 @@ fn run() -> Result<bool, WireConfigError> {
     let ints = TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?;
     let floats = TextConfig::parse("t,ax,ay,az,gx,gy,gz,temp", TimeUnit::Ms)?;
     let auto = |text: &TextConfig| {
-        WireFormat::Auto(AutoConfig {
-            text: text.clone(),
-            witmotion: WitmotionConfig::default(),
-        })
+        WireFormat::Auto(AutoConfig::new(text.clone()))
     };
     let counts = text_counts(&mut rng);
     let pairs = witmotion_pairs(&mut rng);

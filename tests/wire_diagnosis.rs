@@ -327,7 +327,7 @@ fn bytes_that_fit_no_format_ask_for_another_baud_rate() {
     assert!((1.0..=2.0).contains(&s), "{line}");
     assert!(
         line.ends_with(
-            "the bytes look like neither text nor WitMotion frames (100% unprintable): try \
+            "the bytes look like neither text nor binary frames (100% unprintable): try \
              another --baud (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)"
         ),
         "{line}"

@@ -33,6 +33,7 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use imu_dumper::serial::{DataBits, FlowControl, Parity, StopBits};
+use imu_dumper::wire::mavlink::ImuMessage;
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 
 use super::args::{CheckConfigArgs, Cli, FormatArg, RecordArgs, RecoverPolicy};
@@ -56,6 +57,9 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("wire", "format", "format"),
     ("wire", "columns", "columns"),
     ("wire", "time_unit", "time_unit"),
+    ("wire", "imu_index", "imu_index"),
+    ("wire", "mavlink_message", "mavlink_message"),
+    ("wire", "mavlink_rate", "mavlink_rate"),
     ("session", "t_wait", "t_wait"),
     ("session", "poses", "poses"),
     ("session", "target_acc_ppm", "target_acc_ppm"),
@@ -137,6 +141,9 @@ struct WireKeys {
     format: Option<Choice<FormatArg>>,
     columns: Option<Checked<ColumnSpec>>,
     time_unit: Option<Checked<TimeUnit>>,
+    imu_index: Option<u8>,
+    mavlink_message: Option<Checked<ImuMessage>>,
+    mavlink_rate: Option<f64>,
 }
 
 #[derive(Default, Deserialize)]
@@ -375,6 +382,9 @@ fn merge(a: &mut RecordArgs, f: ConfigFile, m: &ArgMatches) {
         "format" => a.wire.format, w.format;
         "columns" => a.wire.columns, w.columns;
         "time_unit" => a.wire.time_unit, w.time_unit;
+        "imu_index" => a.wire.imu_index, w.imu_index;
+        "mavlink_message" => a.wire.mavlink_message, w.mavlink_message.map(String::from);
+        "mavlink_rate" => a.wire.mavlink_rate, w.mavlink_rate;
 
         "t_wait" => a.t_wait, s.t_wait;
         "poses" => a.poses, s.poses;
@@ -452,6 +462,7 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
         TextConfig::parse(&a.wire.columns, unit)
             .map_err(|e| format!("wire.columns (--columns): {e}"))?;
     }
+    super::wire::mavlink_config(&a.wire)?;
     check::<LogFilter>(&a.log_level, "log.level (--log-level)")?;
     // These become Durations (which panic on NaN, infinity and negatives) or drive the timer.
     // inf: wait for the device as long as it takes (the service's setting).
@@ -618,6 +629,9 @@ fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
         "format" => return choice(a.wire.format.to_possible_value()),
         "columns" => text(&a.wire.columns),
         "time_unit" => text(&a.wire.time_unit),
+        "imu_index" => a.wire.imu_index.to_string(),
+        "mavlink_message" => return a.wire.mavlink_message.as_deref().map(text),
+        "mavlink_rate" => return a.wire.mavlink_rate.map(float),
         "t_wait" => float(a.t_wait),
         "poses" => a.poses.to_string(),
         "target_acc_ppm" => float(a.target_acc_ppm),
@@ -705,6 +719,9 @@ lock_dir = "/tmp/imu-locks"
 format = "witmotion"
 columns = "ax,ay,az,gx,gy,gz,_"
 time_unit = "ms"
+imu_index = 1
+mavlink_message = "SCALED_IMU"
+mavlink_rate = 250.0
 
 [session]
 t_wait = 4.0
@@ -884,6 +901,8 @@ level = "debug"
             "win_n_samples",
             "init_acc_bias",
             "init_gyr_scale",
+            "mavlink_message",
+            "mavlink_rate",
         ] {
             assert!(r.contains(&format!("\n# {key} = (unset)\n")), "{key}: {r}");
         }

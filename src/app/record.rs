@@ -434,7 +434,8 @@ async fn record_session(
     let fmt_name = match a.wire.format {
         FormatArg::Text => format!("text ({})", a.wire.columns),
         FormatArg::Witmotion => "witmotion".to_string(),
-        FormatArg::Auto => format!("auto: text ({}) or witmotion", a.wire.columns),
+        FormatArg::Mavlink => format!("mavlink (IMU {})", a.wire.imu_index),
+        FormatArg::Auto => format!("auto: text ({}), witmotion or mavlink", a.wire.columns),
     };
     let mut plan = OutputPlan::beside(&targets.acc, &targets.gyr, &a.suffix, None);
     plan.plot = in_session(&a.plot, &targets);
@@ -537,6 +538,9 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         format: FormatArg::Auto,
         columns: "t,ax,ay,az,gx,gy,gz".into(),
         time_unit: "us".into(),
+        imu_index: 0,
+        mavlink_message: None,
+        mavlink_rate: None,
     };
     let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;

@@ -6,6 +6,8 @@ use anyhow::{Context, Result};
 
 use imu_dumper::recorder::timebase::Stamper;
 use imu_dumper::sim::stream::StreamFormat;
+use imu_dumper::sim::autopilot::AutopilotConfig;
+use imu_dumper::wire::mavlink::{ImuMessage, MavlinkConfig};
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use imu_dumper::wire::witmotion::WitmotionConfig;
 use imu_dumper::wire::{AutoConfig, WireFormat};
@@ -23,16 +25,38 @@ fn text_config(columns: &str, time_unit: &str) -> Result<TextConfig> {
 /// The decoder of the wire format and the clock that stamps its samples: the device's clock when
 /// the text columns carry a time, else the host's (`auto`: the chosen format's, once chosen).
 pub fn wire_format(w: &WireArgs) -> Result<(WireFormat, Stamper)> {
+    let mavlink = mavlink_config(w).map_err(anyhow::Error::msg)?;
     let format = match w.format {
         FormatArg::Witmotion => WireFormat::Witmotion(WitmotionConfig::default()),
         FormatArg::Text => WireFormat::Text(text_config(&w.columns, &w.time_unit)?),
+        FormatArg::Mavlink => WireFormat::Mavlink(mavlink),
         FormatArg::Auto => WireFormat::Auto(AutoConfig {
-            text: text_config(&w.columns, &w.time_unit)?,
-            witmotion: WitmotionConfig::default(),
+            mavlink,
+            ..AutoConfig::new(text_config(&w.columns, &w.time_unit)?)
         }),
     };
     let stamper = Stamper::for_format(&format);
     Ok((format, stamper))
+}
+
+/// The MAVLink options checked (`--mavlink-message` a message name, `--mavlink-rate` > 0), as
+/// the decoder's; the error names the setting and what it expected.
+pub fn mavlink_config(w: &WireArgs) -> Result<MavlinkConfig, String> {
+    let message = w
+        .mavlink_message
+        .as_deref()
+        .map(str::parse::<ImuMessage>)
+        .transpose()
+        .map_err(|e| format!("wire.mavlink_message (--mavlink-message): {e}"))?;
+    if let Some(r) = w.mavlink_rate.filter(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(format!(
+            "wire.mavlink_rate (--mavlink-rate) must be a rate > 0 Hz, got {r}"
+        ));
+    }
+    Ok(MavlinkConfig {
+        imu_index: w.imu_index,
+        message,
+    })
 }
 
 /// The simulator's encoding of its wire options.
@@ -40,5 +64,6 @@ pub fn stream_format(w: &SimWireArgs) -> Result<StreamFormat> {
     Ok(match w.format {
         SendFormatArg::Text => StreamFormat::Text(text_config(&w.columns, &w.time_unit)?),
         SendFormatArg::Witmotion => StreamFormat::Witmotion,
+        SendFormatArg::Mavlink => StreamFormat::Mavlink(AutopilotConfig::raw_counts()),
     })
 }

@@ -258,10 +258,7 @@ mod tests {
 
     #[test]
     fn auto_says_its_choice_once_before_the_first_sample() {
-        let auto = WireFormat::Auto(AutoConfig {
-            text: TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec"),
-            witmotion: WitmotionConfig::default(),
-        });
+        let auto = WireFormat::Auto(AutoConfig::new(TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec")));
         let said = drive(auto, &text_reads(0.0, 2.0, 1));
         assert_eq!(said.len(), 1, "{said:?}");
         let WireNotice::Chosen { detected, format } = &said[0].1 else {

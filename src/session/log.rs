@@ -4,14 +4,32 @@
 use crate::recorder::wirecheck::WireNotice;
 use crate::recorder::Progress;
 use crate::wire::diagnose::grouped;
+use crate::wire::{Detected, WireFormat};
 
 /// A wire notice as a log line: the format `--format auto` chose, the diagnosis of bytes that
 /// decode to nothing (a warning), samples arriving after that.
 pub fn log_wire(n: &WireNotice) {
     match n {
-        WireNotice::Chosen { detected, .. } => tracing::info!("wire format: {detected} (auto)"),
+        WireNotice::Chosen { .. } => tracing::info!("{}", chosen_text(n)),
         WireNotice::NoSamples { .. } => tracing::warn!("{}", no_samples_text(n)),
         WireNotice::Flowing { .. } => tracing::info!("{}", flowing_text(n)),
+    }
+}
+
+/// The format or MAVLink message chosen from the bytes, and why.
+pub fn chosen_text(n: &WireNotice) -> String {
+    match n {
+        WireNotice::Chosen {
+            detected: Detected::Mavlink(Some(kind)),
+            format: WireFormat::Mavlink(c),
+        } => format!(
+            "wire format: MAVLink, {} of IMU {}: the first IMU message to arrive for it \
+             (--mavlink-message picks another)",
+            kind.name_for(c.imu_index),
+            c.imu_index
+        ),
+        WireNotice::Chosen { detected, .. } => format!("wire format: {detected} (auto)"),
+        _ => String::new(),
     }
 }
 

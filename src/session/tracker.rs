@@ -224,11 +224,9 @@ impl<'a> Tracker<'a> {
     // does. The service status says it either way.
     fn wire(&mut self, n: &WireNotice) {
         match n {
-            WireNotice::Chosen { detected, format } => {
-                self.outlets.note(Note::logged(
-                    format!("wire format: {detected} (auto)"),
-                    Plain::Info,
-                ));
+            WireNotice::Chosen { format, .. } => {
+                self.outlets
+                    .note(Note::logged(super::log::chosen_text(n), Plain::Info));
                 // Nothing was tracked yet: the tracker starts again with the format's scales.
                 let scales = crate::wire::decoder(format).nominal_scales();
                 if scales.is_some() {

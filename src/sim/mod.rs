@@ -26,6 +26,8 @@
 //! - [`choice`]: [`SimChoice`] and [`simulated_session`], the sessions the binary's `simulate`
 //!   and `demo` offer (an MPU-9250-like unit with scaled or replaced noise and errors).
 //! - [`stream`]: a simulated recording as the byte stream of a wire format, as a device sends it.
+//! - [`autopilot`]: a simulated flight controller on a MAVLink link: IMU messages at its stream
+//!   rate, heartbeats, and answers to rate requests (accept, refuse, silent).
 //!
 //! This file only declares the parts and re-exports their main items.
 //!
@@ -67,6 +69,7 @@
 //! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
 //!   field. Nothing here panics on user input.
 
+pub mod autopilot;
 pub mod choice;
 pub mod config;
 pub mod person;

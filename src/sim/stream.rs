@@ -1,12 +1,14 @@
 //! Byte streams of a simulated recording in the serial wire formats, as a device would send
 //! them: for the simulated IMU on a pseudo-terminal, the recorder's tests and the demo.
 //!
-//! Each sample becomes one text line or one WitMotion frame pair, grouped into chunks by send
+//! Each sample becomes one text line, one WitMotion frame pair or one MAVLink IMU message (with
+//! a heartbeat every second, as [`Autopilot`] sends them), grouped into chunks by send
 //! time so a writer can pace them in real time (or faster). Damage can be injected on purpose
 //! (a banner, garbage bursts, corrupted frames); the stream records which samples a correct
 //! decoder must deliver, so tests can check that every valid sample arrived.
 
 use crate::sample::Recording;
+use crate::sim::autopilot::{Autopilot, AutopilotConfig};
 use crate::wire::text::{encode_text_line, TextConfig};
 use crate::wire::witmotion::encode_witmotion_pair;
 use crate::wire::WireSample;
@@ -19,6 +21,9 @@ pub enum StreamFormat {
     Text(TextConfig),
     /// WitMotion 0x51/0x52 frame pairs of the raw int16 counts.
     Witmotion,
+    /// MAVLink v2 IMU messages of an autopilot that sends every sample (its
+    /// `default_rate_hz` is not used here; the device time starts at `device_time_offset_s`).
+    Mavlink(AutopilotConfig),
 }
 
 /// Damage to inject, all off by default.
@@ -82,8 +87,19 @@ pub fn encode(
                 cur.extend_from_slice(b"\r\nIMU ready (simulated)\r\nax,ay,az,gx,gy,gz\r\n")
             }
             StreamFormat::Witmotion => cur.extend_from_slice(&[0x00, 0xff, 0x12, 0x34, 0x56, 0x00]),
+            StreamFormat::Mavlink(_) => cur.extend_from_slice(b"\r\nAP: booting\r\n"),
         }
     }
+    let mut autopilot = match format {
+        StreamFormat::Mavlink(c) => Some(Autopilot::new(
+            AutopilotConfig {
+                default_rate_hz: None,
+                ..*c
+            },
+            1.0,
+        )),
+        _ => None,
+    };
     let mut line = Vec::with_capacity(64);
     for i in 0..rec.len() {
         let t = rec.t_s[i];
@@ -101,6 +117,8 @@ pub fn encode(
                 StreamFormat::Text(_) => cur.extend_from_slice(b"\x13#!\xaa\x7f\n"),
                 // No 0x55 (frame start): garbage can never hide a frame.
                 StreamFormat::Witmotion => cur.extend_from_slice(&[0x13, 0x37, 0xAA, 0x01, 0x7F]),
+                // No 0xFD or 0xFE (frame starts) either.
+                StreamFormat::Mavlink(_) => cur.extend_from_slice(&[0x13, 0x37, 0xAA, 0x01, 0x7F]),
             }
         }
         let corrupt = damage.corrupt_every.is_some_and(|k| k > 0 && n % k == 0);
@@ -133,6 +151,18 @@ pub fn encode(
                     pair[10] = pair[10].wrapping_add(1);
                 }
                 cur.extend_from_slice(&pair);
+            }
+            StreamFormat::Mavlink(_) => {
+                if let Some(ap) = autopilot.as_mut() {
+                    ap.sample(t - t0 + device_time_offset_s, &a, &g, temperature_c);
+                    let mut frames = ap.take();
+                    if corrupt {
+                        // A payload byte of the IMU message (the last frame): its checksum fails.
+                        let n = frames.len();
+                        frames[n.saturating_sub(3)] ^= 0x5A;
+                    }
+                    cur.extend_from_slice(&frames);
+                }
             }
         }
         if !corrupt {
@@ -227,13 +257,11 @@ mod tests {
     /// valid samples sent.
     #[test]
     fn auto_delivers_exactly_what_the_explicit_format_delivers_at_every_split() {
+        use crate::wire::mavlink::{ImuMessage, MavlinkConfig};
         use crate::wire::{decoder, AutoConfig, Detected, WireFormat, WitmotionConfig};
         let r = rec(150);
         let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("columns");
-        let auto = WireFormat::Auto(AutoConfig {
-            text: cfg.clone(),
-            witmotion: WitmotionConfig::default(),
-        });
+        let auto = WireFormat::Auto(AutoConfig::new(cfg.clone()));
         let damage = Damage {
             banner: true,
             corrupt_every: Some(7),
@@ -249,6 +277,11 @@ mod tests {
                 StreamFormat::Witmotion,
                 WireFormat::Witmotion(WitmotionConfig::default()),
                 Detected::Witmotion,
+            ),
+            (
+                StreamFormat::Mavlink(AutopilotConfig::raw_counts()),
+                WireFormat::Mavlink(MavlinkConfig::default()),
+                Detected::Mavlink(Some(ImuMessage::Raw)),
             ),
         ] {
             let s = encode(&r, &sent, &damage, 0.02, 12.0, 25.0);

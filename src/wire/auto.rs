@@ -1,5 +1,5 @@
-//! `--format auto`: a decoder that recognises text lines or WitMotion frames from the first bytes
-//! ([`sniff`](super::sniff)) and then decodes them as the explicit format would.
+//! `--format auto`: a decoder that recognises text lines, WitMotion frames or MAVLink frames from
+//! the first bytes ([`sniff`](super::sniff)) and then decodes them as the explicit format would.
 //!
 //! # Invariants
 //!
@@ -12,11 +12,14 @@
 //! - Memory is bounded: at most [`HOLD_LIMIT`] bytes are held. A stream still undecided beyond
 //!   that drops its oldest bytes in blocks of [`HOLD_LIMIT`] / 2, so what is held depends only on
 //!   how many bytes came, never on how they were cut; the counters still count every byte.
-//! - The choice is made once and never changes ([`Decoder::detected`]).
+//! - The choice is made once and never changes ([`Decoder::detected`]). For MAVLink it is
+//!   complete when the MAVLink decoder has chosen its IMU message: until then `detected` is
+//!   `None`, so the recorder learns format and units at once, before the first sample.
 //! - Before the choice, [`Decoder::name`] is `auto` and there are no nominal scales; after it,
 //!   they are the chosen decoder's.
 
 use super::decode::{DecodeStats, Decoder, Detected, WireSample};
+use super::mavlink::{LinkEvent, MavlinkConfig, MavlinkDecoder};
 use super::sniff::Sniffer;
 use super::text::{TextConfig, TextDecoder};
 use super::witmotion::{WitmotionConfig, WitmotionDecoder};
@@ -33,6 +36,8 @@ pub struct AutoConfig {
     pub text: TextConfig,
     /// Used when the stream is WitMotion frames.
     pub witmotion: WitmotionConfig,
+    /// Used when the stream is MAVLink frames.
+    pub mavlink: MavlinkConfig,
 }
 
 /// The decoder for `--format auto`; see the module docs.
@@ -41,7 +46,7 @@ pub struct AutoConfig {
 /// use imu_dumper::wire::{decoder, AutoConfig, Detected, TextConfig, TimeUnit, WireFormat};
 /// # fn main() -> Result<(), imu_dumper::wire::WireConfigError> {
 /// let text = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Ms)?;
-/// let mut d = decoder(&WireFormat::Auto(AutoConfig { text, witmotion: Default::default() }));
+/// let mut d = decoder(&WireFormat::Auto(AutoConfig::new(text)));
 /// let mut out = Vec::new();
 /// d.feed(b"5,6\n1000,1,2,3,4,5,6\n1010,1,2,3,4,5,6\n", &mut out);
 /// assert_eq!((d.name(), out.len()), ("auto", 0));
@@ -62,6 +67,18 @@ pub struct AutoDecoder {
     dropped: u64,
     chosen: Option<(Detected, Box<dyn Decoder>)>,
     stats: DecodeStats,
+}
+
+impl AutoConfig {
+    /// `text`'s columns, and the other formats' defaults (WitMotion's units, MAVLink's first
+    /// IMU with the first IMU message to arrive).
+    pub fn new(text: TextConfig) -> AutoConfig {
+        AutoConfig {
+            text,
+            witmotion: WitmotionConfig::default(),
+            mavlink: MavlinkConfig::default(),
+        }
+    }
 }
 
 impl AutoDecoder {
@@ -94,6 +111,7 @@ impl AutoDecoder {
         match d {
             Detected::TextLines { .. } => Box::new(TextDecoder::new(self.config.text.clone())),
             Detected::Witmotion => Box::new(WitmotionDecoder::new(self.config.witmotion.clone())),
+            Detected::Mavlink(_) => Box::new(MavlinkDecoder::new(self.config.mavlink)),
         }
     }
 
@@ -146,7 +164,17 @@ impl Decoder for AutoDecoder {
     }
 
     fn detected(&self) -> Option<Detected> {
-        self.chosen.as_ref().map(|(d, _)| *d)
+        match self.chosen.as_ref()? {
+            (Detected::Mavlink(_), inner) => inner.detected(),
+            (d, _) => Some(*d),
+        }
+    }
+
+    fn link_events(&mut self) -> Vec<LinkEvent> {
+        match &mut self.chosen {
+            Some((_, inner)) => inner.link_events(),
+            None => Vec::new(),
+        }
     }
 }
 
@@ -158,10 +186,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn config(spec: &str) -> AutoConfig {
-        AutoConfig {
-            text: TextConfig::parse(spec, TimeUnit::Us).expect("spec"),
-            witmotion: WitmotionConfig::default(),
-        }
+        AutoConfig::new(TextConfig::parse(spec, TimeUnit::Us).expect("spec"))
     }
 
     fn run(d: &mut dyn Decoder, bytes: &[u8], cuts: &[usize]) -> Vec<WireSample> {

@@ -7,6 +7,8 @@
 
 use std::fmt;
 
+use super::mavlink::{ImuMessage, LinkEvent};
+
 /// One decoded reading in raw sensor units (whatever the device sends: counts or SI), with the
 /// device timestamp when the format carries one.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -55,14 +57,19 @@ pub enum Detected {
     },
     /// WitMotion binary frames.
     Witmotion,
+    /// MAVLink frames; with the IMU message followed once one has arrived (the sniffer tells
+    /// the framing only: `None`).
+    Mavlink(Option<ImuMessage>),
 }
 
-/// `text lines of 7 numbers`, `WitMotion frames`.
+/// `text lines of 7 numbers`, `WitMotion frames`, `MAVLink RAW_IMU messages`.
 impl fmt::Display for Detected {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Detected::TextLines { fields } => write!(f, "text lines of {fields} numbers"),
             Detected::Witmotion => f.write_str("WitMotion frames"),
+            Detected::Mavlink(None) => f.write_str("MAVLink frames"),
+            Detected::Mavlink(Some(k)) => write!(f, "MAVLink {k} messages"),
         }
     }
 }
@@ -84,5 +91,10 @@ pub trait Decoder: Send {
     /// changes its mind). `None` before that, and always for a decoder of one fixed format.
     fn detected(&self) -> Option<Detected> {
         None
+    }
+    /// What a two-way link (MAVLink) said besides samples since the last call, for the
+    /// recorder's rate request; always empty for a stream that only sends samples.
+    fn link_events(&mut self) -> Vec<LinkEvent> {
+        Vec::new()
     }
 }

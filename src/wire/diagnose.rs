@@ -10,14 +10,18 @@
 //! | witmotion | text lines of N numbers | `the stream looks like text lines (N numbers a line): try --format text --columns ...` |
 //! | text | WitMotion frames | `the stream looks like WitMotion frames: try --format witmotion` |
 //! | text | lines of N numbers, M columns | `a line has N numbers but --columns names M: <the line>` |
-//! | any | neither (a wrong baud rate) | `the bytes look like neither text nor WitMotion frames (97% unprintable): try another --baud (9600, ...)` |
+//! | any | neither (a wrong baud rate) | `the bytes look like neither text nor binary frames (97% unprintable): try another --baud (9600, ...)` |
 //! | witmotion | frames, no 0x51 + 0x52 pair | `WitMotion frames arrive (types 0x53), but no 0x51 + 0x52 pair: turn on ...` |
 //! | text | text, no line of numbers | `a line has a field that is not a number: <the line>` |
+//! | text, witmotion | MAVLink frames | `the stream looks like MAVLink frames: try --format mavlink` |
+//! | mavlink, auto | MAVLink frames, no IMU message | `MAVLink frames arrive (HEARTBEAT (3), ...), but no IMU message: ask the autopilot for them: --mavlink-rate 200` |
+//! | mavlink | IMU messages of another IMU | `MAVLink IMU messages arrive (SCALED_IMU2), but none of IMU 0: try --imu-index 1` |
 
 use std::fmt;
 
 use super::decode::DecodeStats;
 use super::factory::WireFormat;
+use super::mavlink::{ImuMessage, MavlinkConfig};
 use super::sniff::{Look, Sniffer, MIN_FIELDS, TEXT_LINES_NEEDED};
 use super::text::MAX_LINE_BYTES;
 
@@ -35,11 +39,35 @@ enum Reading {
         columns: usize,
     },
     Witmotion,
+    Mavlink(MavlinkConfig),
     /// `--format auto`, not decided yet.
     Auto {
         spec: String,
         columns: usize,
+        mavlink: MavlinkConfig,
     },
+}
+
+impl Reading {
+    /// The IMU followed, when MAVLink is read (or may be: `auto`).
+    fn mavlink(&self) -> Option<&MavlinkConfig> {
+        match self {
+            Reading::Mavlink(c) | Reading::Auto { mavlink: c, .. } => Some(c),
+            _ => None,
+        }
+    }
+}
+
+/// `RAW_IMU of IMU 1`, `SCALED_IMU2`.
+fn imu_names(imus: &[(ImuMessage, u8)]) -> String {
+    let names: Vec<String> = imus
+        .iter()
+        .map(|(k, i)| match k {
+            ImuMessage::Scaled => k.name_for(*i),
+            _ => format!("{k} of IMU {i}"),
+        })
+        .collect();
+    names.join(", ")
 }
 
 /// Why a stream decodes to nothing; see the module docs.
@@ -71,6 +99,7 @@ pub struct Diagnosis {
     reading: Reading,
     stats: DecodeStats,
     frames: u64,
+    mav_frames: u64,
     look: Look,
 }
 
@@ -84,15 +113,18 @@ impl Diagnosis {
                 columns: c.columns().len(),
             },
             WireFormat::Witmotion(_) => Reading::Witmotion,
+            WireFormat::Mavlink(c) => Reading::Mavlink(*c),
             WireFormat::Auto(c) => Reading::Auto {
                 spec: c.text.to_string(),
                 columns: c.text.columns().len(),
+                mavlink: c.mavlink,
             },
         };
         Diagnosis {
             reading,
             stats: stats.clone(),
             frames: sniffer.frames(),
+            mav_frames: sniffer.mavlink_frames(),
             look: sniffer.look(),
         }
     }
@@ -146,7 +178,7 @@ impl Diagnosis {
                 }
             }
             (
-                Reading::Witmotion,
+                Reading::Witmotion | Reading::Mavlink(_),
                 Look::NumberLines {
                     fields,
                     first_rising,
@@ -187,6 +219,26 @@ impl Diagnosis {
             }
             (Reading::Witmotion, Look::Witmotion { .. }) => return None,
             (_, Look::Witmotion { .. }) => "try --format witmotion".into(),
+            (r, Look::Mavlink { imus, sure, .. }) => match r.mavlink() {
+                Some(_) if imus.is_empty() && (*sure || matches!(r, Reading::Mavlink(_))) => {
+                    "ask the autopilot for them: --mavlink-rate 200".into()
+                }
+                Some(c) if !imus.is_empty() => {
+                    let (kind, index) = imus[0];
+                    let mut a = String::from("try");
+                    if index != c.imu_index {
+                        a.push_str(&format!(" --imu-index {index}"));
+                    }
+                    if c.message.is_some_and(|m| m != kind) {
+                        a.push_str(&format!(" --mavlink-message {kind}"));
+                    }
+                    if a == "try" {
+                        return None;
+                    }
+                    a
+                }
+                _ => "try --format mavlink".into(),
+            },
             (Reading::Text { .. }, Look::TextLines { .. }) => {
                 "the device must print numbers separated by commas, semicolons, spaces or tabs, \
                  one sample a line; `_` in --columns skips a field that is not a number"
@@ -228,6 +280,13 @@ impl Diagnosis {
                 }
                 out
             }
+            Reading::Mavlink(c) => format!(
+                "{bytes} bytes received, {} valid MAVLink frames, {} checksum errors, no IMU \
+                 message of IMU {}",
+                grouped(self.mav_frames),
+                grouped(s.checksum_errors),
+                c.imu_index
+            ),
             Reading::Auto { .. } => {
                 format!("{bytes} bytes received, wire format not recognised (--format auto)")
             }
@@ -307,6 +366,34 @@ impl Diagnosis {
             }
             (_, Look::Witmotion { .. }) => format!("the stream {looks} like WitMotion frames"),
             (
+                r,
+                Look::Mavlink {
+                    messages,
+                    imus,
+                    sure,
+                    ..
+                },
+            ) => match r.mavlink() {
+                Some(_) if imus.is_empty() && (*sure || matches!(r, Reading::Mavlink(_))) => {
+                    let shown: Vec<&str> = messages.iter().take(4).map(String::as_str).collect();
+                    format!(
+                        "MAVLink frames {arrive} ({}), but no IMU message",
+                        shown.join(", ")
+                    )
+                }
+                Some(c) if !imus.is_empty() => {
+                    let which = match c.message {
+                        Some(m) => m.name_for(c.imu_index),
+                        None => format!("IMU {}", c.imu_index),
+                    };
+                    format!(
+                        "MAVLink IMU messages {arrive} ({}), but none of {which}",
+                        imu_names(imus)
+                    )
+                }
+                _ => format!("the stream {looks} like MAVLink frames"),
+            },
+            (
                 Reading::Text { columns, .. },
                 Look::TextLines {
                     example, fields, ..
@@ -350,7 +437,7 @@ impl Diagnosis {
                 if self.frames > 0 {
                     why.push_str(&format!(", {} stray frames", self.frames));
                 }
-                format!("the bytes {look} like neither text nor WitMotion frames ({why})")
+                format!("the bytes {look} like neither text nor binary frames ({why})")
             }
         }
     }
@@ -407,6 +494,62 @@ mod tests {
 
     fn lines(n: usize, f: impl Fn(usize) -> String) -> Vec<u8> {
         (0..n).flat_map(|i| (f(i) + "\r\n").into_bytes()).collect()
+    }
+
+    /// A flight controller's stream: heartbeats and attitude, and SCALED_IMU2 when `imu`.
+    fn mavlink_stream(imu: bool) -> Vec<u8> {
+        use crate::wire::mavlink::encode_v2;
+        use mavlink::dialects::common::{
+            MavMessage, ATTITUDE_DATA, HEARTBEAT_DATA, SCALED_IMU2_DATA,
+        };
+        let mut b = Vec::new();
+        for k in 0..20u8 {
+            b.extend(encode_v2(&MavMessage::ATTITUDE(ATTITUDE_DATA::default()), k));
+            if k % 10 == 0 {
+                b.extend(encode_v2(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()), k));
+            }
+            if imu {
+                b.extend(encode_v2(
+                    &MavMessage::SCALED_IMU2(SCALED_IMU2_DATA::default()),
+                    k,
+                ));
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn mavlink_without_the_imu_followed() {
+        use crate::wire::mavlink::MavlinkConfig;
+        let mav = WireFormat::Mavlink(MavlinkConfig::default());
+        let d = diagnose(&mav, &mavlink_stream(false));
+        assert_eq!(
+            d.to_string(),
+            "MAVLink frames arrive (ATTITUDE (20), HEARTBEAT (2)), but no IMU message: ask the \
+             autopilot for them: --mavlink-rate 200"
+        );
+        assert!(d.counts().contains("22 valid MAVLink frames"), "{}", d.counts());
+        let d = diagnose(&mav, &mavlink_stream(true));
+        assert_eq!(
+            d.to_string(),
+            "MAVLink IMU messages arrive (SCALED_IMU2), but none of IMU 0: try --imu-index 1"
+        );
+        // Read as another format, or not recognised yet by auto: try MAVLink.
+        for f in [wit(), text("ax,ay,az,gx,gy,gz")] {
+            assert_eq!(
+                diagnose(&f, &mavlink_stream(false)).to_string(),
+                "the stream looks like MAVLink frames: try --format mavlink"
+            );
+        }
+        let auto = WireFormat::Auto(AutoConfig::new(
+            TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec"),
+        ));
+        assert!(
+            diagnose(&auto, &mavlink_stream(false))
+                .to_string()
+                .ends_with("but no IMU message: ask the autopilot for them: --mavlink-rate 200"),
+            "auto has chosen MAVLink and waits for an IMU message"
+        );
     }
 
     #[test]
@@ -484,7 +627,7 @@ mod tests {
             let d = diagnose(&f, &b);
             assert!(
                 d.finding()
-                    == "the bytes look like neither text nor WitMotion frames (100% unprintable)",
+                    == "the bytes look like neither text nor binary frames (100% unprintable)",
                 "{}",
                 d.finding()
             );
@@ -524,10 +667,7 @@ mod tests {
 
     #[test]
     fn auto_undecided_and_nothing_at_all() {
-        let auto = WireFormat::Auto(AutoConfig {
-            text: TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec"),
-            witmotion: WitmotionConfig::default(),
-        });
+        let auto = WireFormat::Auto(AutoConfig::new(TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec")));
         let b = lines(10, |i| format!("{i},2,3"));
         let d = diagnose(&auto, &b);
         assert_eq!(

@@ -1,9 +1,10 @@
 //! [`WireFormat`], the choice of wire format with its options, and [`decoder`], the factory that
 //! turns it into a boxed [`Decoder`]: the one place that knows every format, so adding one means
-//! a file beside `text` and `witmotion` and a variant here.
+//! a file beside `text`, `witmotion` and `mavlink` and a variant here.
 
 use super::auto::{AutoConfig, AutoDecoder};
 use super::decode::{Decoder, Detected};
+use super::mavlink::{MavlinkConfig, MavlinkDecoder};
 use super::text::{TextConfig, TextDecoder};
 use super::witmotion::{WitmotionConfig, WitmotionDecoder};
 
@@ -14,19 +15,29 @@ pub enum WireFormat {
     Text(TextConfig),
     /// WitMotion / HiWonder binary frames.
     Witmotion(WitmotionConfig),
-    /// Either, recognised from the first bytes ([`AutoDecoder`]).
+    /// MAVLink frames of a flight controller, and their IMU messages.
+    Mavlink(MavlinkConfig),
+    /// Any of them, recognised from the first bytes ([`AutoDecoder`]).
     Auto(AutoConfig),
 }
 
 impl WireFormat {
     /// The format decoded once `detected` was recognised: for [`WireFormat::Auto`] the chosen
-    /// format with its options, for a fixed format itself.
+    /// format with its options, for MAVLink the IMU message chosen, for a fixed format itself.
     pub fn resolve(&self, detected: Detected) -> WireFormat {
+        let message = |c: &MavlinkConfig, m: Option<_>| MavlinkConfig {
+            message: m.or(c.message),
+            ..*c
+        };
         match (self, detected) {
             (WireFormat::Auto(c), Detected::TextLines { .. }) => WireFormat::Text(c.text.clone()),
             (WireFormat::Auto(c), Detected::Witmotion) => {
                 WireFormat::Witmotion(c.witmotion.clone())
             }
+            (WireFormat::Auto(c), Detected::Mavlink(m)) => {
+                WireFormat::Mavlink(message(&c.mavlink, m))
+            }
+            (WireFormat::Mavlink(c), Detected::Mavlink(m)) => WireFormat::Mavlink(message(c, m)),
             (fixed, _) => fixed.clone(),
         }
     }
@@ -37,6 +48,7 @@ pub fn decoder(format: &WireFormat) -> Box<dyn Decoder> {
     match format {
         WireFormat::Text(config) => Box::new(TextDecoder::new(config.clone())),
         WireFormat::Witmotion(config) => Box::new(WitmotionDecoder::new(config.clone())),
+        WireFormat::Mavlink(config) => Box::new(MavlinkDecoder::new(*config)),
         WireFormat::Auto(config) => Box::new(AutoDecoder::new(config.clone())),
     }
 }
@@ -57,10 +69,7 @@ mod tests {
         let wit = decoder(&WireFormat::Witmotion(WitmotionConfig::default()));
         assert_eq!(wit.name(), "witmotion");
         assert!(wit.nominal_scales().is_some());
-        let auto = decoder(&WireFormat::Auto(AutoConfig {
-            text: TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?,
-            witmotion: WitmotionConfig::default(),
-        }));
+        let auto = decoder(&WireFormat::Auto(AutoConfig::new(TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?)));
         assert_eq!((auto.name(), auto.detected()), ("auto", None));
         Ok(())
     }
@@ -68,10 +77,7 @@ mod tests {
     #[test]
     fn auto_resolves_to_the_chosen_format_with_its_options() -> Result<(), WireConfigError> {
         let text = TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Ms)?;
-        let auto = WireFormat::Auto(AutoConfig {
-            text: text.clone(),
-            witmotion: WitmotionConfig::default(),
-        });
+        let auto = WireFormat::Auto(AutoConfig::new(text.clone()));
         assert_eq!(
             auto.resolve(Detected::TextLines { fields: 9 }),
             WireFormat::Text(text.clone())
@@ -79,6 +85,21 @@ mod tests {
         assert_eq!(
             auto.resolve(Detected::Witmotion),
             WireFormat::Witmotion(WitmotionConfig::default())
+        );
+        let raw = MavlinkConfig {
+            imu_index: 1,
+            message: Some(super::super::mavlink::ImuMessage::Raw),
+        };
+        assert_eq!(
+            WireFormat::Auto(AutoConfig {
+                mavlink: MavlinkConfig {
+                    message: None,
+                    ..raw
+                },
+                ..AutoConfig::new(text.clone())
+            })
+            .resolve(Detected::Mavlink(raw.message)),
+            WireFormat::Mavlink(raw)
         );
         let fixed = WireFormat::Text(text);
         assert_eq!(fixed.resolve(Detected::Witmotion), fixed);
@@ -106,5 +127,6 @@ mod tests {
         is_send::<TextDecoder>();
         is_send::<WitmotionDecoder>();
         is_send::<AutoDecoder>();
+        is_send::<MavlinkDecoder>();
     }
 }

@@ -1,4 +1,5 @@
-//! What a byte stream looks like: text lines of numbers, WitMotion frames, or neither. A pure,
+//! What a byte stream looks like: text lines of numbers, WitMotion frames, MAVLink frames, or
+//! none of them. A pure,
 //! sans-I/O sniffer: bytes in, a [`Detected`] verdict out once it has seen enough, and a
 //! [`Look`] at any time for the diagnosis of a stream that decodes to nothing.
 //!
@@ -15,6 +16,8 @@
 //!   (`0x50..=0x5F`), 11 bytes whose checksum matches are a frame and the scan goes on after it;
 //!   otherwise one byte further. Frames that follow each other without a byte in between form a
 //!   *run*.
+//! - **As MAVLink frames**: the MAVLink decoder's own scan ([`FrameScan`]): a start byte, a
+//!   length, and a checksum that matches with the message's CRC extra byte.
 //!
 //! The verdict:
 //!
@@ -23,6 +26,9 @@
 //!   frames have followed each other;
 //! - [`Detected::Witmotion`] once a run of [`FRAMES_NEEDED`] frames has been seen and no number
 //!   line of at least [`MIN_FIELDS`] numbers;
+//! - [`Detected::Mavlink`] once a run of [`FRAMES_NEEDED`] MAVLink frames has been seen and no
+//!   number line of at least [`MIN_FIELDS`] numbers (a MAVLink frame needs a 16-bit checksum to
+//!   match: three in a row by chance about 1 in 2^48);
 //! - otherwise none yet. The verdict is taken at the byte that completes the evidence and never
 //!   changes afterwards.
 //!
@@ -50,10 +56,12 @@
 //! - The verdict, the position at which it is taken and the [`Look`] depend only on the bytes,
 //!   not on how they were cut into `feed` calls.
 //! - Memory is bounded: one line of at most [`MAX_LINE_BYTES`], one example line per field count
-//!   (at most [`MAX_LINE_BYTES`] / 2 + 1 counts), 11 bytes of frame window.
+//!   (at most [`MAX_LINE_BYTES`] / 2 + 1 counts), 11 bytes of frame window, one MAVLink frame.
 //! - Never panics, whatever the bytes.
 
 use super::decode::Detected;
+use super::mavlink::scan::FrameScan;
+use super::mavlink::ImuMessage;
 use super::text::{is_separator, parse_number, MAX_LINE_BYTES};
 use super::witmotion::{checksum, is_frame_type, FRAME_LEN, SYNC, TYPE_ACC, TYPE_GYR};
 
@@ -135,6 +143,8 @@ pub struct Sniffer {
     types: u16,
     acc_waiting: bool,
     pairs: u64,
+    // As MAVLink frames.
+    mav: FrameScan,
     verdict: Option<Detected>,
 }
 
@@ -171,6 +181,17 @@ pub enum Look {
         /// Enough frames in a row for the verdict.
         sure: bool,
     },
+    /// MAVLink frames with valid checksums.
+    Mavlink {
+        /// Frames seen.
+        frames: u64,
+        /// The messages seen, the most frequent first: `HEARTBEAT (12)`.
+        messages: Vec<String>,
+        /// The IMU messages seen: kind and IMU index, in the order first seen.
+        imus: Vec<(ImuMessage, u8)>,
+        /// Enough frames in a row for the verdict.
+        sure: bool,
+    },
     /// Printable text lines, but none is a line of numbers only.
     TextLines {
         /// Such lines.
@@ -185,7 +206,7 @@ pub enum Look {
         /// Such lines.
         lines: u64,
     },
-    /// Neither text lines nor WitMotion frames (what a wrong baud rate gives).
+    /// Neither text lines nor WitMotion or MAVLink frames (what a wrong baud rate gives).
     Neither {
         /// Bytes seen.
         bytes: u64,
@@ -237,6 +258,11 @@ impl Sniffer {
         self.frames
     }
 
+    /// MAVLink frames with a valid checksum, as the MAVLink decoder finds them.
+    pub fn mavlink_frames(&self) -> u64 {
+        self.mav.frames
+    }
+
     fn push(&mut self, b: u8) {
         let pos = self.bytes;
         self.bytes += 1;
@@ -245,6 +271,11 @@ impl Sniffer {
         }
         self.text_byte(b);
         self.frame_byte(pos, b);
+        let frames = self.mav.frames;
+        self.mav.push(b);
+        if self.mav.frames > frames {
+            self.decide();
+        }
     }
 
     fn text_byte(&mut self, b: u8) {
@@ -395,6 +426,8 @@ impl Sniffer {
             if let Some(g) = self.main_group() {
                 self.verdict = Some(Detected::TextLines { fields: g.fields });
             }
+        } else if self.mav.max_run >= FRAMES_NEEDED && self.sample_lines() == 0 {
+            self.verdict = Some(Detected::Mavlink(None));
         } else if self.max_run >= FRAMES_NEEDED && self.sample_lines() == 0 {
             self.verdict = Some(Detected::Witmotion);
         }
@@ -414,9 +447,21 @@ impl Sniffer {
                 .collect(),
             sure,
         };
+        let mavlink = |sure| {
+            let mut names = self.mav.names.clone();
+            names.sort_by(|a, b| b.1.cmp(&a.1));
+            Look::Mavlink {
+                frames: self.mav.frames,
+                messages: names.iter().map(|(n, c)| format!("{n} ({c})")).collect(),
+                imus: self.mav.imus.clone(),
+                sure,
+            }
+        };
         match self.verdict {
             Some(Detected::Witmotion) => return witmotion(true),
+            Some(Detected::Mavlink(_)) => return mavlink(true),
             Some(Detected::TextLines { .. }) => {}
+            None if self.mav.max_run >= 2 => return mavlink(false),
             None if self.max_run >= 2 => return witmotion(false),
             None => {}
         }
@@ -662,6 +707,33 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn mavlink_is_decided_on_the_third_frame_in_a_row() {
+        use crate::wire::mavlink::encode_v2;
+        use mavlink::dialects::common::{MavMessage, HEARTBEAT_DATA, RAW_IMU_DATA};
+        let hb = encode_v2(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()), 0);
+        let imu = encode_v2(&MavMessage::RAW_IMU(RAW_IMU_DATA::default()), 1);
+        // A torn frame first, then garbage, then frames back to back.
+        let mut b = imu[5..].to_vec();
+        b.extend(b"\x00\x01");
+        b.extend(&hb);
+        b.extend(&imu);
+        let third = b.len() + imu.len();
+        b.extend(&imu);
+        b.extend(&hb);
+        let mut s = Sniffer::new();
+        assert_eq!(s.feed_until_decided(&b), third);
+        assert_eq!(s.verdict(), Some(Detected::Mavlink(None)));
+        let Look::Mavlink {
+            frames, imus, sure, ..
+        } = s.look()
+        else {
+            panic!("{:?}", s.look());
+        };
+        assert_eq!((frames, sure), (3, true));
+        assert_eq!(imus, [(ImuMessage::Raw, 0)]);
     }
 
     #[test]

@@ -12,10 +12,11 @@ use super::parse::parse_bool;
 
 #[derive(Debug, Args, Clone)]
 pub struct WireArgs {
-    /// Wire format of the IMU stream. `auto` recognises text lines or WitMotion frames from the
-    /// first bytes (three lines of at least six numbers, or three frames in a row) and says
-    /// which; text then uses --columns and --time-unit. Bytes that decode to nothing are
-    /// diagnosed within about a second, with the option to try.
+    /// Wire format of the IMU stream. `auto` recognises text lines, WitMotion frames or MAVLink
+    /// frames from the first bytes (three lines of at least six numbers, or three frames in a
+    /// row) and says which; text then uses --columns and --time-unit, MAVLink --imu-index and
+    /// --mavlink-message. Bytes that decode to nothing are diagnosed within about a second,
+    /// with the option to try.
     #[arg(long, value_enum, default_value_t = FormatArg::Auto)]
     pub format: FormatArg,
     /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
@@ -25,16 +26,33 @@ pub struct WireArgs {
     /// Text format: unit of the `t` column.
     #[arg(long = "time-unit", default_value = "us")]
     pub time_unit: String,
+    /// MAVLink: the IMU to record: the `id` field of RAW_IMU and HIGHRES_IMU; for SCALED_IMU
+    /// 0, for SCALED_IMU2 1, for SCALED_IMU3 2.
+    #[arg(long = "imu-index", default_value_t = 0, value_name = "N")]
+    pub imu_index: u8,
+    /// MAVLink: the IMU message to record (RAW_IMU, SCALED_IMU or HIGHRES_IMU). Default: the
+    /// first that arrives for the IMU (said, with the others that arrive too).
+    #[arg(long = "mavlink-message", value_name = "NAME")]
+    pub mavlink_message: Option<String>,
+    /// MAVLink: ask the autopilot for the IMU message at this rate [Hz]
+    /// (MAV_CMD_SET_MESSAGE_INTERVAL to the system of its HEARTBEAT); the rate received and
+    /// its answer are reported, and its default interval is restored at the stop. Without it,
+    /// the rate the autopilot sends is taken and said.
+    #[arg(long = "mavlink-rate", value_name = "HZ")]
+    pub mavlink_rate: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum FormatArg {
-    /// Text lines or WitMotion frames, recognised from the first bytes.
+    /// Text lines, WitMotion frames or MAVLink frames, recognised from the first bytes.
     Auto,
     /// ASCII lines of numbers (Arduino/ESP32 sketches).
     Text,
     /// WitMotion / HiWonder 11-byte binary frames (raw int16 counts).
     Witmotion,
+    /// MAVLink v1/v2 frames of a flight controller (PX4, ArduPilot): RAW_IMU, SCALED_IMU,
+    /// SCALED_IMU2, SCALED_IMU3 or HIGHRES_IMU.
+    Mavlink,
 }
 
 /// The wire options of a simulated IMU: the format it sends.
@@ -59,6 +77,9 @@ pub enum SendFormatArg {
     Text,
     /// WitMotion / HiWonder 11-byte binary frames (raw int16 counts).
     Witmotion,
+    /// MAVLink v2 RAW_IMU messages of the raw counts and a heartbeat a second, from a
+    /// simulated autopilot that answers rate requests.
+    Mavlink,
 }
 
 #[derive(Debug, Args, Clone)]

@@ -15,6 +15,7 @@ use super::host::{HostClock, HostClockConfig};
 use super::rate::{RateCheck, DEFAULT_MIN_RATE_HZ};
 use super::shared::ClockStats;
 use crate::sample::Sample;
+use crate::wire::mavlink::ImuMessage;
 use crate::wire::{WireFormat, WireSample};
 
 /// Which clock stamps the samples.
@@ -78,16 +79,30 @@ impl Stamper {
     }
 
     /// The clock a format calls for, with default settings: the device's when text lines carry
-    /// a `t` column (in their time unit), else smoothed host time. `--format auto` before its
-    /// choice gets host time; the recorder replaces it with the chosen format's clock.
+    /// a `t` column (in their time unit) and for MAVLink's IMU messages (their time field),
+    /// else smoothed host time. `--format auto` before its choice, and MAVLink before its IMU
+    /// message is known, get host time; the recorder replaces it with the chosen format's
+    /// clock before the first sample.
     pub fn for_format(format: &WireFormat) -> Self {
         let clock = match format {
             WireFormat::Text(c) if c.has_time() => {
                 Clock::Device(DeviceClock::new(DeviceClockConfig::for_unit(c.time_unit())))
             }
-            WireFormat::Text(_) | WireFormat::Witmotion(_) | WireFormat::Auto(_) => {
-                Clock::Host(HostClock::new(HostClockConfig::default()))
+            // SCALED_IMU*'s `time_boot_ms` is a u32 of milliseconds; the others' `time_usec`
+            // a u64 of microseconds, which never wraps.
+            WireFormat::Mavlink(c) if c.message == Some(ImuMessage::Scaled) => {
+                Clock::Device(DeviceClock::new(DeviceClockConfig::millis()))
             }
+            WireFormat::Mavlink(c) if c.message.is_some() => {
+                Clock::Device(DeviceClock::new(DeviceClockConfig {
+                    resolution_s: Some(1e-6),
+                    ..DeviceClockConfig::default()
+                }))
+            }
+            WireFormat::Text(_)
+            | WireFormat::Witmotion(_)
+            | WireFormat::Mavlink(_)
+            | WireFormat::Auto(_) => Clock::Host(HostClock::new(HostClockConfig::default())),
         };
         Stamper::new(clock)
     }
@@ -190,10 +205,7 @@ mod tests {
         assert!(!device(WireFormat::Text(untimed)));
         assert!(!device(WireFormat::Witmotion(WitmotionConfig::default())));
         // Before its choice `auto` has no device time to go by.
-        assert!(!device(WireFormat::Auto(AutoConfig {
-            text: timed,
-            witmotion: WitmotionConfig::default(),
-        })));
+        assert!(!device(WireFormat::Auto(AutoConfig::new(timed))));
     }
 
     #[test]

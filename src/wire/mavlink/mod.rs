@@ -2,15 +2,10 @@
 //! them: `RAW_IMU` (#27), `SCALED_IMU` / `SCALED_IMU2` / `SCALED_IMU3` (#26, #116, #129) and
 //! `HIGHRES_IMU` (#105).
 //!
-//! The framing is ours (sans-I/O, held back across `feed` calls like every decoder here); the
-//! message definitions, their CRC extra bytes and the payload layouts are the `mavlink` crate's
-//! (its `common` dialect), whose `parse` also zero-fills a v2 payload that the sender truncated.
-//!
-//! A frame: `0xFE len seq sys comp msgid payload crc` (v1, 8 bytes around the payload), or
-//! `0xFD len incompat compat seq sys comp msgid[3] payload crc [signature]` (v2, 12 bytes, and
-//! 13 more when the incompat flag 0x01 says the frame is signed; the signature is skipped, not
-//! checked: the recorder reads, it does not trust). The checksum is CRC-16/MCRF4XX over the
-//! bytes after the start byte and the message's CRC extra byte.
+//! The framing is ours (sans-I/O, held back across `feed` calls like every decoder here:
+//! [`frame`]); the message definitions, their CRC extra bytes and the payload layouts are the
+//! `mavlink` crate's (its `common` dialect), whose `parse` also zero-fills a v2 payload that the
+//! sender truncated. [`imu`] says what each IMU message carries.
 //!
 //! What is skipped, and counted: bytes before a start byte ([`DecodeStats::resync_bytes`]),
 //! frames whose checksum fails ([`DecodeStats::checksum_errors`]; the search resumes one byte
@@ -19,56 +14,24 @@
 //! skipped as garbage), and IMU messages of another IMU or kind than the one followed
 //! ([`MavlinkDecoder::seen`] says what arrived).
 //!
-//! Samples are in each message's own units, as every decoder here gives them: counts for
-//! `RAW_IMU`, mG and mrad/s for `SCALED_IMU*`, m/s^2 and rad/s for `HIGHRES_IMU`;
-//! [`Decoder::nominal_scales`] converts the latter two. The device time is the message's own
-//! field (`time_usec` or `time_boot_ms`).
+//! Besides samples, the decoder keeps what the recorder's rate request needs to hear
+//! ([`LinkEvent`]: the autopilot's `HEARTBEAT`, its `COMMAND_ACK`s, another IMU message kind for
+//! the IMU followed), at most [`MAX_EVENTS`] of them until they are taken.
 
-use mavlink::dialects::common::MavMessage;
-use mavlink::{MavlinkVersion, Message};
+pub mod frame;
+pub mod imu;
+pub mod scan;
 
-use super::decode::{DecodeStats, Decoder, WireSample};
+use mavlink::dialects::common::{MavAutopilot, MavCmd, MavMessage, MavResult, MavType};
 
-const STX_V1: u8 = 0xFE;
-const STX_V2: u8 = 0xFD;
-/// Incompat flag of a signed v2 frame.
-const SIGNED: u8 = 0x01;
-const SIGNATURE_LEN: usize = 13;
-/// The longest frame: a v2 header, 255 payload bytes, the checksum and a signature.
-pub const MAX_FRAME: usize = 10 + 255 + 2 + SIGNATURE_LEN;
+use super::decode::{DecodeStats, Decoder, Detected, WireSample};
+pub use frame::{encode, encode_v1, encode_v2, Origin, MAX_FRAME};
+use frame::{head, Head};
+pub use imu::{ImuMessage, NotAnImuMessage};
 
-/// Standard gravity, m/s^2 per g (MAVLink's mG are thousandths of it).
-const G: f64 = 9.80665;
-
-/// The IMU messages, by what they carry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum ImuMessage {
-    /// `RAW_IMU` (#27): raw sensor values (ArduPilot: its calibrated mG and mrad/s).
-    Raw,
-    /// `SCALED_IMU` (#26), `SCALED_IMU2` (#116), `SCALED_IMU3` (#129): mG and mrad/s.
-    Scaled,
-    /// `HIGHRES_IMU` (#105): m/s^2 and rad/s.
-    Highres,
-}
-
-impl ImuMessage {
-    pub fn name(&self) -> &'static str {
-        match self {
-            ImuMessage::Raw => "RAW_IMU",
-            ImuMessage::Scaled => "SCALED_IMU",
-            ImuMessage::Highres => "HIGHRES_IMU",
-        }
-    }
-
-    /// m/s^2 and rad/s per unit of the message, when its units are fixed.
-    pub fn nominal_scales(&self) -> Option<(f64, f64)> {
-        match self {
-            ImuMessage::Raw => None,
-            ImuMessage::Scaled => Some((G * 1e-3, 1e-3)),
-            ImuMessage::Highres => Some((1.0, 1.0)),
-        }
-    }
-}
+/// Events held until taken; older ones are dropped beyond this (a recorder that never takes
+/// them must not grow without bound).
+pub const MAX_EVENTS: usize = 64;
 
 /// Which IMU to follow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -80,166 +43,24 @@ pub struct MavlinkConfig {
     pub message: Option<ImuMessage>,
 }
 
-/// One IMU reading out of a message: kind, IMU index, sample.
-fn imu_sample(msg: &MavMessage) -> Option<(ImuMessage, u8, WireSample)> {
-    let cdeg = |t: i16| (t != 0).then(|| f64::from(t) / 100.0);
-    match msg {
-        MavMessage::RAW_IMU(m) => Some((
-            ImuMessage::Raw,
-            m.id,
-            sample(
-                m.time_usec as f64 / 1e6,
-                [m.xacc, m.yacc, m.zacc].map(f64::from),
-                [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
-                cdeg(m.temperature),
-            ),
-        )),
-        MavMessage::SCALED_IMU(m) => Some(scaled(
-            0,
-            m.time_boot_ms,
-            [m.xacc, m.yacc, m.zacc],
-            [m.xgyro, m.ygyro, m.zgyro],
-            cdeg(m.temperature),
-        )),
-        MavMessage::SCALED_IMU2(m) => Some(scaled(
-            1,
-            m.time_boot_ms,
-            [m.xacc, m.yacc, m.zacc],
-            [m.xgyro, m.ygyro, m.zgyro],
-            cdeg(m.temperature),
-        )),
-        MavMessage::SCALED_IMU3(m) => Some(scaled(
-            2,
-            m.time_boot_ms,
-            [m.xacc, m.yacc, m.zacc],
-            [m.xgyro, m.ygyro, m.zgyro],
-            cdeg(m.temperature),
-        )),
-        MavMessage::HIGHRES_IMU(m) => Some((
-            ImuMessage::Highres,
-            m.id,
-            sample(
-                m.time_usec as f64 / 1e6,
-                [m.xacc, m.yacc, m.zacc].map(f64::from),
-                [m.xgyro, m.ygyro, m.zgyro].map(f64::from),
-                Some(f64::from(m.temperature)).filter(|t| t.is_finite()),
-            ),
-        )),
-        _ => None,
-    }
-}
 
-fn scaled(
-    index: u8,
-    time_boot_ms: u32,
-    acc: [i16; 3],
-    gyr: [i16; 3],
-    temperature_c: Option<f64>,
-) -> (ImuMessage, u8, WireSample) {
-    let s = sample(
-        f64::from(time_boot_ms) / 1e3,
-        acc.map(f64::from),
-        gyr.map(f64::from),
-        temperature_c,
-    );
-    (ImuMessage::Scaled, index, s)
-}
-
-fn sample(t_s: f64, acc: [f64; 3], gyr: [f64; 3], temperature_c: Option<f64>) -> WireSample {
-    WireSample {
-        device_time_s: Some(t_s),
-        acc,
-        gyr,
-        temperature_c,
-    }
-}
-
-/// CRC-16/MCRF4XX (X.25) of `bytes`, continued from `crc`.
-pub fn crc_accumulate(mut crc: u16, bytes: &[u8]) -> u16 {
-    for &b in bytes {
-        let mut t = b ^ (crc & 0xFF) as u8;
-        t ^= t << 4;
-        crc = (crc >> 8) ^ (u16::from(t) << 8) ^ (u16::from(t) << 3) ^ (u16::from(t) >> 4);
-    }
-    crc
-}
-
-/// The checksum of a frame: over `body` (the bytes after the start byte, payload included) and
-/// the message's CRC extra byte.
-pub fn frame_crc(body: &[u8], extra: u8) -> u16 {
-    crc_accumulate(crc_accumulate(0xFFFF, body), &[extra])
-}
-
-/// The CRC extra byte of message `id` in the common dialect, `None` for a message it does not
-/// define.
-fn extra_crc(id: u32) -> Option<u8> {
-    // Unknown ids have no default message.
-    MavMessage::default_message_from_id(id).map(|_| MavMessage::extra_crc(id))
-}
-
-/// What a buffer starts with.
-#[derive(Debug)]
-enum Head {
-    /// Not enough bytes to tell yet.
-    Wait,
-    /// Not the start of a frame: skip one byte.
-    Skip,
-    /// A frame whose checksum does not match: skip its start byte.
-    Bad,
-    /// A frame of `n` bytes of a message the dialect does not define.
-    Other(usize),
-    /// A valid frame of `n` bytes, and its message (`None`: the payload did not parse).
-    Frame(usize, Option<Box<MavMessage>>),
-}
-
-/// Look at the start of `b`; decides only on bytes it has (else `Wait`), so that the result
-/// does not depend on how the stream was cut.
-fn head(b: &[u8]) -> Head {
-    let (header, overhead, version) = match b.first() {
-        None => return Head::Wait,
-        Some(&STX_V1) => (6, 8, MavlinkVersion::V1),
-        Some(&STX_V2) => (10, 12, MavlinkVersion::V2),
-        Some(_) => return Head::Skip,
-    };
-    let Some(&payload_len) = b.get(1) else {
-        return Head::Wait;
-    };
-    let mut signed = false;
-    if version == MavlinkVersion::V2 {
-        let Some(&flags) = b.get(2) else {
-            return Head::Wait;
-        };
-        if flags & !SIGNED != 0 {
-            // An incompat flag this decoder does not know: not a frame it can read.
-            return Head::Skip;
-        }
-        signed = flags & SIGNED != 0;
-    }
-    let n = overhead + usize::from(payload_len) + if signed { SIGNATURE_LEN } else { 0 };
-    if b.len() < n {
-        return Head::Wait;
-    }
-    let id = match version {
-        MavlinkVersion::V1 => u32::from(b[5]),
-        MavlinkVersion::V2 => u32::from(b[7]) | u32::from(b[8]) << 8 | u32::from(b[9]) << 16,
-    };
-    let payload_end = header + usize::from(payload_len);
-    let Some(extra) = extra_crc(id) else {
-        // Another dialect's message: a frame only if another frame starts right after it.
-        return match b.get(n) {
-            None => Head::Wait,
-            Some(&STX_V1 | &STX_V2) => Head::Other(n),
-            Some(_) => Head::Skip,
-        };
-    };
-    let crc = u16::from_le_bytes([b[payload_end], b[payload_end + 1]]);
-    if frame_crc(&b[1..payload_end], extra) != crc {
-        return Head::Bad;
-    }
-    let msg = MavMessage::parse(version, id, &b[header..payload_end])
-        .ok()
-        .map(Box::new);
-    Head::Frame(n, msg)
+/// What the link said besides samples.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkEvent {
+    /// A `HEARTBEAT`: a system on the link and what it is.
+    Heartbeat {
+        from: Origin,
+        autopilot: MavAutopilot,
+        mav_type: MavType,
+    },
+    /// A `COMMAND_ACK`: the answer to a command.
+    CommandAck {
+        from: Origin,
+        command: MavCmd,
+        result: MavResult,
+    },
+    /// The first message of another IMU kind for the IMU followed (which is not taken).
+    AlsoArrives { kind: ImuMessage, followed: ImuMessage },
 }
 
 /// MAVLink's IMU messages as samples.
@@ -252,6 +73,8 @@ pub struct MavlinkDecoder {
     chosen: Option<ImuMessage>,
     /// Every IMU message that arrived: kind, index, count.
     seen: Vec<(ImuMessage, u8, u64)>,
+    /// Link events not taken yet.
+    events: Vec<LinkEvent>,
 }
 
 impl MavlinkDecoder {
@@ -262,6 +85,7 @@ impl MavlinkDecoder {
             buf: Vec::with_capacity(2 * MAX_FRAME),
             stats: DecodeStats::default(),
             seen: Vec::new(),
+            events: Vec::new(),
         }
     }
 
@@ -275,14 +99,44 @@ impl MavlinkDecoder {
         &self.seen
     }
 
-    fn take(&mut self, msg: &MavMessage, out: &mut Vec<WireSample>) {
-        let Some((kind, index, sample)) = imu_sample(msg) else {
+    fn event(&mut self, e: LinkEvent) {
+        if self.events.len() >= MAX_EVENTS {
+            self.events.remove(0);
+        }
+        self.events.push(e);
+    }
+
+    fn take(&mut self, origin: Origin, msg: &MavMessage, out: &mut Vec<WireSample>) {
+        match msg {
+            MavMessage::HEARTBEAT(h) => {
+                return self.event(LinkEvent::Heartbeat {
+                    from: origin,
+                    autopilot: h.autopilot,
+                    mav_type: h.mavtype,
+                })
+            }
+            MavMessage::COMMAND_ACK(a) => {
+                return self.event(LinkEvent::CommandAck {
+                    from: origin,
+                    command: a.command,
+                    result: a.result,
+                })
+            }
+            _ => {}
+        }
+        let Some((kind, index, sample)) = imu::imu_sample(msg) else {
             return;
         };
-        match self.seen.iter_mut().find(|s| s.0 == kind && s.1 == index) {
-            Some(s) => s.2 += 1,
-            None => self.seen.push((kind, index, 1)),
-        }
+        let first_of_kind = match self.seen.iter_mut().find(|s| s.0 == kind && s.1 == index) {
+            Some(s) => {
+                s.2 += 1;
+                false
+            }
+            None => {
+                self.seen.push((kind, index, 1));
+                true
+            }
+        };
         if index != self.cfg.imu_index {
             return;
         }
@@ -290,6 +144,11 @@ impl MavlinkDecoder {
         if kind == chosen {
             self.stats.samples += 1;
             out.push(sample);
+        } else if first_of_kind {
+            self.event(LinkEvent::AlsoArrives {
+                kind,
+                followed: chosen,
+            });
         }
     }
 }
@@ -314,11 +173,13 @@ impl Decoder for MavlinkDecoder {
                     self.stats.other_frames += 1;
                     pos += n;
                 }
-                Head::Frame(n, msg) => {
+                Head::Frame {
+                    len, origin, msg, ..
+                } => {
                     if let Some(m) = msg {
-                        self.take(&m, out);
+                        self.take(origin, &m, out);
                     }
-                    pos += n;
+                    pos += len;
                 }
             }
         }
@@ -336,38 +197,27 @@ impl Decoder for MavlinkDecoder {
     fn nominal_scales(&self) -> Option<(f64, f64)> {
         self.chosen.and_then(|k| k.nominal_scales())
     }
-}
 
-/// `msg` as a v2 frame (unsigned, payload truncated as MAVLink 2 senders do), from system 1,
-/// component 1, sequence `seq`: for tests and the simulator.
-pub fn encode_v2(msg: &MavMessage, seq: u8) -> Vec<u8> {
-    let mut payload = [0u8; 255];
-    let n = msg.ser(MavlinkVersion::V2, &mut payload);
-    let id = msg.message_id();
-    let mut f = vec![STX_V2, n as u8, 0, 0, seq, 1, 1];
-    f.extend_from_slice(&id.to_le_bytes()[..3]);
-    f.extend_from_slice(&payload[..n]);
-    let crc = frame_crc(&f[1..], MavMessage::extra_crc(id));
-    f.extend_from_slice(&crc.to_le_bytes());
-    f
-}
+    /// The kind it chose, when it chose one from the bytes (not when it was told).
+    fn detected(&self) -> Option<Detected> {
+        match (self.cfg.message, self.chosen) {
+            (None, Some(k)) => Some(Detected::Mavlink(Some(k))),
+            _ => None,
+        }
+    }
 
-/// `msg` as a v1 frame (the whole payload, extensions dropped), as [`encode_v2`].
-pub fn encode_v1(msg: &MavMessage, seq: u8) -> Vec<u8> {
-    let mut payload = [0u8; 255];
-    let n = msg.ser(MavlinkVersion::V1, &mut payload);
-    let id = msg.message_id();
-    let mut f = vec![STX_V1, n as u8, seq, 1, 1, id as u8];
-    f.extend_from_slice(&payload[..n]);
-    let crc = frame_crc(&f[1..], MavMessage::extra_crc(id));
-    f.extend_from_slice(&crc.to_le_bytes());
-    f
+    fn link_events(&mut self) -> Vec<LinkEvent> {
+        std::mem::take(&mut self.events)
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::frame::{frame_crc, SIGNATURE_LEN, SIGNED, STX_V2};
+    use super::imu::G;
     use super::*;
     use mavlink::dialects::common::{HIGHRES_IMU_DATA, RAW_IMU_DATA, SCALED_IMU2_DATA};
+    use mavlink::Message;
     use proptest::prelude::*;
 
     fn raw(t_us: u64, acc: [i16; 3], id: u8) -> MavMessage {
@@ -390,12 +240,6 @@ mod tests {
         let mut out = Vec::new();
         d.feed(bytes, &mut out);
         (out, d.stats().clone())
-    }
-
-    #[test]
-    fn the_checksum_is_mcrf4xx() {
-        // The check value of CRC-16/MCRF4XX ("123456789" -> 0x6F91).
-        assert_eq!(crc_accumulate(0xFFFF, b"123456789"), 0x6F91);
     }
 
     #[test]
@@ -513,7 +357,7 @@ mod tests {
     /// (tests/data/mavlink/make_imu_stream.py says what is in them).
     #[test]
     fn frames_written_by_pymavlink_decode_to_their_values() {
-        let bytes = include_bytes!("../../tests/data/mavlink/imu_stream.bin");
+        let bytes = include_bytes!("../../../tests/data/mavlink/imu_stream.bin");
         let mut d = MavlinkDecoder::new(MavlinkConfig::default());
         let mut out = Vec::new();
         for chunk in bytes.chunks(7) {
