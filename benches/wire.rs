@@ -174,9 +174,7 @@ fn run() -> Result<bool, WireConfigError> {
     let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);
     let ints = TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?;
     let floats = TextConfig::parse("t,ax,ay,az,gx,gy,gz,temp", TimeUnit::Ms)?;
-    let auto = |text: &TextConfig| {
-        WireFormat::Auto(AutoConfig::new(text.clone()))
-    };
+    let auto = |text: &TextConfig| WireFormat::Auto(AutoConfig::new(text.clone()));
     let counts = text_counts(&mut rng);
     let pairs = witmotion_pairs(&mut rng);
     let cases: Vec<(&str, WireFormat, Vec<u8>)> = vec![
@@ -299,5 +297,11 @@ fn expected_samples(format: &WireFormat, input: &[u8]) -> u64 {
         // The generated inputs start on a whole line or frame.
         WireFormat::Auto(_) if input.first() == Some(&0x55) => pairs(),
         WireFormat::Auto(_) => lines(),
+        // Not a case of this table: the MAVLink case counts its messages as it writes them.
+        WireFormat::Mavlink(c) => {
+            let mut out = Vec::new();
+            MavlinkDecoder::new(*c).feed(input, &mut out);
+            out.len() as u64
+        }
     }
 }

@@ -448,7 +448,7 @@ _imu__dumper() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "text witmotion" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "text witmotion mavlink" -- "${cur}"))
                     return 0
                     ;;
                 --lock-dir)
@@ -1041,7 +1041,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__record)
-            opts="-h --config --port --baud --data-bits --parity --stop-bits --flow --wait-device --unplugged-timeout --lock-dir --format --columns --time-unit --acc_file --acc-file --gyr_file --gyr-file --sessions-dir --overwrite --write-retry-timeout --fallback-dir --recover --no-calibrate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --plot --ini --ini-g-line --t_wait --t-wait --poses --target-acc-ppm --target-gyr-ppm --min-poses --bell --warmup --auto-stop --log-level --help"
+            opts="-h --config --port --baud --data-bits --parity --stop-bits --flow --wait-device --unplugged-timeout --lock-dir --format --columns --time-unit --imu-index --mavlink-message --mavlink-rate --acc_file --acc-file --gyr_file --gyr-file --sessions-dir --overwrite --write-retry-timeout --fallback-dir --recover --no-calibrate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --plot --ini --ini-g-line --t_wait --t-wait --poses --target-acc-ppm --target-gyr-ppm --min-poses --bell --warmup --auto-stop --log-level --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1088,7 +1088,7 @@ _imu__dumper() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "auto text witmotion" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "auto text witmotion mavlink" -- "${cur}"))
                     return 0
                     ;;
                 --columns)
@@ -1096,6 +1096,18 @@ _imu__dumper() {
                     return 0
                     ;;
                 --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-index)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mavlink-message)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mavlink-rate)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -1365,7 +1377,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__simulate)
-            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --no-time --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --help"
+            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --no-time --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --autopilot-answer --stream-rate --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1456,7 +1468,7 @@ _imu__dumper() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "text witmotion" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "text witmotion mavlink" -- "${cur}"))
                     return 0
                     ;;
                 --columns)
@@ -1464,6 +1476,14 @@ _imu__dumper() {
                     return 0
                     ;;
                 --time-unit)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --autopilot-answer)
+                    COMPREPLY=($(compgen -W "accept refuse silent" -- "${cur}"))
+                    return 0
+                    ;;
+                --stream-rate)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

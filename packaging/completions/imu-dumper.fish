@@ -104,9 +104,14 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l speed
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l noise-scale -d 'Multiply the simulated noise densities and bias random walks (0: noise-free)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l error-scale -d 'Multiply the simulated unit\'s error ranges (gain errors, axis tilts, biases)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l format -d 'Wire format to send' -r -f -a "text\t'ASCII lines of numbers, as an Arduino/ESP32 sketch prints them'
-witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'"
+witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'
+mavlink\t'MAVLink v2 RAW_IMU messages of the raw counts and a heartbeat a second, from a simulated autopilot that answers rate requests'"
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` sends 0, `t` is the device time, `temp` the temperature in deg C)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l time-unit -d 'Text format: unit of the `t` column' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l autopilot-answer -d '--format mavlink: how the simulated autopilot answers a rate request (MAV_CMD_SET_MESSAGE_INTERVAL) when streaming' -r -f -a "accept\t'MAV_RESULT_ACCEPTED, and the rate changes'
+refuse\t'MAV_RESULT_DENIED'
+silent\t'No answer at all'"
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l stream-rate -d '--format mavlink: the simulated autopilot\'s RAW_IMU rate before any request [Hz] (every --rate-th sample it rounds to). Default: every sample' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l no-time -d 'With --imu-file: no time column (ax,ay,az,gx,gy,gz); read it back with --rate'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l truth -d 'Also write the true parameters as <acc_file>.truth and <gyr_file>.truth (IMU-TK layout)'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l pty -d 'Create a pseudo-terminal, print its path, and stream to it'
@@ -121,11 +126,15 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l flow -d
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l wait-device -d 'Wait up to this long [s] for the device to appear before giving up (0: fail at once; inf: as long as it takes). A service started at boot may come up before the IMU is plugged in' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l unplugged-timeout -d 'A device unplugged for longer than this [s] ends the session: everything recorded is written and calibrated (0: wait for it forever)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l lock-dir -d 'Folder of the UUCP lock files (LCK..ttyUSB0) that keep a second recorder, and serial tools such as minicom, picocom and screen, off the device while it is recorded (a busy device: exit 75). Default: /run/lock (/var/lock where /run/lock does not exist)' -r -F
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l format -d 'Wire format of the IMU stream. `auto` recognises text lines or WitMotion frames from the first bytes (three lines of at least six numbers, or three frames in a row) and says which; text then uses --columns and --time-unit. Bytes that decode to nothing are diagnosed within about a second, with the option to try' -r -f -a "auto\t'Text lines or WitMotion frames, recognised from the first bytes'
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l format -d 'Wire format of the IMU stream. `auto` recognises text lines, WitMotion frames or MAVLink frames from the first bytes (three lines of at least six numbers, or three frames in a row) and says which; text then uses --columns and --time-unit, MAVLink --imu-index and --mavlink-message. Bytes that decode to nothing are diagnosed within about a second, with the option to try' -r -f -a "auto\t'Text lines, WitMotion frames or MAVLink frames, recognised from the first bytes'
 text\t'ASCII lines of numbers (Arduino/ESP32 sketches)'
-witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'"
+witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'
+mavlink\t'MAVLink v1/v2 frames of a flight controller (PX4, ArduPilot): RAW_IMU, SCALED_IMU, SCALED_IMU2, SCALED_IMU3 or HIGHRES_IMU'"
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` ignores a column, `t` is the device time, `temp` a temperature in deg C)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l time-unit -d 'Text format: unit of the `t` column' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l imu-index -d 'MAVLink: the IMU to record: the `id` field of RAW_IMU and HIGHRES_IMU; for SCALED_IMU 0, for SCALED_IMU2 1, for SCALED_IMU3 2' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l mavlink-message -d 'MAVLink: the IMU message to record (RAW_IMU, SCALED_IMU or HIGHRES_IMU). Default: the first that arrives for the IMU (said, with the others that arrive too)' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l mavlink-rate -d 'MAVLink: ask the autopilot for the IMU message at this rate [Hz] (MAV_CMD_SET_MESSAGE_INTERVAL to the system of its HEARTBEAT); the rate received and its answer are reported, and its default interval is restored at the stop. Without it, the rate the autopilot sends is taken and said' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l acc-file -l acc_file -d 'Accelerometer output file (IMUCalibDumper format); parent folders are created. Without it (and --gyr-file), the session goes into a timestamped folder of --sessions-dir' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l gyr-file -l gyr_file -d 'Gyroscope output file' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l sessions-dir -d 'Write each session into a new timestamped folder here (acc.txt, gyr.txt, parameters, report, plot) and, after a successful calibration, point the `latest` link at it. Default: $STATE_DIRECTORY when systemd sets it' -r -F
@@ -175,7 +184,8 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l out-dir -
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l speed -d 'Replay speed (times real time): the session carries device timestamps' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l seed -d 'Random seed of the simulated unit and session' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l format -d 'Wire format the simulated IMU sends (t,ax,ay,az,gx,gy,gz text lines in us, or WitMotion frames); the recorder recognises it as `record --format auto` does' -r -f -a "text\t'ASCII lines of numbers, as an Arduino/ESP32 sketch prints them'
-witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'"
+witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'
+mavlink\t'MAVLink v2 RAW_IMU messages of the raw counts and a heartbeat a second, from a simulated autopilot that answers rate requests'"
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l lock-dir -d 'Folder of the UUCP lock file of the demo\'s pseudo-terminal, as for `record`. Default: /run/lock (/var/lock where /run/lock does not exist)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand watch" -l socket -d 'The session\'s socket, instead of looking for it (/run/imu-dumper/NAME/watch.sock for the service)' -r -F

@@ -458,6 +458,7 @@ async fn record_session(
             .then(|| Duration::from_secs_f64(a.port.unplugged_timeout)),
         beats,
         save: save_policy(a),
+        mavlink_rate_hz: a.wire.mavlink_rate,
     };
     let calib_opts = a.calib.to_options();
     let mut scfg = SessionConfig::from_calib_options(&calib_opts);
@@ -474,7 +475,8 @@ async fn record_session(
         max_poses: a.poses,
     };
     let guide = Guide::new(goal, (!a.no_calibrate).then_some(calib_opts));
-    let mut tracker = Tracker::new(scfg, guide, shutdown.clone(), outlets);
+    let mut tracker = Tracker::new(scfg, guide, shutdown.clone(), outlets)
+        .with_rate_request(a.wire.mavlink_rate.is_some());
     let out = recorder::record(source, opts, shutdown, |p| tracker.on(p)).await?;
     drop(tracker);
     report(&out, &targets.acc, &targets.gyr, said)?;
@@ -569,6 +571,7 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         beats: Beats::default(),
         provenance: serde_json::json!({"device": slave_path.display().to_string(), "simulated": true, "seed": a.seed, "date_utc": utc_now(), "tool_version": env!("CARGO_PKG_VERSION")}),
         overwrite: true,
+        mavlink_rate_hz: None,
         save: SavePolicy {
             retry_timeout: Duration::from_secs(600),
             fallback_dir: std::env::temp_dir().join("imu-dumper-fallback"),

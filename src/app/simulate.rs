@@ -15,12 +15,13 @@ use imu_dumper::io::outputs::with_suffix;
 use imu_dumper::io::{dumper, params};
 use imu_dumper::serial::PortSettings;
 use imu_dumper::shutdown::Shutdown;
-use imu_dumper::sim::stream::{self, Damage};
+use imu_dumper::sim::autopilot::{Answer, Autopilot, AutopilotConfig};
+use imu_dumper::sim::stream::{self, Damage, StreamFormat};
 use imu_dumper::sim::{self, SessionKind, SimChoice};
 
-use super::args::{SessionArg, SimulateArgs};
+use super::args::{AnswerArg, SessionArg, SimulateArgs};
 use super::errors::InvalidOption;
-use super::stream::pace;
+use super::stream::{pace, pace_autopilot};
 use super::wire::stream_format;
 
 pub fn simulate(a: &SimulateArgs) -> Result<()> {
@@ -111,6 +112,9 @@ pub fn simulated_session_of(a: &SimulateArgs) -> Result<sim::SimOutput> {
 pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
     let out = simulated_session_of(a)?;
     let fmt = stream_format(&a.wire)?;
+    if let StreamFormat::Mavlink(cfg) = fmt {
+        return simulate_autopilot(a, &out.recording, cfg, shutdown);
+    }
     let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
     let stop = || shutdown.count() > 0;
     if a.pty {
@@ -132,6 +136,53 @@ pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
         "streamed {} samples ({} bytes)",
         out.recording.len(),
         s.total_bytes()
+    );
+    Ok(())
+}
+
+/// `simulate --format mavlink --pty/--port`: a simulated autopilot that streams the session and
+/// answers rate requests as `--autopilot-answer` says.
+fn simulate_autopilot(
+    a: &SimulateArgs,
+    rec: &imu_dumper::sample::Recording,
+    cfg: AutopilotConfig,
+    shutdown: Shutdown,
+) -> Result<()> {
+    if let Some(r) = a.stream_rate.filter(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(InvalidOption(format!("--stream-rate {r}: expected a rate > 0 Hz")).into());
+    }
+    let cfg = AutopilotConfig {
+        default_rate_hz: a.stream_rate,
+        answer: match a.autopilot_answer {
+            AnswerArg::Accept => Answer::Accept,
+            AnswerArg::Refuse => Answer::Refuse,
+            AnswerArg::Silent => Answer::Silent,
+        },
+        ..cfg
+    };
+    let mut ap = Autopilot::new(cfg, a.rate);
+    let stop = || shutdown.count() > 0;
+    let poll = Duration::from_millis(2);
+    if a.pty {
+        let (mut master, slave) =
+            serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
+        master.set_timeout(poll)?;
+        println!("{}", slave.name().unwrap_or_default());
+        let _ = std::io::stdout().flush();
+        pace_autopilot(&mut master, rec, &mut ap, 12.345, a.speed, &stop)
+            .context("writing to the pseudo-terminal")?;
+        std::thread::sleep(Duration::from_millis(500));
+        drop(slave);
+    } else if let Some(port) = &a.port {
+        let mut p = imu_dumper::serial::open_port(&PortSettings::new(port))?;
+        p.set_timeout(poll)?;
+        pace_autopilot(&mut p, rec, &mut ap, 12.345, a.speed, &stop)
+            .with_context(|| format!("writing to {}", port.display()))?;
+    }
+    tracing::info!(
+        "streamed {} samples as a simulated autopilot; rate requests heard: {:?}",
+        rec.len(),
+        ap.requests
     );
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Writing an encoded simulated session to a serial port or pseudo-terminal in real time (or
-//! faster), for `simulate --port/--pty` and the `demo`'s simulated IMU.
+//! faster), for `simulate --port/--pty` and the `demo`'s simulated IMU; and running a simulated
+//! autopilot there, which also listens ([`pace_autopilot`]).
 //!
 //! Invariant: a stop request ends the writing within [`STOP_CHECK`] (plus one write's timeout),
 //! whether or not anyone reads the other end: no wait, neither for a chunk's send time nor for a
@@ -8,6 +9,8 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
+use imu_dumper::sample::Recording;
+use imu_dumper::sim::autopilot::Autopilot;
 use imu_dumper::sim::stream;
 
 /// The longest sleep between two looks at the stop flag.
@@ -41,8 +44,8 @@ pub fn pace(
 
 /// A pty or port write may time out while the reader is behind: retry until written (`true`),
 /// or until a stop is requested (`false`). A reader that takes nothing for 30 s is an error.
-fn write_fully(
-    w: &mut dyn Write,
+fn write_fully<W: Write + ?Sized>(
+    w: &mut W,
     mut data: &[u8],
     stop: &dyn Fn() -> bool,
 ) -> std::io::Result<bool> {
@@ -68,4 +71,56 @@ fn write_fully(
         }
     }
     Ok(true)
+}
+
+/// Run `ap` on `port` over `rec` (raw counts), paced at `speed`: its frames go out as the
+/// samples fall due, and what the other end writes (the recorder's rate requests) is heard
+/// between them. `port` reads with a short timeout. Stops early on `stop`.
+pub fn pace_autopilot<P: std::io::Read + Write + ?Sized>(
+    port: &mut P,
+    rec: &Recording,
+    ap: &mut Autopilot,
+    device_time_offset_s: f64,
+    speed: f64,
+    stop: &dyn Fn() -> bool,
+) -> std::io::Result<()> {
+    let start = Instant::now();
+    let t0 = rec.t_s.first().copied().unwrap_or(0.0);
+    let mut buf = [0u8; 1024];
+    let mut i = 0;
+    while i < rec.len() {
+        if stop() {
+            return Ok(());
+        }
+        let now = start.elapsed().as_secs_f64() * speed.max(1e-3);
+        while i < rec.len() && rec.t_s[i] - t0 <= now {
+            ap.sample(
+                rec.t_s[i] - t0 + device_time_offset_s,
+                &rec.acc_raw[i],
+                &rec.gyr_raw[i],
+                25.0,
+            );
+            i += 1;
+        }
+        let out = ap.take();
+        if !out.is_empty() && !write_fully(port, &out, stop)? {
+            return Ok(());
+        }
+        match port.read(&mut buf) {
+            Ok(n) => ap.hear(&buf[..n.min(buf.len())]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                        | std::io::ErrorKind::WouldBlock
+                ) => {}
+            Err(e) => return Err(e),
+        }
+    }
+    w_flush(port)
+}
+
+fn w_flush<P: Write + ?Sized>(w: &mut P) -> std::io::Result<()> {
+    w.flush()
 }

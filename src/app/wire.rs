@@ -5,8 +5,8 @@
 use anyhow::{Context, Result};
 
 use imu_dumper::recorder::timebase::Stamper;
-use imu_dumper::sim::stream::StreamFormat;
 use imu_dumper::sim::autopilot::AutopilotConfig;
+use imu_dumper::sim::stream::StreamFormat;
 use imu_dumper::wire::mavlink::{ImuMessage, MavlinkConfig};
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use imu_dumper::wire::witmotion::WitmotionConfig;
@@ -52,6 +52,13 @@ pub fn mavlink_config(w: &WireArgs) -> Result<MavlinkConfig, String> {
         return Err(format!(
             "wire.mavlink_rate (--mavlink-rate) must be a rate > 0 Hz, got {r}"
         ));
+    }
+    if w.mavlink_rate.is_some() && matches!(w.format, FormatArg::Text | FormatArg::Witmotion) {
+        return Err(
+            "wire.mavlink_rate (--mavlink-rate) asks a MAVLink autopilot for its IMU message: \
+             it needs --format mavlink or auto"
+                .to_owned(),
+        );
     }
     Ok(MavlinkConfig {
         imu_index: w.imu_index,

@@ -26,6 +26,7 @@
 
 pub mod display;
 pub mod guide;
+pub mod link;
 pub mod live;
 pub mod pipeline;
 pub mod poses;

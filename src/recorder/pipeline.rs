@@ -30,11 +30,12 @@ use crate::daemon::notify::Beats;
 use crate::io::durable::{self, DurableError};
 use crate::io::journal::{JournalError, JournalWriter};
 use crate::io::outputs::{self, OutputError, OutputPlan};
+use crate::recorder::link::{Link, LinkNotice};
 use crate::recorder::saving::{self, DiskStore, SaveError, SavePolicy, WriteTrouble};
 use crate::recorder::timebase::{Stamped, Stamper};
 use crate::recorder::wirecheck::{WireCheck, WireNotice};
 use crate::sample::{Recording, Sample};
-use crate::serial::reader::{spawn_reader_beating, ByteSource, ReaderEvent, ReaderExit};
+use crate::serial::reader::{spawn_reader_writing, ByteSource, Outbox, ReaderEvent, ReaderExit};
 use crate::shutdown::Shutdown;
 use crate::wire::{self, DecodeStats, Diagnosis, WireFormat};
 
@@ -62,6 +63,8 @@ pub struct RecordOptions {
     pub beats: Beats,
     /// What the stop does when the files cannot be written.
     pub save: SavePolicy,
+    /// MAVLink: the IMU message rate to ask the autopilot for (`--mavlink-rate`).
+    pub mavlink_rate_hz: Option<f64>,
 }
 
 /// What the progress side is told.
@@ -201,9 +204,45 @@ struct Pipeline {
     first_decoded: bool,
     /// Whether the wire settings fit the bytes (and what `--format auto` chose).
     wire_check: WireCheck,
+    /// The MAVLink link, when the format is or may become MAVLink.
+    link: Option<Link>,
+    /// Frames for the device, written by the reader thread.
+    outbox: Outbox,
 }
 
 impl Pipeline {
+    /// The link's frames to the outbox, its notices to the progress side.
+    fn link_said(&mut self, out: Vec<Vec<u8>>, notices: Vec<LinkNotice>) {
+        for f in out {
+            self.outbox.send(f);
+        }
+        for n in notices {
+            let _ = self.tx.send(Progress::Wire(WireNotice::Link(n)));
+        }
+    }
+
+    /// What the decoder heard from the link, and the samples of the IMU followed.
+    fn link_heard(&mut self, now_s: f64) {
+        let Some(link) = self.link.as_mut() else {
+            return;
+        };
+        let (mut out, mut notices) = (Vec::new(), Vec::new());
+        link.on_events(now_s, self.decoder.link_events(), &mut out, &mut notices);
+        if let WireFormat::Mavlink(c) = self.wire_check.format() {
+            link.on_samples(now_s, self.decoded.len(), c.message, &mut notices);
+        }
+        self.link_said(out, notices);
+    }
+
+    fn link_tick(&mut self, now_s: f64) {
+        let Some(link) = self.link.as_mut() else {
+            return;
+        };
+        let (mut out, mut notices) = (Vec::new(), Vec::new());
+        link.tick(now_s, &mut out, &mut notices);
+        self.link_said(out, notices);
+    }
+
     /// Sample time does not advance without samples: sync what is buffered when the stream
     /// stalls or the device goes away, so a crash then loses nothing.
     fn sync_journal(&mut self) {
@@ -363,6 +402,7 @@ impl Pipeline {
                     }
                     let _ = self.tx.send(Progress::Wire(n));
                 }
+                self.link_heard(now_s);
                 if !self.first_decoded && !self.decoded.is_empty() {
                     self.first_decoded = true;
                     let _ = self.tx.send(Progress::FirstSample);
@@ -415,6 +455,7 @@ pub async fn record(
     let provenance = opts.provenance.to_string();
     let journal = JournalWriter::create(&opts.acc_file, &opts.gyr_file, &provenance)?;
     let (tx, mut rx) = mpsc::unbounded_channel();
+    let outbox = Outbox::default();
     let pipeline = Arc::new(Mutex::new(Pipeline {
         decoder: wire::decoder(&opts.format),
         stamper: opts.stamper.clone(),
@@ -431,13 +472,20 @@ pub async fn record(
         synced_since_stall: true,
         first_decoded: false,
         wire_check: WireCheck::new(opts.format.clone()),
+        link: match &opts.format {
+            WireFormat::Mavlink(c) => Some(Link::new(*c, opts.mavlink_rate_hz)),
+            WireFormat::Auto(a) => Some(Link::new(a.mavlink, opts.mavlink_rate_hz)),
+            _ => None,
+        },
+        outbox: outbox.clone(),
     }));
     let stop = Arc::new(AtomicBool::new(false));
     let sink_state = Arc::clone(&pipeline);
-    let reader = spawn_reader_beating(
+    let reader = spawn_reader_writing(
         source,
         Arc::clone(&stop),
         opts.beats.reader.clone(),
+        outbox,
         move |ev| {
             // A poisoned lock means a panic elsewhere; keep the data flowing all the same.
             let mut p = sink_state.lock().unwrap_or_else(PoisonError::into_inner);
@@ -489,6 +537,7 @@ pub async fn record(
                 };
                 opts.beats.pipeline.beat();
                 let now = p.epoch.elapsed().as_secs_f64();
+                p.link_tick(now);
                 let mut stamped = std::mem::take(&mut p.stamped);
                 p.stamper.advance(now, &mut stamped);
                 p.stamped = stamped;
@@ -521,6 +570,17 @@ pub async fn record(
     // where one more request means "write it to the fallback folder now".
     let stop_requests = shutdown.count();
     on_progress(&Progress::Stopping);
+    {
+        // The reader writes this before it ends: the autopilot's default rate back.
+        let mut p = pipeline.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(frame) = p.link.as_mut().and_then(Link::stop) {
+            let name = p.link.as_ref().and_then(Link::asked).map(|k| k.to_string());
+            p.outbox.send(frame);
+            on_progress(&Progress::Wire(WireNotice::Link(LinkNotice::Restored {
+                name: name.unwrap_or_default(),
+            })));
+        }
+    }
     stop.store(true, Ordering::SeqCst);
     let joined = tokio::task::spawn_blocking(move || reader.join())
         .await

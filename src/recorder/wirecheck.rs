@@ -17,6 +17,7 @@
 //! monotonic clock), so the pacing is tested without waiting. Only the bytes of the current
 //! stretch without samples are sniffed, so a healthy stream costs next to nothing.
 
+use crate::recorder::link::LinkNotice;
 use crate::wire::sniff::Sniffer;
 use crate::wire::{DecodeStats, Decoder, Detected, Diagnosis, WireFormat};
 
@@ -45,6 +46,9 @@ pub enum WireNotice {
     },
     /// Samples arrive again, `after_s` seconds after the stretch without them began.
     Flowing { after_s: f64 },
+    /// What the MAVLink link says: the rate request and its answer, the rate received, other
+    /// IMU messages ([`crate::recorder::link`]).
+    Link(LinkNotice),
 }
 
 /// The state machine; see the module docs.
@@ -258,7 +262,9 @@ mod tests {
 
     #[test]
     fn auto_says_its_choice_once_before_the_first_sample() {
-        let auto = WireFormat::Auto(AutoConfig::new(TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec")));
+        let auto = WireFormat::Auto(AutoConfig::new(
+            TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec"),
+        ));
         let said = drive(auto, &text_reads(0.0, 2.0, 1));
         assert_eq!(said.len(), 1, "{said:?}");
         let WireNotice::Chosen { detected, format } = &said[0].1 else {

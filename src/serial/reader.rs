@@ -69,6 +69,12 @@ pub trait ByteSource: Send {
     fn reads_time_out(&self) -> bool {
         false
     }
+    /// Writes all of `bytes` to the current connection: only the MAVLink rate request talks
+    /// back to the device. A source that cannot write (a file, a pipe) says `Unsupported`.
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        let _ = bytes;
+        Err(io::ErrorKind::Unsupported.into())
+    }
 }
 
 impl<S: ByteSource + ?Sized> ByteSource for Box<S> {
@@ -83,6 +89,9 @@ impl<S: ByteSource + ?Sized> ByteSource for Box<S> {
     }
     fn reads_time_out(&self) -> bool {
         (**self).reads_time_out()
+    }
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        (**self).write(bytes)
     }
 }
 
@@ -187,6 +196,13 @@ impl ByteSource for SerialSource {
         // Opened with READ_TIMEOUT: a read returns `TimedOut` when the line is quiet.
         true
     }
+
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        match self.port.as_mut() {
+            Some(port) => io::Write::write_all(port, bytes),
+            None => Err(io::ErrorKind::NotConnected.into()),
+        }
+    }
 }
 
 /// Any `Read + Send` (a file, a pipe, stdin, a pty opened by hand) as a source that cannot be
@@ -223,6 +239,32 @@ impl<R: Read + Send> ByteSource for ReadSource<R> {
     }
     fn describe(&self) -> String {
         self.name.clone()
+    }
+}
+
+/// Bytes to write to the device, taken by the reader thread before its next read (and before
+/// it ends at a stop), so that writes go to the connection of the moment and never race a
+/// reopen. Only the MAVLink rate request fills it; it is bounded by what that sends (a few
+/// frames a second).
+#[derive(Debug, Clone, Default)]
+pub struct Outbox(Arc<std::sync::Mutex<Vec<Vec<u8>>>>);
+
+impl Outbox {
+    /// Queue `bytes` for the device.
+    pub fn send(&self, bytes: Vec<u8>) {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .push(bytes);
+    }
+
+    fn take(&self) -> Vec<Vec<u8>> {
+        std::mem::take(
+            &mut *self
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+        )
     }
 }
 
@@ -360,6 +402,26 @@ pub fn spawn_reader_beating(
     spawn_with(ReaderConfig::default(), source, stop, beat, sink)
 }
 
+/// [`spawn_reader_beating`] that also writes what is queued in `outbox` to the device, before
+/// each read and once more before it ends at a stop. A failed write is logged, once per
+/// connection, and never ends the reading.
+pub fn spawn_reader_writing(
+    source: impl ByteSource + 'static,
+    stop: Arc<AtomicBool>,
+    beat: Beat,
+    outbox: Outbox,
+    sink: impl FnMut(ReaderEvent) + Send + 'static,
+) -> JoinHandle<ReaderExit> {
+    spawn_full(
+        ReaderConfig::default(),
+        source,
+        stop,
+        beat,
+        Some(outbox),
+        sink,
+    )
+}
+
 fn spawn_with(
     config: ReaderConfig,
     source: impl ByteSource + 'static,
@@ -367,9 +429,24 @@ fn spawn_with(
     beat: Beat,
     sink: impl FnMut(ReaderEvent) + Send + 'static,
 ) -> JoinHandle<ReaderExit> {
+    spawn_full(config, source, stop, beat, None, sink)
+}
+
+fn spawn_full(
+    config: ReaderConfig,
+    source: impl ByteSource + 'static,
+    stop: Arc<AtomicBool>,
+    beat: Beat,
+    outbox: Option<Outbox>,
+    sink: impl FnMut(ReaderEvent) + Send + 'static,
+) -> JoinHandle<ReaderExit> {
     thread::Builder::new()
         .name("serial-reader".to_owned())
-        .spawn(move || Reader::new(config, source, stop, beat, sink).run())
+        .spawn(move || {
+            let mut r = Reader::new(config, source, stop, beat, sink);
+            r.outbox = outbox;
+            r.run()
+        })
         .expect("cannot create the serial reader thread")
 }
 
@@ -423,6 +500,10 @@ struct Reader<S, F> {
     reopenable: bool,
     /// The current connection has delivered bytes (the initial one counts as good).
     delivered: bool,
+    /// What to write to the device.
+    outbox: Option<Outbox>,
+    /// A write failed on this connection (said once).
+    write_failed: bool,
 }
 
 impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
@@ -437,6 +518,25 @@ impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
             backoff: Backoff::new(config.initial_backoff, config.max_backoff),
             reopenable: false,
             delivered: true,
+            outbox: None,
+            write_failed: false,
+        }
+    }
+
+    fn write_queued(&mut self) {
+        let Some(outbox) = &self.outbox else {
+            return;
+        };
+        for bytes in outbox.take() {
+            if let Err(e) = self.source.write(&bytes) {
+                if !self.write_failed {
+                    self.write_failed = true;
+                    tracing::warn!(
+                        "{}: writing to the device failed: {e}",
+                        self.source.describe()
+                    );
+                }
+            }
         }
     }
 
@@ -459,7 +559,9 @@ impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
     fn read_loop(&mut self) -> ReaderExit {
         let mut buf = vec![0u8; self.config.buffer_bytes.max(1)];
         loop {
+            self.write_queued();
             if self.stopped() {
+                self.write_queued();
                 self.drain(&mut buf);
                 return ReaderExit::Stopped;
             }
@@ -563,6 +665,7 @@ impl<S: ByteSource, F: FnMut(ReaderEvent)> Reader<S, F> {
                 Ok(()) => {
                     self.stats.reconnects += 1;
                     self.delivered = false;
+                    self.write_failed = false;
                     (self.sink)(ReaderEvent::Reconnected { attempts: attempt });
                     return Ok(());
                 }

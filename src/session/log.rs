@@ -13,6 +13,7 @@ pub fn log_wire(n: &WireNotice) {
         WireNotice::Chosen { .. } => tracing::info!("{}", chosen_text(n)),
         WireNotice::NoSamples { .. } => tracing::warn!("{}", no_samples_text(n)),
         WireNotice::Flowing { .. } => tracing::info!("{}", flowing_text(n)),
+        WireNotice::Link(l) => tracing::info!("{l}"),
     }
 }
 

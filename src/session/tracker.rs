@@ -11,6 +11,7 @@ use super::guide::Guide;
 use super::log::{flowing_text, no_samples_text};
 use super::outlets::Outlets;
 use super::view::{Accuracy, Device, Note, Plain, Stage};
+use crate::recorder::link::LinkNotice;
 use crate::recorder::poses::{Event, Session, SessionConfig};
 use crate::recorder::target::Verdict;
 use crate::recorder::wirecheck::WireNotice;
@@ -37,6 +38,8 @@ pub struct Tracker<'a> {
     shutdown: Shutdown,
     stopping: bool,
     rate_warned: bool,
+    /// A MAVLink rate request is under way: the rate seen so far is the one being changed.
+    rate_pending: bool,
     /// A lasting fault shown on the terminal and prefixed to `STATUS=` until it clears.
     alert: Option<String>,
     trouble_said: Option<String>,
@@ -58,10 +61,18 @@ impl<'a> Tracker<'a> {
             shutdown,
             stopping: false,
             rate_warned: false,
+            rate_pending: false,
             alert: None,
             trouble_said: None,
             events: Vec::new(),
         }
+    }
+
+    /// `--mavlink-rate` asks the autopilot for another rate: the rate is judged once it is
+    /// measured after the answer.
+    pub fn with_rate_request(mut self, asked: bool) -> Self {
+        self.rate_pending = asked;
+        self
     }
 
     /// The tracker's status with the guide's and the alert's parts, drawn.
@@ -189,7 +200,7 @@ impl<'a> Tracker<'a> {
             .rate_hz
             .filter(|hz| timebase::below_min_rate(*hz, timebase::DEFAULT_MIN_RATE_HZ))
         {
-            if !self.rate_warned {
+            if !self.rate_warned && !self.rate_pending {
                 self.rate_warned = true;
                 self.outlets.note(Note::line(format!(
                     "{hz:.1} Hz: set the module to at least {:.0} Hz for a calibration",
@@ -247,6 +258,12 @@ impl<'a> Tracker<'a> {
                 v.status = format!("no sample: {diagnosis}");
                 let summary = v.status.clone();
                 self.outlets.show(&summary, Instant::now(), true);
+            }
+            WireNotice::Link(l) => {
+                if matches!(l, LinkNotice::Rate { .. } | LinkNotice::NoHeartbeat) {
+                    self.rate_pending = false;
+                }
+                self.outlets.note(Note::logged(l.to_string(), Plain::Info));
             }
             WireNotice::Flowing { .. } => {
                 self.outlets

@@ -311,7 +311,12 @@ mod tests {
     fn run(a: &mut Autopilot, n: usize, d: &mut MavlinkDecoder) -> usize {
         let mut out = Vec::new();
         for i in 0..n {
-            a.sample(i as f64 / 200.0, &Vector3::new(1.0, 2.0, 3.0), &Vector3::zeros(), 25.0);
+            a.sample(
+                i as f64 / 200.0,
+                &Vector3::new(1.0, 2.0, 3.0),
+                &Vector3::zeros(),
+                25.0,
+            );
         }
         d.feed(&a.take(), &mut out);
         out.len()

@@ -504,9 +504,15 @@ mod tests {
         };
         let mut b = Vec::new();
         for k in 0..20u8 {
-            b.extend(encode_v2(&MavMessage::ATTITUDE(ATTITUDE_DATA::default()), k));
+            b.extend(encode_v2(
+                &MavMessage::ATTITUDE(ATTITUDE_DATA::default()),
+                k,
+            ));
             if k % 10 == 0 {
-                b.extend(encode_v2(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()), k));
+                b.extend(encode_v2(
+                    &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+                    k,
+                ));
             }
             if imu {
                 b.extend(encode_v2(
@@ -528,7 +534,11 @@ mod tests {
             "MAVLink frames arrive (ATTITUDE (20), HEARTBEAT (2)), but no IMU message: ask the \
              autopilot for them: --mavlink-rate 200"
         );
-        assert!(d.counts().contains("22 valid MAVLink frames"), "{}", d.counts());
+        assert!(
+            d.counts().contains("22 valid MAVLink frames"),
+            "{}",
+            d.counts()
+        );
         let d = diagnose(&mav, &mavlink_stream(true));
         assert_eq!(
             d.to_string(),
@@ -667,7 +677,9 @@ mod tests {
 
     #[test]
     fn auto_undecided_and_nothing_at_all() {
-        let auto = WireFormat::Auto(AutoConfig::new(TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec")));
+        let auto = WireFormat::Auto(AutoConfig::new(
+            TextConfig::parse("t,ax,ay,az,gx,gy,gz", TimeUnit::Us).expect("spec"),
+        ));
         let b = lines(10, |i| format!("{i},2,3"));
         let d = diagnose(&auto, &b);
         assert_eq!(

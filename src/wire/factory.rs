@@ -69,7 +69,10 @@ mod tests {
         let wit = decoder(&WireFormat::Witmotion(WitmotionConfig::default()));
         assert_eq!(wit.name(), "witmotion");
         assert!(wit.nominal_scales().is_some());
-        let auto = decoder(&WireFormat::Auto(AutoConfig::new(TextConfig::parse("ax,ay,az,gx,gy,gz", TimeUnit::S)?)));
+        let auto = decoder(&WireFormat::Auto(AutoConfig::new(TextConfig::parse(
+            "ax,ay,az,gx,gy,gz",
+            TimeUnit::S,
+        )?)));
         assert_eq!((auto.name(), auto.detected()), ("auto", None));
         Ok(())
     }

@@ -449,7 +449,7 @@ impl Sniffer {
         };
         let mavlink = |sure| {
             let mut names = self.mav.names.clone();
-            names.sort_by(|a, b| b.1.cmp(&a.1));
+            names.sort_by_key(|n| std::cmp::Reverse(n.1));
             Look::Mavlink {
                 frames: self.mav.frames,
                 messages: names.iter().map(|(n, c)| format!("{n} ({c})")).collect(),

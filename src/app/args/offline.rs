@@ -84,6 +84,25 @@ pub struct SimulateArgs {
     pub error_scale: f64,
     #[command(flatten)]
     pub wire: SimWireArgs,
+    /// --format mavlink: how the simulated autopilot answers a rate request
+    /// (MAV_CMD_SET_MESSAGE_INTERVAL) when streaming.
+    #[arg(long = "autopilot-answer", value_enum, default_value_t = AnswerArg::Accept)]
+    pub autopilot_answer: AnswerArg,
+    /// --format mavlink: the simulated autopilot's RAW_IMU rate before any request [Hz]
+    /// (every --rate-th sample it rounds to). Default: every sample.
+    #[arg(long = "stream-rate", value_name = "HZ")]
+    pub stream_rate: Option<f64>,
+}
+
+/// How a simulated autopilot answers a rate request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AnswerArg {
+    /// MAV_RESULT_ACCEPTED, and the rate changes.
+    Accept,
+    /// MAV_RESULT_DENIED.
+    Refuse,
+    /// No answer at all.
+    Silent,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]

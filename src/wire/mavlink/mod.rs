@@ -43,7 +43,6 @@ pub struct MavlinkConfig {
     pub message: Option<ImuMessage>,
 }
 
-
 /// What the link said besides samples.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LinkEvent {
@@ -60,7 +59,10 @@ pub enum LinkEvent {
         result: MavResult,
     },
     /// The first message of another IMU kind for the IMU followed (which is not taken).
-    AlsoArrives { kind: ImuMessage, followed: ImuMessage },
+    AlsoArrives {
+        kind: ImuMessage,
+        followed: ImuMessage,
+    },
 }
 
 /// MAVLink's IMU messages as samples.

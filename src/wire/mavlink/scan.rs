@@ -94,7 +94,6 @@ impl FrameScan {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
