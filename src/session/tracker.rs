@@ -260,8 +260,17 @@ impl<'a> Tracker<'a> {
                 self.outlets.show(&summary, Instant::now(), true);
             }
             WireNotice::Link(l) => {
-                if matches!(l, LinkNotice::Rate { .. } | LinkNotice::NoHeartbeat) {
-                    self.rate_pending = false;
+                match l {
+                    // Measured after the change: the slower samples before it are not the
+                    // session's rate.
+                    LinkNotice::Rate { hz, .. } => {
+                        self.rate_pending = false;
+                        if !timebase::below_min_rate(*hz, timebase::DEFAULT_MIN_RATE_HZ) {
+                            self.rate_warned = true;
+                        }
+                    }
+                    LinkNotice::NoHeartbeat => self.rate_pending = false,
+                    _ => {}
                 }
                 self.outlets.note(Note::logged(l.to_string(), Plain::Info));
             }
