@@ -268,3 +268,70 @@ fn an_autopilot_that_refuses_or_never_answers_is_said_so_and_its_rate_recorded()
         "three tries, then the default asked back at the stop in case it took effect"
     );
 }
+
+/// A whole calibration session as pymavlink wrote it (tests/data/mavlink/
+/// make_session_stream.py: RAW_IMU of a simulated session at 100 Hz, ATTITUDE and HEARTBEAT
+/// between), through the pty as fast as it goes: every RAW_IMU is recorded, and the
+/// calibration after the stop is the session's true one within four of its reported sigmas.
+#[test]
+fn a_session_written_by_pymavlink_is_recorded_and_calibrated() {
+    let gz = include_bytes!("data/mavlink/session_stream.bin.gz");
+    let mut bytes = Vec::new();
+    flate2::read::GzDecoder::new(&gz[..])
+        .read_to_end(&mut bytes)
+        .expect("gunzip");
+    let frames: usize = include_str!("data/mavlink/session_stream.txt")
+        .split_whitespace()
+        .next()
+        .and_then(|n| n.parse().ok())
+        .expect("the frame count");
+    let (mut master, slave) = pty();
+    let name = slave.name().expect("slave name");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let child = spawn_record(&name, dir.path(), &["--format", "mavlink"]);
+    for piece in bytes.chunks(4096) {
+        write_fully(&mut master, piece);
+    }
+    wait_journal(dir.path(), 256 * 1024);
+    std::thread::sleep(Duration::from_secs(2));
+    let (ok, err) = stop(child);
+    assert!(ok, "{err}");
+    let (rec, _) =
+        read_recording(&dir.path().join("acc.txt"), &dir.path().join("gyr.txt")).expect("files");
+    assert_eq!(rec.len(), frames, "{err}");
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mavlink");
+    let truth = load_calibration(
+        &data.join("session.acc.truth"),
+        &data.join("session.gyr.truth"),
+    )
+    .expect("truth");
+    let cal = load_calibration(
+        &dir.path().join("acc.txt.params"),
+        &dir.path().join("gyr.txt.params"),
+    )
+    .expect("calibration outputs");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("acc.txt.params.json")).expect("report"),
+    )
+    .expect("report JSON");
+    for (triad, got, want) in [
+        ("accelerometer", &cal.acc, &truth.acc),
+        ("gyroscope", &cal.gyr, &truth.gyr),
+    ] {
+        let e = imu_dumper::eval::triad_errors(got, want);
+        let sd = &report[triad]["std_dev"]["scale"];
+        let scale = &report[triad]["params"]["scale"];
+        for i in 0..3 {
+            let (Some(sd), Some(k)) = (sd[i].as_f64(), scale[i].as_f64()) else {
+                panic!("{triad}: no scale sigma in the report");
+            };
+            let sigma_ppm = sd / k * 1e6;
+            assert!(
+                e.scale_ppm[i].abs() < 4.0 * sigma_ppm,
+                "{triad} axis {i}: {:.0} ppm off, sigma {sigma_ppm:.0} ppm",
+                e.scale_ppm[i]
+            );
+        }
+    }
+    drop(slave);
+}

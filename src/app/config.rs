@@ -453,7 +453,7 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
     check::<StopBits>(&p.stop_bits, "port.stop_bits (--stop-bits)")?;
     check::<FlowControl>(&p.flow, "port.flow (--flow)")?;
     // `auto` may choose text: its columns must be usable too.
-    if a.wire.format != FormatArg::Witmotion {
+    if matches!(a.wire.format, FormatArg::Text | FormatArg::Auto) {
         let unit: TimeUnit = a
             .wire
             .time_unit
@@ -716,7 +716,7 @@ unplugged_timeout = 60.0
 lock_dir = "/tmp/imu-locks"
 
 [wire]
-format = "witmotion"
+format = "mavlink"
 columns = "ax,ay,az,gx,gy,gz,_"
 time_unit = "ms"
 imu_index = 1

@@ -871,7 +871,61 @@ mod tests {
         (s.verdict(), s.look(), at.unwrap_or(0))
     }
 
+    /// MAVLink frames (v1 and v2, IMU and other messages) after a torn frame and garbage.
+    fn arb_mavlink() -> impl Strategy<Value = Vec<u8>> {
+        use crate::wire::mavlink::{encode_v1, encode_v2};
+        use mavlink::dialects::common::{MavMessage, ATTITUDE_DATA, RAW_IMU_DATA};
+        (
+            prop::collection::vec((any::<[i16; 3]>(), any::<bool>(), any::<bool>()), 6..20),
+            0usize..30,
+            prop::collection::vec(
+                any::<u8>().prop_filter("no start byte", |b| *b < 0xFD),
+                0..9,
+            ),
+        )
+            .prop_map(|(rows, cut, garbage)| {
+                let mut s = Vec::new();
+                for (i, (a, v1, imu)) in rows.iter().enumerate() {
+                    let msg = if *imu {
+                        MavMessage::RAW_IMU(RAW_IMU_DATA {
+                            xacc: a[0],
+                            yacc: a[1],
+                            zacc: a[2],
+                            ..RAW_IMU_DATA::default()
+                        })
+                    } else {
+                        MavMessage::ATTITUDE(ATTITUDE_DATA {
+                            roll: f32::from(a[0]),
+                            ..ATTITUDE_DATA::default()
+                        })
+                    };
+                    s.extend(if *v1 {
+                        encode_v1(&msg, i as u8)
+                    } else {
+                        encode_v2(&msg, i as u8)
+                    });
+                }
+                let mut out = garbage;
+                out.extend_from_slice(&s[cut.min(s.len())..]);
+                out
+            })
+    }
+
     proptest! {
+        /// A MAVLink stream is MAVLink, wherever it is cut and wherever it starts.
+        #[test]
+        fn mavlink_streams_are_mavlink_at_every_split(
+            bytes in arb_mavlink(),
+            cuts in prop::collection::vec(0usize..600, 0..6),
+        ) {
+            let whole = cut_feed(&bytes, &[]);
+            let (verdict, look, at) = cut_feed(&bytes, &cuts);
+            prop_assert_eq!((verdict, &look, at), (whole.0, &whole.1, whole.2));
+            // The shortest frame is 13 bytes: past a cut of under 30, at least three of the six
+            // or more whole frames follow each other.
+            prop_assert_eq!(whole.0, Some(Detected::Mavlink(None)));
+        }
+
         #[test]
         fn text_streams_are_text_at_every_split(
             (stream, fields) in arb_text(),

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Writes imu_stream.bin: MAVLink frames made by pymavlink (the reference implementation), for
-the decoder's test in src/wire/mavlink.rs. Run: pip install pymavlink==2.4.50, then
+the decoder's test in src/wire/mavlink/mod.rs and tests/mavlink_pty.rs. Run: pip install
+pymavlink==2.4.50, then
 python3 make_imu_stream.py (from this folder). The expected values are in the test.
 
 The stream: a HEARTBEAT, then for k = 0..9 a RAW_IMU (v2, IMU id 0), a SCALED_IMU2 (v2) and a
