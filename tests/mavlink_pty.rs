@@ -15,28 +15,9 @@ use imu_dumper::sim::stream::{self, Damage, StreamFormat};
 use serialport::SerialPort;
 
 mod common;
-use common::{assert_all_valid_samples, calibration_session, pty, signal, write_fully, BIN};
-
-fn spawn_record(port: &str, dir: &Path, extra: &[&str]) -> Child {
-    Command::new(BIN)
-        .arg("record")
-        .args(["--port", port])
-        .arg("--acc-file")
-        .arg(dir.join("acc.txt"))
-        .arg("--gyr-file")
-        .arg(dir.join("gyr.txt"))
-        .args(["--recover", "never"])
-        .arg("--lock-dir")
-        .arg(dir)
-        .args(extra)
-        .env("NO_COLOR", "1")
-        .env("IMU_DUMPER_CONFIG", "/dev/null")
-        .env("IMU_DUMPER_RUNTIME_DIR", dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start imu-dumper record")
-}
+use common::{
+    assert_all_valid_samples, calibration_session, pty, signal, spawn_record, write_fully, BIN,
+};
 
 /// Wait until `dir/acc.txt.journal` holds at least `bytes`.
 fn wait_journal(dir: &Path, bytes: u64) {

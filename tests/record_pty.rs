@@ -3,7 +3,7 @@
 
 use std::fs;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use imu_dumper::io::dumper::read_recording;
@@ -14,30 +14,9 @@ use serialport::SerialPort;
 
 mod common;
 use common::{
-    assert_all_valid_samples, calibration_session, pty, signal, wait_journal_quiet, write_fully,
+    assert_all_valid_samples, calibration_session, pty, signal, spawn_record, wait_journal_quiet,
+    write_fully,
 };
-
-fn spawn_record(slave: &str, dir: &Path, extra: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_imu-dumper"))
-        .arg("record")
-        .args(["--port", slave])
-        .arg("--acc-file")
-        .arg(dir.join("acc.txt"))
-        .arg("--gyr-file")
-        .arg(dir.join("gyr.txt"))
-        .args(["--recover", "never"])
-        // The port lock in the test's own folder: pty numbers are reused between parallel tests
-        // (the replug test keeps the lock of a pty that is gone), and /run/lock is shared.
-        .arg("--lock-dir")
-        .arg(dir)
-        .args(extra)
-        .env("NO_COLOR", "1")
-        .env("IMU_DUMPER_CONFIG", "/dev/null")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start imu-dumper record")
-}
 
 /// Wait until the journal holds records: the recorder is up and reading.
 fn wait_journal_growing(dir: &Path) {

@@ -57,14 +57,7 @@ fn write_fully<W: Write + ?Sized>(
         match w.write(data) {
             Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
             Ok(n) => data = &data[n..],
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                        | std::io::ErrorKind::WouldBlock
-                ) && Instant::now() < deadline =>
-            {
+            Err(e) if is_transient(&e) && Instant::now() < deadline => {
                 std::thread::sleep(Duration::from_millis(2));
             }
             Err(e) => return Err(e),
@@ -108,19 +101,19 @@ pub fn pace_autopilot<P: std::io::Read + Write + ?Sized>(
         }
         match port.read(&mut buf) {
             Ok(n) => ap.hear(&buf[..n.min(buf.len())]),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                        | std::io::ErrorKind::WouldBlock
-                ) => {}
+            Err(e) if is_transient(&e) => {}
             Err(e) => return Err(e),
         }
     }
-    w_flush(port)
+    port.flush()
 }
 
-fn w_flush<P: Write + ?Sized>(w: &mut P) -> std::io::Result<()> {
-    w.flush()
+/// A port's "nothing now": a timeout, a signal, a non-blocking descriptor.
+fn is_transient(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::TimedOut
+            | std::io::ErrorKind::Interrupted
+            | std::io::ErrorKind::WouldBlock
+    )
 }

@@ -7,12 +7,15 @@
 
 use std::time::Instant;
 
+use mavlink::dialects::common::MavResult;
+
 use super::guide::Guide;
 use super::log::{flowing_text, no_samples_text};
 use super::outlets::Outlets;
 use super::view::{Accuracy, Device, Note, Plain, Stage};
+
 use crate::recorder::link::LinkNotice;
-use crate::recorder::poses::{Event, Session, SessionConfig};
+use crate::recorder::poses::{Event, Phase, Session, SessionConfig};
 use crate::recorder::target::Verdict;
 use crate::recorder::wirecheck::WireNotice;
 use crate::recorder::{display, timebase, Progress};
@@ -241,7 +244,8 @@ impl<'a> Tracker<'a> {
                 // Nothing was tracked yet: the tracker starts again with the format's scales.
                 let scales = crate::wire::decoder(format).nominal_scales();
                 if scales.is_some() {
-                    self.session = Session::new(with_nominal(self.cfg.clone(), scales));
+                    self.cfg = with_nominal(self.cfg.clone(), scales);
+                    self.session = Session::new(self.cfg.clone());
                 }
             }
             WireNotice::NoSamples {
@@ -261,6 +265,19 @@ impl<'a> Tracker<'a> {
             }
             WireNotice::Link(l) => {
                 match l {
+                    // The tracker sized its detector for the rate before: it starts again at
+                    // the new one, while it is still in the initial still period (the files
+                    // keep every sample either way).
+                    LinkNotice::Answer {
+                        result: MavResult::MAV_RESULT_ACCEPTED,
+                        ..
+                    } if matches!(
+                        self.session.status().phase,
+                        Phase::Warmup | Phase::InitialStill
+                    ) =>
+                    {
+                        self.session = Session::new(self.cfg.clone());
+                    }
                     // Measured after the change: the slower samples before it are not the
                     // session's rate.
                     LinkNotice::Rate { hz, .. } => {

@@ -6,7 +6,7 @@ pub mod manager;
 
 use std::io::Write;
 use std::path::Path;
-use std::process::{Child, Command};
+use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -29,6 +29,30 @@ pub fn pty() -> (TTYPort, TTYPort) {
         assert_eq!(rc, 0, "fcntl(FD_CLOEXEC)");
     }
     (m, s)
+}
+
+/// `imu-dumper record` on `port`, writing `dir/acc.txt` and `dir/gyr.txt`, with its port lock
+/// and watch socket in `dir` (pty numbers are reused between parallel tests, and /run/lock is
+/// shared), no configuration file, and `extra` options; stdout and stderr piped.
+pub fn spawn_record(port: &str, dir: &Path, extra: &[&str]) -> Child {
+    Command::new(BIN)
+        .arg("record")
+        .args(["--port", port])
+        .arg("--acc-file")
+        .arg(dir.join("acc.txt"))
+        .arg("--gyr-file")
+        .arg(dir.join("gyr.txt"))
+        .args(["--recover", "never"])
+        .arg("--lock-dir")
+        .arg(dir)
+        .args(extra)
+        .env("NO_COLOR", "1")
+        .env("IMU_DUMPER_CONFIG", "/dev/null")
+        .env("IMU_DUMPER_RUNTIME_DIR", dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start imu-dumper record")
 }
 
 /// A duplicate of the terminal `slave` to hand to a child as its standard output.
