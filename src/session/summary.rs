@@ -8,10 +8,15 @@ use crate::calib::{self, live};
 use crate::recorder::target::{self, Targets};
 use crate::recorder::RecordOutcome;
 
-/// `recording: N samples in ACC and GYR (...)`.
+/// `recording: N samples in ACC and GYR (...)`, with the frames of another MAVLink dialect
+/// when there were any.
 pub fn recording_line(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> String {
+    let other = match outcome.decode.other_frames {
+        0 => String::new(),
+        n => format!(", {n} frames of messages another MAVLink dialect defines"),
+    };
     format!(
-        "recording: {} samples in {} and {} ({} checksum errors, {} skipped lines, {} disconnects)",
+        "recording: {} samples in {} and {} ({} checksum errors, {} skipped lines, {} disconnects{other})",
         outcome.samples,
         acc.display(),
         gyr.display(),
