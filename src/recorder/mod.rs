@@ -8,6 +8,8 @@
 //! - [`display`]: the terminal display of the tracker (in-place redraw, plain log fallback).
 //! - [`wirecheck`]: whether the wire settings fit the bytes, said while the person waits (the
 //!   diagnosis of a stream that decodes to nothing, the choice of `--format auto`); pure.
+//! - [`link`]: the recorder's side of a MAVLink link: the rate request, its answer, the rate
+//!   received, other IMU messages; pure.
 //! - [`pipeline`]: the recorder itself ([`record`]): reader thread, journal, lossless stop,
 //!   calibration hand-off.
 //! - [`saving`]: the stop's write when the storage fails: retries, the fallback folder, and the
@@ -16,12 +18,13 @@
 //! - [`target`]: the accuracy targets, the stop rule and the words for the live figures; pure.
 //!
 //! Layering: this folder uses the lower layers (`wire`, `serial`, `io`, `calib`, `daemon`) and
-//! none of them knows it. Inside, [`pipeline`] uses [`timebase`], [`wirecheck`] and [`saving`],
-//! and [`display`] uses [`poses`] and [`wirecheck`]; [`live`] uses only `calib`, [`target`] only
-//! `calib::live`. [`timebase`], [`poses`], [`guide`], [`target`] and [`wirecheck`] are pure (no
-//! port, no clock, no terminal) and use nothing of each other, so each is tested and replayed on
-//! its own. The binary drives the
-//! tracker and the display from the pipeline's [`Progress`] messages. This file only declares
+//! none of them knows it. Inside, [`pipeline`] uses [`timebase`], [`wirecheck`], [`link`] and
+//! [`saving`], and [`display`] uses [`poses`] and [`wirecheck`]; [`wirecheck`]'s notices carry
+//! [`link`]'s; [`live`] uses only `calib`, [`target`] only `calib::live`. [`timebase`],
+//! [`poses`], [`guide`], [`target`], [`wirecheck`] and [`link`] are pure (no port, no clock, no
+//! terminal) and otherwise use nothing of each other, so each is tested and replayed on its
+//! own. The binary drives the tracker and the display from the pipeline's [`Progress`]
+//! messages. This file only declares
 //! and re-exports.
 
 pub mod display;

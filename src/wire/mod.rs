@@ -12,20 +12,23 @@
 //!   spec such as `t,ax,ay,az,gx,gy,gz` ([`TextConfig`]).
 //! - [`witmotion`]: WitMotion / HiWonder 11-byte binary frames, a `0x51` acceleration frame and
 //!   a `0x52` angular-rate frame making one sample ([`WitmotionConfig`]).
-//! - [`auto`]: either of them, recognised from the first bytes ([`AutoConfig`]): `--format auto`.
 //! - [`mavlink`]: MAVLink v1/v2 frames of a flight controller and their IMU messages
-//!   ([`mavlink::MavlinkConfig`]); a decoder of its own, not yet offered by `--format`.
+//!   ([`mavlink::MavlinkConfig`]), with the link events the recorder's rate request hears
+//!   ([`mavlink::LinkEvent`]).
+//! - [`auto`]: any of them, recognised from the first bytes ([`AutoConfig`]): `--format auto`.
 //!
 //! # Layout
 //!
 //! - [`decode`]: what every decoder shares: the [`Decoder`] trait, [`WireSample`] and
 //!   [`DecodeStats`].
-//! - [`text`] and [`witmotion`]: one decoder (and encoder, for tests and the simulator) each;
-//!   they depend on [`decode`] only.
-//! - [`sniff`]: what a byte stream looks like (text lines, WitMotion frames, neither), from the
-//!   text and frame rules of [`text`] and [`witmotion`]; the verdict `auto` acts on.
+//! - [`text`], [`witmotion`] and [`mavlink`] (its framing, its IMU messages, its scan for the
+//!   sniffer): one decoder (and encoder, for tests and the simulator) each; they depend on
+//!   [`decode`] only.
+//! - [`sniff`]: what a byte stream looks like (text lines, WitMotion frames, MAVLink frames,
+//!   none), from the rules of [`text`], [`witmotion`] and [`mavlink`]; the verdict `auto` acts
+//!   on.
 //! - [`auto`]: the decoder that holds the first bytes until [`sniff`] decides, then decodes them
-//!   as [`text`] or [`witmotion`] would.
+//!   as [`text`], [`witmotion`] or [`mavlink`] would.
 //! - [`factory`]: [`WireFormat`] and [`decoder`], the one place that knows every format.
 //! - [`diagnose`]: why bytes decode to nothing, in plain words with the option to try
 //!   ([`Diagnosis`]), from a [`WireFormat`], the counters and a [`sniff::Sniffer`].
