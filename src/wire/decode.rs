@@ -7,7 +7,8 @@
 
 use std::fmt;
 
-use super::mavlink::{ImuMessage, LinkEvent};
+use super::mavlink::event::LinkEvent;
+use super::mavlink::kind::ImuMessage;
 
 /// One decoded reading in raw sensor units (whatever the device sends: counts or SI), with the
 /// device timestamp when the format carries one.

@@ -5,7 +5,9 @@
 //! The framing is ours (sans-I/O, held back across `feed` calls like every decoder here:
 //! [`frame`]); the message definitions, their CRC extra bytes and the payload layouts are the
 //! `mavlink` crate's (its `common` dialect), whose `parse` also zero-fills a v2 payload that the
-//! sender truncated. [`imu`] says what each IMU message carries.
+//! sender truncated. [`kind`] names the IMU messages, [`imu`] reads each one's sample,
+//! [`event`] is what the link says besides samples, [`scan`] is the framing as the sniffer sees
+//! it.
 //!
 //! What is skipped, and counted: bytes before a start byte ([`DecodeStats::resync_bytes`]),
 //! frames whose checksum fails ([`DecodeStats::checksum_errors`]; the search resumes one byte
@@ -18,16 +20,19 @@
 //! ([`LinkEvent`]: the autopilot's `HEARTBEAT`, its `COMMAND_ACK`s, another IMU message kind for
 //! the IMU followed), at most [`MAX_EVENTS`] of them until they are taken.
 
+pub mod event;
 pub mod frame;
 pub mod imu;
+pub mod kind;
 pub mod scan;
 
-use mavlink::dialects::common::{MavAutopilot, MavCmd, MavMessage, MavResult, MavType};
+use mavlink::dialects::common::MavMessage;
 
 use super::decode::{DecodeStats, Decoder, Detected, WireSample};
+pub use event::LinkEvent;
 pub use frame::{encode, encode_v1, encode_v2, Origin, MAX_FRAME};
 use frame::{head, Head};
-pub use imu::{ImuMessage, NotAnImuMessage};
+pub use kind::{ImuMessage, NotAnImuMessage};
 
 /// Events held until taken; older ones are dropped beyond this (a recorder that never takes
 /// them must not grow without bound).
@@ -41,28 +46,6 @@ pub struct MavlinkConfig {
     pub imu_index: u8,
     /// The message kind to take; `None`: the first kind that arrives for the IMU.
     pub message: Option<ImuMessage>,
-}
-
-/// What the link said besides samples.
-#[derive(Debug, Clone, PartialEq)]
-pub enum LinkEvent {
-    /// A `HEARTBEAT`: a system on the link and what it is.
-    Heartbeat {
-        from: Origin,
-        autopilot: MavAutopilot,
-        mav_type: MavType,
-    },
-    /// A `COMMAND_ACK`: the answer to a command.
-    CommandAck {
-        from: Origin,
-        command: MavCmd,
-        result: MavResult,
-    },
-    /// The first message of another IMU kind for the IMU followed (which is not taken).
-    AlsoArrives {
-        kind: ImuMessage,
-        followed: ImuMessage,
-    },
 }
 
 /// MAVLink's IMU messages as samples.
@@ -216,7 +199,7 @@ impl Decoder for MavlinkDecoder {
 #[cfg(test)]
 mod tests {
     use super::frame::{frame_crc, SIGNATURE_LEN, SIGNED, STX_V2};
-    use super::imu::G;
+    use super::kind::G;
     use super::*;
     use mavlink::dialects::common::{HIGHRES_IMU_DATA, RAW_IMU_DATA, SCALED_IMU2_DATA};
     use mavlink::Message;

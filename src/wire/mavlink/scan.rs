@@ -8,7 +8,8 @@
 use mavlink::Message;
 
 use super::frame::{self, head, Head, MAX_FRAME};
-use super::imu::{imu_sample, ImuMessage};
+use super::imu::imu_sample;
+use super::kind::ImuMessage;
 
 /// Distinct message names kept for a diagnosis.
 pub const MAX_NAMES: usize = 12;
