@@ -14,14 +14,17 @@
 //!   what to do.
 //! - [`reader`]: [`spawn_reader`] runs a blocking read loop on a plain `std` thread over any
 //!   [`ByteSource`] ([`SerialSource`] for a port that can be reopened, [`ReadSource`] for files
-//!   and pipes) and hands every event to a sink closure that the caller chooses.
+//!   and pipes) and hands every event to a sink closure that the caller chooses;
+//!   [`reader::spawn_reader_writing`] also writes what is queued in an [`outbox::Outbox`] (the
+//!   MAVLink rate request's frames) to the connection of the moment.
 //! - [`ports`]: [`list_ports`] from sysfs and `/dev/serial/by-id/` (no libudev needed), and
 //!   [`ports::udev_rule`], the udev rule that gives one USB adapter a stable name.
 //! - [`lock`]: [`PortLock`], the session lock of a device in the UUCP lock-file convention
 //!   (`/run/lock/LCK..ttyUSB0`, as minicom, picocom and screen use it), so that only one
 //!   recorder reads a device; [`LockError`], why it could not be taken (busy: who holds it).
 //!
-//! Dependencies go one way: `open` uses `settings`; `reader` uses both and `ports`; `lock` uses
+//! Dependencies go one way: `open` uses `settings`; `reader` uses both, `ports` and `outbox`
+//! (which uses nothing); `lock` uses
 //! none of them (it never opens the device). This file
 //! only declares the parts and re-exports their main items (and documents the whole).
 //!
@@ -69,6 +72,7 @@
 
 pub mod lock;
 pub mod open;
+pub mod outbox;
 pub mod ports;
 pub mod reader;
 pub mod settings;

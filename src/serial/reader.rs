@@ -45,6 +45,7 @@ use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
 use super::open::{open_port, SerialError};
+pub use super::outbox::Outbox;
 use super::ports::{identity_of, list_ports, DeviceIdentity};
 use super::settings::PortSettings;
 use crate::heartbeat::Beat;
@@ -239,32 +240,6 @@ impl<R: Read + Send> ByteSource for ReadSource<R> {
     }
     fn describe(&self) -> String {
         self.name.clone()
-    }
-}
-
-/// Bytes to write to the device, taken by the reader thread before its next read (and before
-/// it ends at a stop), so that writes go to the connection of the moment and never race a
-/// reopen. Only the MAVLink rate request fills it; it is bounded by what that sends (a few
-/// frames a second).
-#[derive(Debug, Clone, Default)]
-pub struct Outbox(Arc<std::sync::Mutex<Vec<Vec<u8>>>>);
-
-impl Outbox {
-    /// Queue `bytes` for the device.
-    pub fn send(&self, bytes: Vec<u8>) {
-        self.0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .push(bytes);
-    }
-
-    fn take(&self) -> Vec<Vec<u8>> {
-        std::mem::take(
-            &mut *self
-                .0
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner),
-        )
     }
 }
 
