@@ -375,6 +375,23 @@ mod tests {
         assert_eq!((st.checksum_errors, st.other_frames), (0, 0));
         assert_eq!(st.resync_bytes, 6, "the two runs of three garbage bytes");
         assert_eq!(st.bytes, bytes.len() as u64);
+        // pymavlink's HEARTBEAT from system 1, component 1, and the HIGHRES_IMU that arrived
+        // for the IMU besides its RAW_IMU.
+        assert_eq!(
+            d.link_events(),
+            [
+                LinkEvent::Heartbeat {
+                    from: frame::AUTOPILOT,
+                    autopilot: mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+                    mav_type: mavlink::dialects::common::MavType::MAV_TYPE_QUADROTOR,
+                },
+                LinkEvent::AlsoArrives {
+                    kind: ImuMessage::Highres,
+                    followed: ImuMessage::Raw,
+                },
+            ]
+        );
+        assert!(d.link_events().is_empty(), "taken once");
     }
 
     fn stream() -> Vec<u8> {
