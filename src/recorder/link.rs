@@ -497,6 +497,35 @@ mod tests {
         );
     }
 
+    /// The recorder's heartbeat, request and restore, byte for byte as pymavlink writes them
+    /// (tests/data/mavlink/make_link_frames.py).
+    #[test]
+    fn the_frames_sent_are_pymavlinks() {
+        let mut link = Link::new(MavlinkConfig::default(), Some(200.0));
+        let (mut out, mut notices) = (Vec::new(), Vec::new());
+        link.tick(0.0, &mut out, &mut notices);
+        link.on_events(
+            0.1,
+            vec![LinkEvent::Heartbeat {
+                from: Origin {
+                    system: 1,
+                    component: 1,
+                },
+                autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+                mav_type: MavType::MAV_TYPE_QUADROTOR,
+            }],
+            &mut out,
+            &mut notices,
+        );
+        out.extend(link.stop());
+        let sent: Vec<u8> = out.concat();
+        assert_eq!(
+            sent,
+            include_bytes!("../../tests/data/mavlink/link_frames.bin"),
+            "{sent:02x?}"
+        );
+    }
+
     #[test]
     fn without_a_rate_the_rate_is_said_and_nothing_is_sent() {
         let (notices, _, ap, mut link) = run(Answer::Accept, None, 3.0);
