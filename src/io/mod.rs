@@ -8,12 +8,15 @@
 //! - [`input`]: opening those files, plain or gzip (by their magic bytes), in line-aligned blocks.
 //! - [`space`]: what a failed write means (full, quota, read-only, failing, permission, removed),
 //!   where, and the room needed against what is free.
+//! - [`bag`]: ROS 1 and ROS 2 bags (MCAP, SQLite; compressed or not), the
+//!   `sensor_msgs/Imu` messages of one topic read into the same two triads.
 //! - [`params`]: the IMU-TK parameter files (`T`, `K`, bias, optionally `G`) and the robotology
 //!   event-driven ini.
 //!
 //! Every reader reports a malformed input as a [`FormatError`] naming the file, the 1-based line
 //! and what was expected: nothing is skipped silently (the C++ tools skip bad lines; we do not).
 
+pub mod bag;
 pub mod dumper;
 pub mod durable;
 pub mod input;
@@ -146,6 +149,10 @@ pub enum FormatError {
         prev_s: f64,
         this_s: f64,
     },
+
+    /// A ROS bag cannot be read, or has no usable IMU topic ([`bag`]).
+    #[error(transparent)]
+    Bag(#[from] bag::BagError),
 
     /// The file has no sample at all (empty, or only blank and `#` lines).
     #[error("{}: no samples (the file is empty or has only blank and comment lines)", path.display())]

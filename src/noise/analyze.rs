@@ -186,6 +186,23 @@ pub fn analyze_imu_file(
     Ok((acc.finish(opts), gyr.finish(opts)))
 }
 
+/// [`analyze_imu_file`] for any stream of samples with both triads: `read` hands every sample
+/// to the callback it is given, in time order (a ROS bag, [`crate::io::bag`]).
+pub fn analyze_imu_stream<E>(
+    acc_scale: &Matrix3<f64>,
+    gyr_scale: &Matrix3<f64>,
+    opts: &NoiseOptions,
+    read: impl FnOnce(&mut dyn FnMut(f64, &Vector3<f64>, &Vector3<f64>)) -> Result<(), E>,
+) -> Result<(TriadNoise, TriadNoise), E> {
+    let mut acc = TriadStream::new(acc_scale, opts);
+    let mut gyr = TriadStream::new(gyr_scale, opts);
+    read(&mut |t, a, g| {
+        acc.push(t, a);
+        gyr.push(t, g);
+    })?;
+    Ok((acc.finish(opts), gyr.finish(opts)))
+}
+
 /// `T K` of a scale-only calibration (explicit datasheet scales).
 pub fn isotropic(scale: f64) -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::repeat(scale))

@@ -13,5 +13,7 @@ pub mod allan;
 pub mod analyze;
 pub mod figures;
 
-pub use analyze::{analyze_file, analyze_imu_file, isotropic, NoiseOptions, TriadNoise};
+pub use analyze::{
+    analyze_file, analyze_imu_file, analyze_imu_stream, isotropic, NoiseOptions, TriadNoise,
+};
 pub use figures::{longer_recording, random_walk_tau, Figure, LongerRecording, SensorFigure};

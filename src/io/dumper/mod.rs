@@ -30,6 +30,7 @@ pub mod stamps;
 pub mod table;
 mod writing;
 
+pub(crate) use pairing::pair_one_file;
 pub use pairing::{pair, pair_owned, read_recording, PairReport, StampRebuild};
 pub use reading::{for_each_sample, parse_triad, read_pair, read_triad_file, TriadFile};
 pub use table::{

@@ -124,8 +124,9 @@ pub fn pair_owned(
 /// [`pair_owned`] for the two triads of a one-file log (one sample of each per line, so both
 /// have the same stamps and line map): a line is repeated when its stamp and all six values
 /// repeat, and it is dropped from both triads; the stamps are judged once, and each warning is
-/// given once.
-pub(super) fn pair_one_file(
+/// given once. Crate-visible for ROS bags ([`crate::io::bag`]), whose messages hold both
+/// triads as a one-file log's lines do.
+pub(crate) fn pair_one_file(
     mut acc: TriadFile,
     mut gyr: TriadFile,
 ) -> Result<(Recording, PairReport), FormatError> {

@@ -73,7 +73,7 @@ impl TriadFile {
     }
 
     /// No samples yet; [`parse_into`] (or [`TriadFile::push_sample`]) appends to it.
-    pub(super) fn empty(path: &Path) -> Self {
+    pub(crate) fn empty(path: &Path) -> Self {
         Self {
             path: path.to_path_buf(),
             t_s: Vec::new(),
@@ -92,7 +92,7 @@ impl TriadFile {
 
     /// Append one sample read from the 1-based `line` (after the lines of the samples before
     /// it): the line map notes where the lines jump.
-    pub(super) fn push_sample(&mut self, t_s: f64, xyz: Vector3<f64>, line: usize) {
+    pub(crate) fn push_sample(&mut self, t_s: f64, xyz: Vector3<f64>, line: usize) {
         let continues = self
             .line_runs
             .last()
