@@ -1,5 +1,5 @@
-//! The `calibrate` and `apply` commands: calibrate a recording (two dumper files or one file
-//! with both sensors) and write the parameter files, the report and the optional ini, plot and
+//! The `calibrate` and `apply` commands: calibrate a recording (two dumper files, one file
+//! with both sensors, or a ROS bag) and write the parameter files, the report and the optional ini, plot and
 //! Kalibr-form intrinsics; apply a calibration to a recording, in the layout it came in.
 //! Context on every error (anyhow at the edge of the program).
 
@@ -22,18 +22,26 @@ use super::summary::{print_summary, print_warnings};
 /// where they went.
 pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let t_start = Instant::now();
-    let source = inputs::source(
-        Some(&a.acc_file),
-        Some(&a.gyr_file),
-        a.imu_file.as_deref(),
-        &a.table,
-    )?;
+    let source = match &a.bag {
+        Some(b) => Source::Bag(b, inputs::bag_options(&a.bag_args)),
+        None => inputs::source(
+            Some(&a.acc_file),
+            Some(&a.gyr_file),
+            a.imu_file.as_deref(),
+            &a.table,
+        )?,
+    };
     let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {
         tracing::warn!("{}", pairing_summary(&pairing, source.is_one()));
     }
     let t_read = t_start.elapsed();
-    let opts = a.calib.to_options();
+    let mut opts = a.calib.to_options();
+    if let Source::Bag(..) = &source {
+        // sensor_msgs/Imu is in SI units: a count is 1 m/s^2 or 1 rad/s, so 1 g reads g_mag.
+        opts.nominal_1g_norm.get_or_insert(opts.g_mag);
+        opts.init_gyr_scale.get_or_insert(1.0);
+    }
     if a.calib.alpha.is_some() || a.calib.use_acc_g.is_some() {
         tracing::info!("alpha and use_acc_G are accepted for imu_tk2 compatibility and unused");
     }
@@ -49,6 +57,12 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
         plan.acc_params = inputs::beside_one(file, &format!("acc.{}", a.suffix), out_dir);
         plan.gyr_params = inputs::beside_one(file, &format!("gyr.{}", a.suffix), out_dir);
         plan.report = inputs::beside_one(file, &format!("{}.json", a.suffix), out_dir);
+    }
+    if let Source::Bag(bag, _) = &source {
+        let out_dir = a.out_dir.as_deref();
+        plan.acc_params = inputs::beside_bag(bag, &format!("acc.{}", a.suffix), out_dir);
+        plan.gyr_params = inputs::beside_bag(bag, &format!("gyr.{}", a.suffix), out_dir);
+        plan.report = inputs::beside_bag(bag, &format!("{}.json", a.suffix), out_dir);
     }
     plan.ini = a.ini.clone();
     plan.ini_g_line = a.ini_g_line;
@@ -92,6 +106,14 @@ fn ms(d: std::time::Duration) -> f64 {
 
 /// `apply`: the calibrated samples of a recording, in SI units, as a new acc/gyr pair.
 pub fn apply(a: &ApplyArgs) -> Result<()> {
+    if let Some(b) = &a.bag {
+        return Err(super::errors::InvalidOption(format!(
+            "apply does not write bags ({}): calibrate with --bag, then apply the parameter files \
+             where the bag's messages are used, or to a text export of the bag (--imu-file)",
+            b.display()
+        ))
+        .into());
+    }
     let [acc_p, gyr_p] = a.params.as_slice() else {
         anyhow::bail!("--params takes two files: ACC_PARAMS GYR_PARAMS");
     };

@@ -14,6 +14,7 @@ use imu_dumper::calib::model::{Calibration, TriadParamsJson};
 use imu_dumper::eval::closed_loop::{Baseline, EvalOptions};
 use imu_dumper::eval::matrix::{self, Candidate, Row, UNCALIBRATED};
 use imu_dumper::eval::BiasPolicy;
+use imu_dumper::io::bag::BagOptions;
 use imu_dumper::io::dumper::TableOptions;
 use imu_dumper::io::{input, params};
 use imu_dumper::plot::{self, BoxGroup, BoxSeries, HistPanel};
@@ -66,17 +67,20 @@ fn pairs(v: &[PathBuf]) -> Vec<(&Path, &Path)> {
         .collect()
 }
 
-/// The recordings of `--calib`/`--test` (file pairs) and then of `--calib-imu`/`--test-imu`
-/// (one file each).
+/// The recordings of `--calib`/`--test` (file pairs), then of `--calib-imu`/`--test-imu` (one
+/// file each), then of `--calib-bag`/`--test-bag`.
 fn sources<'a>(
     pairs_of: &'a [PathBuf],
     ones: &'a [PathBuf],
+    bags: &'a [PathBuf],
     table: &TableOptions,
+    bag: &BagOptions,
 ) -> Vec<Source<'a>> {
     pairs(pairs_of)
         .into_iter()
         .map(|(a, g)| Source::Pair(a, g))
         .chain(ones.iter().map(|f| Source::One(f, table.clone())))
+        .chain(bags.iter().map(|f| Source::Bag(f, bag.clone())))
         .collect()
 }
 
@@ -88,7 +92,8 @@ fn load_recordings(files: &[Source<'_>]) -> Result<Vec<(String, Recording)>> {
 
 pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     let t0 = Instant::now();
-    if a.params.is_empty() && a.calib.is_empty() && a.calib_imu.is_empty() {
+    if a.params.is_empty() && a.calib.is_empty() && a.calib_imu.is_empty() && a.calib_bag.is_empty()
+    {
         tracing::info!("no --params or --calib: scoring the uncalibrated baseline only");
     }
     let bad = |m: String| anyhow::Error::new(InvalidOption(m));
@@ -126,7 +131,8 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     };
 
     let one_file = inputs::table_options(&a.table)?;
-    let tests = load_recordings(&sources(&a.test, &a.test_imu, &one_file))?;
+    let bag = inputs::bag_options(&a.bag_args);
+    let tests = load_recordings(&sources(&a.test, &a.test_imu, &a.test_bag, &one_file, &bag))?;
     let mut candidates: Vec<Candidate> = Vec::new();
     let given = pairs(&a.params);
     let given_names = labels(&given.iter().map(|(a, _)| *a).collect::<Vec<_>>());
@@ -139,7 +145,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
             calibration: Ok(cal),
         });
     }
-    if !a.calib.is_empty() || !a.calib_imu.is_empty() {
+    if !a.calib.is_empty() || !a.calib_imu.is_empty() || !a.calib_bag.is_empty() {
         let base = a.calib_options.to_options();
         base.validate()
             .map_err(|e| anyhow::anyhow!("calibration options: {e}"))?;
@@ -152,7 +158,13 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
             })?;
             sets.push((name.clone(), o));
         }
-        let recs = load_recordings(&sources(&a.calib, &a.calib_imu, &one_file))?;
+        let recs = load_recordings(&sources(
+            &a.calib,
+            &a.calib_imu,
+            &a.calib_bag,
+            &one_file,
+            &bag,
+        ))?;
         let t_cal = Instant::now();
         let cands = matrix::calibrate_all(&recs, &sets);
         tracing::info!(

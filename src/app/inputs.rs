@@ -1,20 +1,23 @@
-//! The recordings the commands read: the dumper's two files (`--acc-file`, `--gyr-file`) or one
+//! The recordings the commands read: the dumper's two files (`--acc-file`, `--gyr-file`), one
 //! file with both sensors (`--imu-file`, read as `--columns`, `--time-unit` and `--rate` say),
-//! and the names of what they write for either.
+//! or a ROS bag (`--bag`, read as `--topic` and `--stamp` say), and the names of what they
+//! write for each.
 //!
-//! Both forms give the same [`Recording`] and [`PairReport`] for the same samples
-//! (`imu_dumper::io::dumper::table`), so everything after the reading is shared.
+//! All forms give the same [`Recording`] and [`PairReport`] for the same samples
+//! (`imu_dumper::io::dumper::table`, `imu_dumper::io::bag`), so everything after the reading is
+//! shared.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use imu_dumper::io::bag::{self, BagOptions, StampSource};
 use imu_dumper::io::dumper::{self, PairReport, TableOptions};
 use imu_dumper::io::input;
 use imu_dumper::sample::Recording;
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 
-use super::args::TableArgs;
+use super::args::{BagArgs, StampArg, TableArgs};
 use super::errors::InvalidOption;
 
 /// Where a recording is.
@@ -24,25 +27,28 @@ pub enum Source<'a> {
     Pair(&'a Path, &'a Path),
     /// A one-file log and how to read it.
     One(&'a Path, TableOptions),
+    /// A ROS bag (a file, or a rosbag2 folder) and which of its messages to read.
+    Bag(&'a Path, BagOptions),
 }
 
 impl Source<'_> {
     /// The file that names the recording: the accelerometer's, or the one file.
     pub fn main(&self) -> &Path {
         match self {
-            Source::Pair(a, _) | Source::One(a, _) => a,
+            Source::Pair(a, _) | Source::One(a, _) | Source::Bag(a, _) => a,
         }
     }
 
+    /// One input holding both triads (a one-file log or a bag): its warnings count once.
     pub fn is_one(&self) -> bool {
-        matches!(self, Source::One(..))
+        matches!(self, Source::One(..) | Source::Bag(..))
     }
 
     /// "a and b", or the one file, for messages.
     pub fn describe(&self) -> String {
         match self {
             Source::Pair(a, g) => format!("{} and {}", a.display(), g.display()),
-            Source::One(f, _) => f.display().to_string(),
+            Source::One(f, _) | Source::Bag(f, _) => f.display().to_string(),
         }
     }
 
@@ -52,6 +58,10 @@ impl Source<'_> {
             Source::Pair(a, g) => dumper::read_recording(a, g)?,
             Source::One(f, opts) => {
                 let (rec, report, _) = dumper::read_imu_recording(f, opts)?;
+                (rec, report)
+            }
+            Source::Bag(f, opts) => {
+                let (rec, report, _) = bag::read_bag_recording(f, opts)?;
                 (rec, report)
             }
         };
@@ -116,6 +126,42 @@ pub fn source<'a>(
         (None, Some(a), Some(g)) => Ok(Source::Pair(a, g)),
         _ => Err(InvalidOption("give --acc-file and --gyr-file, or --imu-file".to_owned()).into()),
     }
+}
+
+/// The bag options given on the command line.
+pub fn bag_options(a: &BagArgs) -> BagOptions {
+    BagOptions {
+        topic: a.topic.clone(),
+        stamp: match a.stamp {
+            StampArg::Header => StampSource::Header,
+            StampArg::Receive => StampSource::Receive,
+        },
+    }
+}
+
+/// `<bag>.<suffix>` beside a bag file or folder (a folder's metadata.yaml names the folder):
+/// `rec/` with `acc.params` gives `rec.acc.params`, `imu.mcap` gives `imu.mcap.acc.params`.
+pub fn beside_bag(bag: &Path, suffix: &str, out_dir: Option<&Path>) -> PathBuf {
+    let bag = if bag.file_name().is_some_and(|n| n == "metadata.yaml") {
+        bag.parent().unwrap_or(Path::new("."))
+    } else {
+        bag
+    };
+    // `rec/` and `rec/.` name the folder `rec`; `.` names the current one.
+    let full;
+    let bag = match bag.file_name() {
+        Some(_) => bag,
+        None => {
+            full = std::path::absolute(bag).unwrap_or_else(|_| bag.to_path_buf());
+            full.as_path()
+        }
+    };
+    let name = bag.file_name().unwrap_or(bag.as_os_str());
+    let dir = match out_dir {
+        Some(d) => d,
+        None => bag.parent().unwrap_or(Path::new("")),
+    };
+    imu_dumper::io::outputs::with_suffix(&dir.join(name), suffix)
 }
 
 /// `<file>.<suffix>` of a one-file log named for what it holds (without `.gz`), beside it or in

@@ -1,5 +1,5 @@
 //! The `noise` command: stream both files of a still recording (or its one file with both
-//! sensors, once) through the Allan deviation,
+//! sensors, or its ROS bag, once) through the Allan deviation,
 //! print the noise figures with their units, and write the JSON, the plot and Kalibr's imu.yaml.
 //!
 //! imu.yaml takes one figure per sensor: the largest of the axes that show it. An axis without
@@ -13,6 +13,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use nalgebra::Matrix3;
 
+use imu_dumper::io::bag;
 use imu_dumper::io::kalibr::{imu_yaml_with_notes, NoiseModel, NoiseNotes};
 use imu_dumper::io::params;
 use imu_dumper::noise::figures::{KalibrRefused, MissingFigure};
@@ -25,6 +26,16 @@ use super::inputs::{self, Source};
 use super::logging::peak_rss_kb;
 
 fn scales(a: &NoiseArgs) -> Result<(Matrix3<f64>, Matrix3<f64>)> {
+    if a.bag.is_some() && a.params.is_empty() {
+        // sensor_msgs/Imu is in SI units already: the scales are 1 unless given.
+        let (sa, sg) = (a.acc_scale.unwrap_or(1.0), a.gyr_scale.unwrap_or(1.0));
+        if !(sa.is_finite() && sg.is_finite() && sa > 0.0 && sg > 0.0) {
+            return Err(
+                InvalidOption("--acc-scale and --gyr-scale must be finite and > 0".into()).into(),
+            );
+        }
+        return Ok((noise::isotropic(sa), noise::isotropic(sg)));
+    }
     if let [acc, gyr] = a.params.as_slice() {
         let cal = params::load_calibration(acc, gyr)
             .with_context(|| format!("reading {} and {}", acc.display(), gyr.display()))?;
@@ -183,12 +194,15 @@ fn panel(title: &str, unit: &str, r: &TriadNoise) -> AllanPanel {
 
 pub fn noise(a: &NoiseArgs) -> Result<()> {
     let t0 = Instant::now();
-    let source = inputs::source(
-        a.acc_file.as_deref(),
-        a.gyr_file.as_deref(),
-        a.imu_file.as_deref(),
-        &a.table,
-    )?;
+    let source = match &a.bag {
+        Some(b) => Source::Bag(b, inputs::bag_options(&a.bag_args)),
+        None => inputs::source(
+            a.acc_file.as_deref(),
+            a.gyr_file.as_deref(),
+            a.imu_file.as_deref(),
+            &a.table,
+        )?,
+    };
     let (acc_tk, gyr_tk) = scales(a)?;
     let opts = NoiseOptions {
         per_decade: a.per_decade.max(1),
@@ -208,6 +222,10 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
         }
         Source::One(file, table) => noise::analyze_imu_file(file, table, &acc_tk, &gyr_tk, &opts)
             .with_context(|| format!("reading {}", file.display()))?,
+        Source::Bag(file, bag_opts) => noise::analyze_imu_stream(&acc_tk, &gyr_tk, &opts, |f| {
+            bag::for_each_bag_sample(file, bag_opts, f).map(|_| ())
+        })
+        .with_context(|| format!("reading {}", file.display()))?,
     };
     tracing::info!(
         "Allan deviation of {} + {} samples in {:.2} s ({} + {} bytes of estimator state, peak RSS {})",

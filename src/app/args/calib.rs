@@ -146,6 +146,28 @@ pub struct TableArgs {
     pub rate: Option<f64>,
 }
 
+/// Which messages of a ROS bag to read (`--bag`). Each requires a bag input (the arg or group
+/// `bag`).
+#[derive(Debug, Args, Clone)]
+pub struct BagArgs {
+    /// The bag's sensor_msgs/Imu topic to read. Default: its only Imu topic (with several, the
+    /// error lists them with their message counts and rates).
+    #[arg(long, value_name = "NAME", requires = "bag")]
+    pub topic: Option<String>,
+    /// The time of a sample: the message's header stamp, or the time the bag received it (for
+    /// drivers whose stamps are unusable).
+    #[arg(long, value_enum, default_value_t = StampArg::Header, requires = "bag")]
+    pub stamp: StampArg,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StampArg {
+    /// header.stamp of each message.
+    Header,
+    /// The receive (record) time the bag stores with each message.
+    Receive,
+}
+
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Accelerometer file (IMUCalibDumper format: `t x y z` per line).
@@ -162,6 +184,14 @@ pub struct CalibrateArgs {
     pub imu_file: Option<PathBuf>,
     #[command(flatten)]
     pub table: TableArgs,
+    /// A ROS bag instead of text files: a ROS 2 bag (its folder, its metadata.yaml, or one
+    /// .mcap/.db3 file, zstd-compressed or not) or a ROS 1 .bag; sensor_msgs/Imu in SI units,
+    /// so the nominal scales are 1 (m/s^2, rad/s) unless given. Outputs: <BAG>.acc.<suffix>,
+    /// <BAG>.gyr.<suffix>, <BAG>.<suffix>.json.
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["acc_file", "gyr_file", "imu_file"])]
+    pub bag: Option<PathBuf>,
+    #[command(flatten)]
+    pub bag_args: BagArgs,
     #[command(flatten)]
     pub calib: CalibOptionArgs,
     /// Suffix of the output files: <acc_file>.<suffix>, <gyr_file>.<suffix>, <acc_file>.<suffix>.json.
@@ -203,14 +233,14 @@ pub struct ApplyArgs {
     #[arg(
         long = "acc-file",
         visible_alias = "acc_file",
-        required_unless_present = "imu_file"
+        required_unless_present_any = ["imu_file", "bag"]
     )]
     pub acc_file: Option<PathBuf>,
     /// Gyroscope file of the recording.
     #[arg(
         long = "gyr-file",
         visible_alias = "gyr_file",
-        required_unless_present = "imu_file"
+        required_unless_present_any = ["imu_file", "bag"]
     )]
     pub gyr_file: Option<PathBuf>,
     /// One file with both sensors instead of --acc-file and --gyr-file (as for calibrate):
@@ -219,6 +249,10 @@ pub struct ApplyArgs {
     pub imu_file: Option<PathBuf>,
     #[command(flatten)]
     pub table: TableArgs,
+    /// Not read by apply: a calibrated bag is not written. Calibrate with --bag, then apply the
+    /// parameters in your ROS pipeline (or to a text export of the bag).
+    #[arg(long, value_name = "PATH", hide = true)]
+    pub bag: Option<PathBuf>,
     /// Output prefix: writes <PREFIX>acc and <PREFIX>gyr (with --imu-file: <PREFIX>imu; a
     /// trailing `/` makes it a folder).
     #[arg(long)]

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::calib::{CalibOptionArgs, TableArgs};
+use super::calib::{BagArgs, CalibOptionArgs, TableArgs};
 use super::live::SimWireArgs;
 
 #[derive(Debug, Args)]
@@ -98,6 +98,7 @@ pub enum SessionArg {
 
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("imu_file").args(["calib_imu", "test_imu"]).multiple(true)))]
+#[command(group(clap::ArgGroup::new("bag").args(["calib_bag", "test_bag"]).multiple(true)))]
 pub struct EvaluateArgs {
     /// A calibration to judge: accelerometer and gyroscope parameter files (IMU-TK layout).
     /// Repeatable.
@@ -111,6 +112,10 @@ pub struct EvaluateArgs {
     /// with --columns, --time-unit and --rate). Repeatable; listed after the --calib ones.
     #[arg(long = "calib-imu", value_name = "FILE", action = clap::ArgAction::Append)]
     pub calib_imu: Vec<PathBuf>,
+    /// A calibration recording in a ROS bag (as calibrate's --bag; read with --topic and
+    /// --stamp). Repeatable; listed after the --calib-imu ones.
+    #[arg(long = "calib-bag", value_name = "PATH", action = clap::ArgAction::Append)]
+    pub calib_bag: Vec<PathBuf>,
     /// Option sets for --calib, comma-separated: base, opt_gyr_b, acc_use_means,
     /// acc_use_means+opt_gyr_b, opt_gyr_b+use_gyr_G (the report's five, the default), or any
     /// `+`-joined combination of opt_gyr_b, acc_use_means and use_gyr_G. `base` is the
@@ -123,14 +128,19 @@ pub struct EvaluateArgs {
     pub option_sets: Vec<String>,
     /// A closed-loop test recording (acc and gyr files). Repeatable; at least one (or
     /// --test-imu).
-    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append, required_unless_present = "test_imu")]
+    #[arg(long, num_args = 2, value_names = ["ACC", "GYR"], action = clap::ArgAction::Append, required_unless_present_any = ["test_imu", "test_bag"])]
     pub test: Vec<PathBuf>,
     /// A closed-loop test recording in one file with both sensors. Repeatable; listed after the
     /// --test ones.
     #[arg(long = "test-imu", value_name = "FILE", action = clap::ArgAction::Append)]
     pub test_imu: Vec<PathBuf>,
+    /// A closed-loop test recording in a ROS bag. Repeatable; listed after the --test-imu ones.
+    #[arg(long = "test-bag", value_name = "PATH", action = clap::ArgAction::Append)]
+    pub test_bag: Vec<PathBuf>,
     #[command(flatten)]
     pub table: TableArgs,
+    #[command(flatten)]
+    pub bag_args: BagArgs,
     #[command(flatten)]
     pub calib_options: CalibOptionArgs,
     /// Madgwick filter gain [rad/s].
@@ -177,14 +187,14 @@ pub struct NoiseArgs {
     #[arg(
         long = "acc-file",
         visible_alias = "acc_file",
-        required_unless_present = "imu_file"
+        required_unless_present_any = ["imu_file", "bag"]
     )]
     pub acc_file: Option<PathBuf>,
     /// Gyroscope file of the same recording.
     #[arg(
         long = "gyr-file",
         visible_alias = "gyr_file",
-        required_unless_present = "imu_file"
+        required_unless_present_any = ["imu_file", "bag"]
     )]
     pub gyr_file: Option<PathBuf>,
     /// One file with both sensors instead of --acc-file and --gyr-file (as for calibrate;
@@ -193,6 +203,12 @@ pub struct NoiseArgs {
     pub imu_file: Option<PathBuf>,
     #[command(flatten)]
     pub table: TableArgs,
+    /// A ROS bag of a still recording instead of text files (as for calibrate; streamed).
+    /// Its messages are in SI units: the scales default to 1.
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["acc_file", "gyr_file", "imu_file"])]
+    pub bag: Option<PathBuf>,
+    #[command(flatten)]
+    pub bag_args: BagArgs,
     /// Calibration giving the SI scale of the raw counts (T K; biases do not matter here).
     #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], conflicts_with_all = ["acc_scale", "gyr_scale"])]
     pub params: Vec<PathBuf>,
