@@ -24,12 +24,15 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let t_start = Instant::now();
     let source = match &a.bag {
         Some(b) => Source::Bag(b, inputs::bag_options(&a.bag_args)),
-        None => inputs::source(
-            Some(&a.acc_file),
-            Some(&a.gyr_file),
-            a.imu_file.as_deref(),
-            &a.table,
-        )?,
+        None => {
+            inputs::no_bag_options(&a.bag_args)?;
+            inputs::source(
+                Some(&a.acc_file),
+                Some(&a.gyr_file),
+                a.imu_file.as_deref(),
+                &a.table,
+            )?
+        }
     };
     let (rec, pairing) = source.read()?;
     if !pairing.is_clean() {

@@ -131,6 +131,9 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     };
 
     let one_file = inputs::table_options(&a.table)?;
+    if a.calib_bag.is_empty() && a.test_bag.is_empty() {
+        inputs::no_bag_options(&a.bag_args)?;
+    }
     let bag = inputs::bag_options(&a.bag_args);
     let tests = load_recordings(&sources(&a.test, &a.test_imu, &a.test_bag, &one_file, &bag))?;
     let mut candidates: Vec<Candidate> = Vec::new();

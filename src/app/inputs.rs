@@ -128,6 +128,21 @@ pub fn source<'a>(
     }
 }
 
+/// Refuse `--topic` and `--stamp receive` without a bag (clap's `requires` lets them through
+/// beside --imu-file, which conflicts with --bag).
+pub fn no_bag_options(a: &BagArgs) -> Result<()> {
+    let given = [
+        (a.topic.is_some(), "--topic"),
+        (a.stamp != StampArg::Header, "--stamp"),
+    ]
+    .into_iter()
+    .find_map(|(given, name)| given.then_some(name));
+    match given {
+        Some(name) => Err(InvalidOption(format!("{name} reads a ROS bag: give --bag")).into()),
+        None => Ok(()),
+    }
+}
+
 /// The bag options given on the command line.
 pub fn bag_options(a: &BagArgs) -> BagOptions {
     BagOptions {

@@ -196,12 +196,15 @@ pub fn noise(a: &NoiseArgs) -> Result<()> {
     let t0 = Instant::now();
     let source = match &a.bag {
         Some(b) => Source::Bag(b, inputs::bag_options(&a.bag_args)),
-        None => inputs::source(
-            a.acc_file.as_deref(),
-            a.gyr_file.as_deref(),
-            a.imu_file.as_deref(),
-            &a.table,
-        )?,
+        None => {
+            inputs::no_bag_options(&a.bag_args)?;
+            inputs::source(
+                a.acc_file.as_deref(),
+                a.gyr_file.as_deref(),
+                a.imu_file.as_deref(),
+                &a.table,
+            )?
+        }
     };
     let (acc_tk, gyr_tk) = scales(a)?;
     let opts = NoiseOptions {

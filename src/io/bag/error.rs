@@ -42,6 +42,19 @@ impl<T: fmt::Display> fmt::Display for List<'_, T> {
     }
 }
 
+/// Nanoseconds shown as seconds with all nine decimals, exactly.
+pub struct Stamp(pub i64);
+
+impl fmt::Display for Stamp {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (s, ns) = (
+            self.0.div_euclid(1_000_000_000),
+            self.0.rem_euclid(1_000_000_000),
+        );
+        write!(f, "{s}.{ns:09}")
+    }
+}
+
 /// A topic and its type, for the message of a bag without IMU topic.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TopicType {
@@ -197,18 +210,20 @@ pub enum BagError {
     /// A stamp is earlier than one already passed on, more messages back than the window
     /// that re-sorts them holds.
     #[error(
-        "{} topic {topic}, message {message}: stamp {stamp_s:.9} s is earlier than {prev_s:.9} s \
-         of message {prev_message}, more than {window} messages out of order; the header stamps \
-         are not usable as they are: try --stamp receive (the time the bag recorded each message)",
-        path.display()
+        "{} topic {topic}, message {message}: stamp {} s is earlier than {} s of message \
+         {prev_message}, more than {window} messages out of order; the header stamps are not \
+         usable as they are: try --stamp receive (the time the bag recorded each message)",
+        path.display(),
+        Stamp(*stamp_ns),
+        Stamp(*prev_ns)
     )]
     OutOfOrder {
         path: PathBuf,
         topic: String,
         message: u64,
-        stamp_s: f64,
+        stamp_ns: i64,
         prev_message: u64,
-        prev_s: f64,
+        prev_ns: i64,
         window: usize,
     },
 }

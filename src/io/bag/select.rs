@@ -315,9 +315,9 @@ impl Visit for Selector<'_> {
                 path: self.bag.clone(),
                 topic: self.chosen_name(),
                 message: late.seq,
-                stamp_s: ns_to_s(late.key),
+                stamp_ns: late.key,
                 prev_message: late.prev_seq,
-                prev_s: ns_to_s(late.prev_key),
+                prev_ns: late.prev_key,
                 window: WINDOW,
             })
     }

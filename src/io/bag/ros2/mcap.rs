@@ -27,9 +27,15 @@ pub fn read(path: &Path, mut input: impl Read, v: &mut dyn Visit) -> Result<(), 
     let opts = LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT);
     let mut reader = LinearReader::new_with_options(opts);
     let mut schemas: HashMap<u16, String> = HashMap::new();
-    let mcap_err = |source| BagError::Mcap {
-        path: path.to_path_buf(),
-        source,
+    let mcap_err = |source| match source {
+        mcap::McapError::UnexpectedEof => BagError::Truncated {
+            path: path.to_path_buf(),
+            what: "the MCAP file ends in the middle of a record".into(),
+        },
+        source => BagError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        },
     };
     let mut read_bytes = 0u64;
     while let Some(event) = reader.next_event() {

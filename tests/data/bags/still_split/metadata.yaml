@@ -1,0 +1,31 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data: null
+  duration:
+    nanoseconds: 490000000
+  files:
+  - duration:
+      nanoseconds: 490000000
+    message_count: 100
+    path: still_split_0.db3
+    starting_time:
+      nanoseconds_since_epoch: 1700000000003000000
+  message_count: 100
+  relative_file_paths:
+  - still_split_0.db3
+  - still_split_1.db3
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1700000000003000000
+  storage_identifier: sqlite3
+  topics_with_message_count:
+  - message_count: 100
+    topic_metadata:
+      name: /imu/data_raw
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/Imu
+      type_description_hash: 
+        RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
+  version: 9
