@@ -133,7 +133,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__apply)
-            opts="-h --params --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --out --help"
+            opts="-h --params --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --out --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -179,6 +179,10 @@ _imu__dumper() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --out)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
@@ -191,7 +195,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__calibrate)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --topic --stamp --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -231,6 +235,18 @@ _imu__dumper() {
                     ;;
                 --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --stamp)
+                    COMPREPLY=($(compgen -W "header receive" -- "${cur}"))
                     return 0
                     ;;
                 --g-mag)
@@ -463,7 +479,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__evaluate)
-            opts="-h --params --calib --calib-imu --option-sets --test --test-imu --columns --time-unit --rate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
+            opts="-h --params --calib --calib-imu --calib-bag --option-sets --test --test-imu --test-bag --columns --time-unit --rate --topic --stamp --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -481,6 +497,10 @@ _imu__dumper() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --calib-bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --option-sets)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
@@ -490,6 +510,10 @@ _imu__dumper() {
                     return 0
                     ;;
                 --test-imu)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --test-bag)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -503,6 +527,14 @@ _imu__dumper() {
                     ;;
                 --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --stamp)
+                    COMPREPLY=($(compgen -W "header receive" -- "${cur}"))
                     return 0
                     ;;
                 --g-mag)
@@ -941,7 +973,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__noise)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --params --acc-scale --gyr-scale --per-decade --max-tau --json --plot --kalibr --rostopic --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --topic --stamp --params --acc-scale --gyr-scale --per-decade --max-tau --json --plot --kalibr --rostopic --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -981,6 +1013,18 @@ _imu__dumper() {
                     ;;
                 --rate)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --topic)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --stamp)
+                    COMPREPLY=($(compgen -W "header receive" -- "${cur}"))
                     return 0
                     ;;
                 --params)
