@@ -55,25 +55,33 @@ impl<'a> Fields<'a> {
         }
     }
 
+    /// The message ends before the `n` bytes of `field`.
+    #[cold]
+    #[inline(never)]
+    fn short(&self, n: usize, field: &'static str) -> PayloadError {
+        PayloadError::new(
+            field,
+            format!(
+                "{n} more bytes at byte {}, found the end of the {}-byte message",
+                self.pos,
+                self.data.len()
+            ),
+        )
+    }
+
+    #[inline]
     fn take<const N: usize>(&mut self, field: &'static str) -> Result<[u8; N], PayloadError> {
         if self.align {
             let rel = self.pos - self.origin;
             self.pos += (N - rel % N) % N;
         }
-        let bytes = self
+        let Some(bytes) = self
             .pos
             .checked_add(N)
             .and_then(|end| self.data.get(self.pos..end))
-            .ok_or_else(|| {
-                PayloadError::new(
-                    field,
-                    format!(
-                        "{N} more bytes at byte {}, found the end of the {}-byte message",
-                        self.pos,
-                        self.data.len()
-                    ),
-                )
-            })?;
+        else {
+            return Err(self.short(N, field));
+        };
         let mut out = [0u8; N];
         out.copy_from_slice(bytes);
         self.pos += N;
@@ -108,12 +116,23 @@ impl<'a> Fields<'a> {
         }
     }
 
-    /// Skip `n` f64s (orientation, covariances).
+    /// Skip `n` f64s (orientation, covariances): one bounds check, no reads.
     pub fn skip_f64s(&mut self, n: usize, field: &'static str) -> Result<(), PayloadError> {
-        for _ in 0..n {
-            self.f64(field)?;
+        if self.align {
+            let rel = self.pos - self.origin;
+            self.pos += (8 - rel % 8) % 8;
         }
-        Ok(())
+        match self
+            .pos
+            .checked_add(8 * n)
+            .filter(|&e| e <= self.data.len())
+        {
+            Some(end) => {
+                self.pos = end;
+                Ok(())
+            }
+            None => Err(self.short(8 * n, field)),
+        }
     }
 
     /// Skip a string of `len` bytes (its length already read).

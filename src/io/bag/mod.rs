@@ -30,6 +30,8 @@ mod order;
 pub mod ros1;
 pub mod ros2;
 mod select;
+#[cfg(test)]
+mod test_util;
 
 use std::path::{Path, PathBuf};
 
@@ -107,6 +109,8 @@ pub fn read_bag_recording(
 ) -> Result<(Recording, PairReport, BagRead), FormatError> {
     let mut acc = TriadFile::empty(path);
     let mut gyr = TriadFile::empty(path);
+    acc.numbered_as_messages();
+    gyr.numbered_as_messages();
     let mut sink = |t: f64, msg: u64, imu: &Imu| {
         let line = usize::try_from(msg).unwrap_or(usize::MAX);
         acc.push_sample(t, imu.acc, line);

@@ -1,15 +1,16 @@
 //! Re-sorting the samples of a topic by stamp within a bounded window.
 //!
 //! Drivers publish from several threads and recorders write in arrival order, so header stamps
-//! can be a little out of order. [`Reorder`] holds at most `window` samples in a min-heap and
-//! passes on the earliest whenever it holds more; a sample earlier than one already passed on
-//! is more than `window` messages out of place and is refused ([`Late`]).
+//! can be a little out of order. [`Reorder`] holds at most `window` samples, sorted, and passes
+//! on the earliest whenever it holds more; a sample earlier than one already passed on is more
+//! than `window` messages out of place and is refused ([`Late`]). The samples are kept in a ring
+//! buffer in key order, so a sample in order (nearly all of them) costs O(1): it goes to the
+//! back, and only one out of place is moved in from there.
 //!
 //! Invariants: memory is bounded by the window whatever the bag's length; the samples come out
 //! with non-decreasing keys, equal keys in arrival order (the message number breaks ties).
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use std::collections::VecDeque;
 
 /// Samples held back to sort stamps a little out of order: a few hundred messages, a fraction
 /// of a second at IMU rates, a few tens of kB.
@@ -19,23 +20,6 @@ struct Entry<T> {
     key: i64,
     seq: u64,
     item: T,
-}
-
-impl<T> PartialEq for Entry<T> {
-    fn eq(&self, o: &Self) -> bool {
-        (self.key, self.seq) == (o.key, o.seq)
-    }
-}
-impl<T> Eq for Entry<T> {}
-impl<T> PartialOrd for Entry<T> {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl<T> Ord for Entry<T> {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        (self.key, self.seq).cmp(&(o.key, o.seq))
-    }
 }
 
 /// A sample that arrived after a later one had already been passed on.
@@ -49,7 +33,8 @@ pub struct Late {
 
 pub struct Reorder<T> {
     window: usize,
-    heap: BinaryHeap<Reverse<Entry<T>>>,
+    /// Sorted by key; equal keys in arrival order.
+    held: VecDeque<Entry<T>>,
     /// Key and sequence number of the last sample passed on.
     last: Option<(i64, u64)>,
 }
@@ -58,7 +43,7 @@ impl<T> Reorder<T> {
     pub fn new(window: usize) -> Self {
         Self {
             window,
-            heap: BinaryHeap::with_capacity(window.saturating_add(1).min(1 << 16)),
+            held: VecDeque::with_capacity(window.saturating_add(1).min(1 << 16)),
             last: None,
         }
     }
@@ -82,15 +67,17 @@ impl<T> Reorder<T> {
                 });
             }
         }
-        self.heap.push(Reverse(Entry { key, seq, item }));
-        if self.heap.len() > self.window {
+        // After every held key not greater: ties keep arrival order.
+        let at = self.held.len() - self.held.iter().rev().take_while(|e| e.key > key).count();
+        self.held.insert(at, Entry { key, seq, item });
+        if self.held.len() > self.window {
             self.pop(out);
         }
         Ok(())
     }
 
     fn pop(&mut self, out: &mut impl FnMut(i64, u64, T)) {
-        if let Some(Reverse(e)) = self.heap.pop() {
+        if let Some(e) = self.held.pop_front() {
             self.last = Some((e.key, e.seq));
             out(e.key, e.seq, e.item);
         }
@@ -98,7 +85,7 @@ impl<T> Reorder<T> {
 
     /// Pass on everything still held, in order.
     pub fn finish(&mut self, out: &mut impl FnMut(i64, u64, T)) {
-        while !self.heap.is_empty() {
+        while !self.held.is_empty() {
             self.pop(out);
         }
     }
@@ -147,7 +134,7 @@ mod tests {
         let mut n = 0;
         for i in 0..10_000 {
             r.push(i, i as u64, (), &mut |_, _, ()| n += 1).unwrap();
-            assert!(r.heap.len() <= 8);
+            assert!(r.held.len() <= 8);
         }
         assert_eq!(n, 10_000 - 8);
     }

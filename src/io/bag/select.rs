@@ -95,6 +95,8 @@ pub struct Selector<'s> {
     topics: Vec<Tally>,
     /// Connection id of the current file to its topic.
     ids: HashMap<u32, usize>,
+    /// The last id looked up and its topic: nearly every message is of the same connection.
+    last_id: Option<(u32, usize)>,
     chosen: Option<usize>,
     order: Reorder<Imu>,
     sink: &'s mut Sink<'s>,
@@ -113,6 +115,7 @@ impl<'s> Selector<'s> {
             stamp,
             topics: Vec::new(),
             ids: HashMap::new(),
+            last_id: None,
             chosen: None,
             order: Reorder::new(WINDOW),
             sink,
@@ -231,9 +234,19 @@ impl<'s> Selector<'s> {
     }
 }
 
+impl Selector<'_> {
+    fn topic_of(&self, id: u32) -> Option<usize> {
+        match self.last_id {
+            Some((i, idx)) if i == id => Some(idx),
+            _ => self.ids.get(&id).copied(),
+        }
+    }
+}
+
 impl Visit for Selector<'_> {
     fn start_file(&mut self, _path: &Path) {
         self.ids.clear();
+        self.last_id = None;
     }
 
     fn connection(&mut self, c: &Connection<'_>) -> Result<(), BagError> {
@@ -252,6 +265,7 @@ impl Visit for Selector<'_> {
             }
         };
         self.ids.insert(c.id, idx);
+        self.last_id = None;
         let imu = is_imu_type(c.type_name);
         let take =
             self.chosen.is_none() && imu && self.wanted.as_deref().is_none_or(|w| w == c.topic);
@@ -272,17 +286,18 @@ impl Visit for Selector<'_> {
     }
 
     fn wants(&self, id: u32) -> bool {
-        self.chosen.is_some() && self.ids.get(&id).copied() == self.chosen
+        self.chosen.is_some() && self.topic_of(id) == self.chosen
     }
 
     fn message(&mut self, id: u32, receive_ns: i64, data: &[u8]) -> Result<(), BagError> {
-        let Some(&idx) = self.ids.get(&id) else {
+        let Some(idx) = self.topic_of(id) else {
             return Err(BagError::Malformed {
                 path: self.bag.clone(),
                 offset: 0,
                 what: format!("a message of connection {id}, which no connection record declares"),
             });
         };
+        self.last_id = Some((id, idx));
         let Some(t) = self.topics.get_mut(idx) else {
             return Ok(());
         };

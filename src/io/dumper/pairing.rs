@@ -214,12 +214,13 @@ fn drop_repeated_lines(files: &mut [&mut TriadFile]) -> usize {
     let Some(&first) = drop.first() else {
         return 0;
     };
+    let unit = f.unit();
     tracing::warn!(
-        "{}: {} repeated {} dropped (duplicates of the line before: the same stamp and values, \
-         written twice), the first on line {}",
+        "{}: {} repeated {unit}{} dropped (duplicates of the {unit} before: the same stamp and \
+         values, written twice), the first on {unit} {}",
         f.path.display(),
         drop.len(),
-        if drop.len() == 1 { "line" } else { "lines" },
+        if drop.len() == 1 { "" } else { "s" },
         f.line_of(first)
     );
     for f in files.iter_mut() {
@@ -288,9 +289,10 @@ fn times(f: &TriadFile) -> Result<Times, FormatError> {
             resolution_s,
             segment_start,
         } => {
+            let unit = f.unit();
             tracing::warn!(
-                "{}, line {}: timestamps look coarse ({:.3} ms stamps), but no steady rate fits \
-                 the samples from this line to the next gap: stamps kept as written",
+                "{}, {unit} {}: timestamps look coarse ({:.3} ms stamps), but no steady rate fits \
+                 the samples from this {unit} to the next gap: stamps kept as written",
                 f.path.display(),
                 f.line_of(segment_start),
                 resolution_s * 1e3

@@ -44,6 +44,9 @@ pub struct TriadFile {
     /// `i` sits on line `first_line + (i - first_sample)`. Refers to the samples as parsed:
     /// editing `t_s`/`xyz` does not update it.
     line_runs: Vec<LineRun>,
+    /// What a "line" of the map is, for messages: `line`, or `message` for a ROS bag (whose
+    /// samples are numbered by their message on the topic).
+    unit: &'static str,
 }
 
 /// Start of a run of samples on consecutive lines.
@@ -69,6 +72,7 @@ impl TriadFile {
                 first_sample: 0,
                 first_line: 1,
             }],
+            unit: "line",
         })
     }
 
@@ -79,7 +83,18 @@ impl TriadFile {
             t_s: Vec::new(),
             xyz: Vec::new(),
             line_runs: Vec::new(),
+            unit: "line",
         }
+    }
+
+    /// Number the samples as messages (a ROS bag's, on their topic) rather than lines.
+    pub(crate) fn numbered_as_messages(&mut self) {
+        self.unit = "message";
+    }
+
+    /// `line`, or `message` for a bag's samples: what [`TriadFile::line_of`] counts.
+    pub fn unit(&self) -> &'static str {
+        self.unit
     }
 
     pub fn len(&self) -> usize {

@@ -354,3 +354,119 @@ enum Err2 {
     Field(String),
     Bag(BagError),
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::{ros1_bag, ros1_record, Recorder};
+    use super::*;
+    use proptest::prelude::*;
+
+    fn read_bytes(bytes: &[u8]) -> Result<Recorder, BagError> {
+        let mut r = Recorder::default();
+        read(Path::new("t.bag"), bytes, &mut r)?;
+        Ok(r)
+    }
+
+    fn payloads() -> Vec<Vec<u8>> {
+        (0..20u32)
+            .map(|i| imu::tests::encode(i, 100 + i, 5, "imu", [0.1; 3], [9.8; 3]))
+            .collect()
+    }
+
+    #[test]
+    fn every_chunk_compression_gives_the_connection_and_the_messages() {
+        for c in ["none", "bz2", "lz4"] {
+            let r = read_bytes(&ros1_bag(c, &payloads())).unwrap();
+            // Once in the chunk, once in the index.
+            assert_eq!(r.connections.len(), 2, "{c}");
+            assert_eq!(
+                r.connections[0],
+                (
+                    5,
+                    "/imu".into(),
+                    "sensor_msgs/Imu".into(),
+                    Some(IMU_MD5.into())
+                )
+            );
+            assert_eq!(r.messages.len(), 20, "{c}");
+            assert_eq!(r.messages[3].1, 4_000_000_007);
+            assert_eq!(r.messages[3].2, payloads()[3]);
+        }
+    }
+
+    #[test]
+    fn a_chunk_that_lies_about_its_size_is_reported() {
+        let mut bag = b"#ROSBAG V2.0\n".to_vec();
+        let mut inner = Vec::new();
+        ros1_record(&mut inner, &[("op", &[0x04])], &[0; 10]);
+        // Declares 1000 bytes of records, holds 28.
+        ros1_record(
+            &mut bag,
+            &[
+                ("op", &[0x05]),
+                ("compression", b"none"),
+                ("size", &1000u32.to_le_bytes()),
+            ],
+            &inner,
+        );
+        let e = read_bytes(&bag).unwrap_err().to_string();
+        assert!(
+            e.contains("cut short") && e.contains("chunk at byte 13"),
+            "{e}"
+        );
+        let mut bag = b"#ROSBAG V2.0\n".to_vec();
+        ros1_record(
+            &mut bag,
+            &[
+                ("op", &[0x05]),
+                ("compression", b"zip"),
+                ("size", &0u32.to_le_bytes()),
+            ],
+            &[],
+        );
+        let e = read_bytes(&bag).unwrap_err().to_string();
+        assert!(
+            e.contains("chunk compression none, bz2 or lz4, found `zip`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_huge_header_length_is_refused_without_allocating_it() {
+        let mut bag = b"#ROSBAG V2.0\n".to_vec();
+        bag.extend(u32::MAX.to_le_bytes());
+        let e = read_bytes(&bag).unwrap_err().to_string();
+        assert!(e.contains("a record header of at most"), "{e}");
+        assert!(read_bytes(b"#ROSBAG V1.2\n")
+            .unwrap_err()
+            .to_string()
+            .contains("not a ROS bag"));
+    }
+
+    proptest! {
+        #[test]
+        fn every_truncation_is_an_error_never_a_panic(cut in 13usize..4000, c in 0usize..3) {
+            let bag = ros1_bag(["none", "bz2", "lz4"][c], &payloads());
+            let cut = cut.min(bag.len() - 1);
+            // A cut exactly between records reads what is there; anything else is an error.
+            if let Ok(r) = read_bytes(&bag[..cut]) {
+                prop_assert!(r.messages.len() <= 20);
+            }
+        }
+
+        #[test]
+        fn arbitrary_bytes_after_the_magic_never_panic(tail in proptest::collection::vec(any::<u8>(), 0..600)) {
+            let mut bag = b"#ROSBAG V2.0\n".to_vec();
+            bag.extend(tail);
+            let _ = read_bytes(&bag);
+        }
+
+        #[test]
+        fn damaged_bytes_in_a_bag_never_panic(pos in 13usize..3000, byte in any::<u8>(), c in 0usize..3) {
+            let mut bag = ros1_bag(["none", "bz2", "lz4"][c], &payloads());
+            let pos = pos.min(bag.len() - 1);
+            bag[pos] = byte;
+            let _ = read_bytes(&bag);
+        }
+    }
+}

@@ -101,3 +101,61 @@ fn read_some(input: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::super::test_util::{mcap_file, Recorder};
+    use super::*;
+    use proptest::prelude::*;
+
+    fn payloads() -> Vec<Vec<u8>> {
+        (0..40)
+            .map(|i| super::super::cdr::tests::encode(false, i, 0, "imu", [0.5; 3], [1.5; 3]))
+            .collect()
+    }
+
+    fn read_bytes(b: &[u8]) -> Result<Recorder, BagError> {
+        let mut r = Recorder::default();
+        read(Path::new("t.mcap"), b, &mut r)?;
+        Ok(r)
+    }
+
+    #[test]
+    fn every_chunk_compression_reads_all_messages() {
+        for c in [
+            None,
+            Some(mcap::Compression::Zstd),
+            Some(mcap::Compression::Lz4),
+        ] {
+            let r = read_bytes(&mcap_file(c, &payloads())).unwrap();
+            assert_eq!(r.connections[0].1, "/imu");
+            assert_eq!(r.connections[0].2, "sensor_msgs/msg/Imu");
+            assert_eq!(r.messages.len(), 40, "{c:?}");
+            assert_eq!(r.messages[39].1, 40_000_000);
+            assert_eq!(r.messages[39].2, payloads()[39]);
+        }
+    }
+
+    #[test]
+    fn a_cut_file_is_cut_short() {
+        let f = mcap_file(Some(mcap::Compression::Zstd), &payloads());
+        let e = read_bytes(&f[..f.len() / 2]).unwrap_err().to_string();
+        assert!(e.contains("cut short"), "{e}");
+        assert!(read_bytes(&[])
+            .unwrap_err()
+            .to_string()
+            .contains("cut short"));
+    }
+
+    proptest! {
+        #[test]
+        fn truncated_or_damaged_files_never_panic(cut in 0usize..6000, pos in 0usize..6000, byte in any::<u8>(), c in 0usize..3) {
+            let comp = [None, Some(mcap::Compression::Zstd), Some(mcap::Compression::Lz4)][c];
+            let mut f = mcap_file(comp, &payloads());
+            let pos = pos.min(f.len() - 1);
+            f[pos] = byte;
+            let cut = cut.min(f.len());
+            let _ = read_bytes(&f[..cut]);
+        }
+    }
+}
