@@ -203,6 +203,17 @@ pub enum BagError {
         imu_topics: Vec<TopicSummary>,
     },
 
+    /// The topic's messages are in an encoding read here neither as CDR nor as ROS 1's.
+    #[error(
+        "{} topic {topic}: messages encoded as `{encoding}`, expected cdr (ROS 2) or ros1",
+        path.display()
+    )]
+    Encoding {
+        path: PathBuf,
+        topic: String,
+        encoding: String,
+    },
+
     /// The topic is there but has no message.
     #[error("{} topic {topic}: no messages", path.display())]
     NoMessages { path: PathBuf, topic: String },

@@ -36,6 +36,8 @@ pub struct Connection<'a> {
     pub topic: &'a str,
     pub type_name: &'a str,
     pub encoding: Encoding,
+    /// The encoding as the container names it (`cdr`, `ros1`, `json`...).
+    pub encoding_name: &'a str,
     /// ROS 1's md5sum of the definition, when the container has one.
     pub md5: Option<&'a str>,
 }
@@ -67,6 +69,8 @@ struct Tally {
     topic: String,
     type_name: String,
     encoding: Encoding,
+    /// As the container names it, for the message when it cannot be read.
+    encoding_name: String,
     messages: u64,
     first_ns: i64,
     last_ns: i64,
@@ -216,12 +220,10 @@ impl<'s> Selector<'s> {
             },
         };
         if topic.encoding == Encoding::Other {
-            return Err(BagError::Metadata {
+            return Err(BagError::Encoding {
                 path,
-                what: format!(
-                    "topic {}: its messages are neither CDR nor ROS 1 serialised",
-                    topic.topic
-                ),
+                topic: topic.topic.clone(),
+                encoding: topic.encoding_name.clone(),
             });
         }
         if topic.messages == 0 {
@@ -257,6 +259,7 @@ impl Visit for Selector<'_> {
                     topic: c.topic.to_owned(),
                     type_name: c.type_name.to_owned(),
                     encoding: c.encoding,
+                    encoding_name: c.encoding_name.to_owned(),
                     messages: 0,
                     first_ns: 0,
                     last_ns: 0,

@@ -336,6 +336,7 @@ impl Reader<'_> {
                 topic: &topic,
                 type_name: &type_name,
                 encoding: Encoding::Ros1,
+                encoding_name: "ros1",
                 md5: md5.as_deref(),
             })
             .map_err(Err2::Bag)

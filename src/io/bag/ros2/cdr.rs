@@ -3,7 +3,7 @@
 //! A payload starts with the 4-byte encapsulation header (`00 01` little endian, `00 00` big
 //! endian, then two option bytes); every primitive is aligned to its size counted from after
 //! that header. A message stored with rosbag2's message-mode compression is a zstd frame
-//! holding that payload ([`super::super::decompress_message`] undoes it first).
+//! holding that payload ([`super::decode_cdr_imu`] undoes it first).
 //!
 //! Invariant: nothing past the payload is read, whatever the lengths inside it say.
 

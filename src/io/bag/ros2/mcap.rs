@@ -69,6 +69,7 @@ pub fn read(path: &Path, mut input: impl Read, v: &mut dyn Visit) -> Result<(), 
                             topic: &c.topic,
                             type_name,
                             encoding,
+                            encoding_name: &c.message_encoding,
                             md5: c.metadata.get("md5sum").map(String::as_str),
                         })?;
                     }

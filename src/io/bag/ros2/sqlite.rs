@@ -47,6 +47,7 @@ pub fn read(path: &Path, shown: &Path, v: &mut dyn Visit) -> Result<(), BagError
                 } else {
                     Encoding::Other
                 },
+                encoding_name: &format,
                 md5: None,
             })?;
         }
