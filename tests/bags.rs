@@ -366,3 +366,42 @@ fn evaluate_takes_bags_as_calibration_and_test_recordings() {
     let out = stdout(&o);
     assert!(out.contains("calib_zstd"), "{out}");
 }
+
+#[test]
+fn a_driver_that_does_not_stamp_is_told_to_use_receive_stamps() {
+    let p = data("zero_stamps.mcap");
+    let o = run(&["noise", "--bag", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "zero_stamps.mcap topic /imu/data_raw: all 100 header stamps are 0.000000000 s: the \
+             driver does not stamp its messages; use --stamp receive"
+        ),
+        "{e}"
+    );
+    let (got, _) = noise(&["--bag", p.to_str().unwrap(), "--stamp", "receive"]);
+    assert_eq!(got, noise_text("still.csv"));
+}
+
+#[test]
+fn a_message_recorded_twice_is_dropped_and_named_by_its_message_number() {
+    let p = data("repeated.mcap");
+    let dir = tempfile::tempdir().unwrap();
+    // The still recording has no poses: calibrate fails after the reading, which is enough.
+    let o = run(&[
+        "calibrate",
+        "--bag",
+        p.to_str().unwrap(),
+        "--out-dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "repeated.mcap topic /imu/data_raw: 1 repeated message dropped (duplicates of the \
+             message before: the same stamp and values, written twice), the first on message 42"
+        ),
+        "{e}"
+    );
+}

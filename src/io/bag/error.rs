@@ -214,6 +214,20 @@ pub enum BagError {
         encoding: String,
     },
 
+    /// Every header stamp of the topic is the same (a driver that does not stamp).
+    #[error(
+        "{} topic {topic}: all {messages} header stamps are {} s: the driver does not stamp its \
+         messages; use --stamp receive (the time the bag recorded each message)",
+        path.display(),
+        Stamp(*stamp_ns)
+    )]
+    ConstantStamps {
+        path: PathBuf,
+        topic: String,
+        messages: u64,
+        stamp_ns: i64,
+    },
+
     /// The topic is there but has no message.
     #[error("{} topic {topic}: no messages", path.display())]
     NoMessages { path: PathBuf, topic: String },

@@ -103,6 +103,9 @@ pub struct Selector<'s> {
     last_id: Option<(u32, usize)>,
     chosen: Option<usize>,
     order: Reorder<Imu>,
+    /// The first header stamp, and whether any later one differs from it.
+    first_stamp: Option<i64>,
+    stamps_vary: bool,
     sink: &'s mut Sink<'s>,
 }
 
@@ -122,6 +125,8 @@ impl<'s> Selector<'s> {
             last_id: None,
             chosen: None,
             order: Reorder::new(WINDOW),
+            first_stamp: None,
+            stamps_vary: false,
             sink,
         }
     }
@@ -232,6 +237,19 @@ impl<'s> Selector<'s> {
                 topic: topic.topic.clone(),
             });
         }
+        if let (StampSource::Header, Some(stamp_ns), false, true) = (
+            self.stamp,
+            self.first_stamp,
+            self.stamps_vary,
+            topic.messages > 1,
+        ) {
+            return Err(BagError::ConstantStamps {
+                path,
+                topic: topic.topic.clone(),
+                messages: topic.messages,
+                stamp_ns,
+            });
+        }
         Ok((topic.topic.clone(), topic.messages))
     }
 }
@@ -320,6 +338,10 @@ impl Visit for Selector<'_> {
             Encoding::Other => return Ok(()),
         }
         .map_err(|e| self.payload_error(n, e))?;
+        match self.first_stamp {
+            None => self.first_stamp = Some(imu.stamp_ns),
+            Some(f) => self.stamps_vary |= f != imu.stamp_ns,
+        }
         let key = match self.stamp {
             StampSource::Header => imu.stamp_ns,
             StampSource::Receive => receive_ns,

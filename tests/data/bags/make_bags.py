@@ -70,8 +70,14 @@ def samples(rows, every=1, cut=None):
 
 def write_text(path, s):
     import gzip
+    import io
 
-    with gzip.open(path, "wt", compresslevel=9) if str(path).endswith(".gz") else open(path, "w") as f:
+    if str(path).endswith(".gz"):
+        # mtime 0: the same samples give the same bytes.
+        f = io.TextIOWrapper(gzip.GzipFile(path, "wb", compresslevel=9, mtime=0))
+    else:
+        f = open(path, "w")
+    with f:
         f.write("t,ax,ay,az,gx,gy,gz\n")
         for t, a, g in s:
             f.write(f"{t // 10**9}.{t % 10**9:09d}," + ",".join(repr(v) for v in a + g) + "\n")
@@ -363,6 +369,13 @@ def main():
     mcap_file(out / "late.mcap", [(TOPIC, "sensor_msgs/msg/Imu", mcap_imu_msgs(long, late))], "zstd")
     # jitter.mcap by its receive times: the messages in the order the bag has them.
     write_text(out / "jitter_receive.csv.gz", [(r, a, g) for r, (_, a, g) in zip(in_order, swapped)])
+
+    # A driver that does not stamp (every header stamp zero), and a message recorded twice.
+    mcap_file(
+        out / "zero_stamps.mcap", [(TOPIC, "sensor_msgs/msg/Imu", mcap_imu_msgs(still, [0] * len(still)))], "zstd"
+    )
+    twice = still[:41] + [still[40]] + still[41:]
+    mcap_file(out / "repeated.mcap", [(TOPIC, "sensor_msgs/msg/Imu", mcap_imu_msgs(twice))], "zstd")
 
     # ROS 1: rosbags uncompressed (still), the ROS 1 library bz2 and lz4 (calibration).
     ros1_rosbags(out / "still_none.bag", still)
