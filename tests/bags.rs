@@ -201,7 +201,7 @@ fn a_stamp_beyond_the_window_names_the_message_and_suggests_receive_stamps() {
 fn several_imu_topics_are_listed_with_counts_and_rates_and_topic_picks_one() {
     let p = data("two_imu.mcap");
     let o = run(&["noise", "--bag", p.to_str().unwrap()]);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(64), "--topic is to change");
     let e = stderr(&o);
     assert!(
         e.contains(
@@ -225,7 +225,7 @@ fn a_missing_topic_a_wrong_type_and_no_imu_topic_are_explained() {
     let imu = "/imu/a (100 messages, 100.0 Hz), /imu/b (50 messages, 50.0 Hz)";
     let o = run(&["noise", "--bag", p.to_str().unwrap(), "--topic", "/imu"]);
     let e = stderr(&o);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(64), "{e}");
     assert!(
         e.contains(&format!(
             "no topic /imu; the sensor_msgs/msg/Imu topics are: {imu}"
@@ -240,7 +240,7 @@ fn a_missing_topic_a_wrong_type_and_no_imu_topic_are_explained() {
         "/temperature",
     ]);
     let e = stderr(&o);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(64), "{e}");
     assert!(
         e.contains(&format!(
             "topic /temperature is of type sensor_msgs/msg/Temperature, not sensor_msgs/msg/Imu; \
@@ -281,6 +281,17 @@ fn truncated_bags_and_other_files_are_clear_errors() {
         assert!(e.contains(phrase), "{file}: {e}");
         assert!(!e.contains("panicked"), "{file}: {e}");
     }
+}
+
+#[test]
+fn a_bag_that_cannot_be_opened_is_a_failure_naming_it() {
+    let o = run(&["calibrate", "--bag", "/nonexistent/rec.mcap"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("/nonexistent/rec.mcap: No such file"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 
 use imu_dumper::calib::CalibError;
+use imu_dumper::io::bag::BagError;
 use imu_dumper::io::dumper::LayoutProblem;
 use imu_dumper::io::FormatError;
 use imu_dumper::noise::figures::KalibrRefused;
@@ -220,9 +221,25 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
                         | LayoutProblem::BadRate { .. },
                     ..
                 } => exit::USAGE,
+                FormatError::Bag(b) => bag_exit(b),
                 _ => exit::DATA_ERR,
             };
         }
+        if let Some(b) = cause.downcast_ref::<BagError>() {
+            return bag_exit(b);
+        }
     }
     exit::FAILURE
+}
+
+/// A bag that cannot be opened fails (1); when the bag is fine and `--topic` is to change, the
+/// options are wrong (64); anything else in it is a data error (65).
+fn bag_exit(b: &BagError) -> u8 {
+    match b {
+        BagError::Io { .. } => exit::FAILURE,
+        BagError::SeveralImuTopics { .. }
+        | BagError::NoSuchTopic { .. }
+        | BagError::WrongType { .. } => exit::USAGE,
+        _ => exit::DATA_ERR,
+    }
 }
