@@ -295,6 +295,26 @@ fn a_bag_that_cannot_be_opened_is_a_failure_naming_it() {
 }
 
 #[test]
+fn compressed_files_cut_short_are_data_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    for f in [
+        "calib_mcap_file_zstd/calib_mcap_file_zstd.mcap.zstd",
+        "calib_db3_file_zstd/calib_db3_file_zstd.db3.zstd",
+    ] {
+        let bytes = std::fs::read(data(f)).unwrap();
+        let cut = dir.path().join(Path::new(f).file_name().unwrap());
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let o = run(&["noise", "--bag", cut.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(65), "{f}: {e}");
+        assert!(
+            e.contains("the zstd-compressed file is cut short or damaged"),
+            "{f}: {e}"
+        );
+    }
+}
+
+#[test]
 fn outputs_are_named_beside_the_bag_file_or_folder() {
     let dir = tempfile::tempdir().unwrap();
     let bag = dir.path().join("session");

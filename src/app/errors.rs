@@ -232,11 +232,14 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     exit::FAILURE
 }
 
-/// A bag that cannot be opened fails (1); when the bag is fine and `--topic` is to change, the
-/// options are wrong (64); anything else in it is a data error (65).
+/// A bag that cannot be opened or read fails (1); when the bag is fine and `--topic` is to
+/// change, the options are wrong (64); anything else in it (compressed data that does not
+/// decompress included) is a data error (65).
 fn bag_exit(b: &BagError) -> u8 {
     match b {
-        BagError::Io { .. } => exit::FAILURE,
+        BagError::Io { source, .. } if source.kind() != std::io::ErrorKind::InvalidData => {
+            exit::FAILURE
+        }
         BagError::SeveralImuTopics { .. }
         | BagError::NoSuchTopic { .. }
         | BagError::WrongType { .. } => exit::USAGE,

@@ -94,6 +94,21 @@ fn peek<R: Read>(mut r: R) -> io::Result<(Vec<u8>, Peeked<R>)> {
     Ok((head.clone(), Cursor::new(head).chain(r)))
 }
 
+/// A zstd stream whose errors say that it is the compression that failed (a file cut short
+/// ends in an incomplete frame), whoever reads it.
+struct Zstd<R: BufRead>(zstd::stream::read::Decoder<'static, R>);
+
+impl<R: BufRead> Read for Zstd<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        self.0.read(buf).map_err(|e| {
+            io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("the zstd-compressed file is cut short or damaged ({e})"),
+            )
+        })
+    }
+}
+
 fn read_file(path: &Path, v: &mut dyn Visit) -> Result<(), BagError> {
     let io_err = |source| BagError::Io {
         path: path.to_path_buf(),
@@ -114,7 +129,7 @@ fn read_file(path: &Path, v: &mut dyn Visit) -> Result<(), BagError> {
                 what: "the zstd-compressed file".into(),
                 source,
             };
-            let decoder = zstd::stream::read::Decoder::with_buffer(file).map_err(zerr)?;
+            let decoder = Zstd(zstd::stream::read::Decoder::with_buffer(file).map_err(zerr)?);
             let (inner_head, mut stream) = peek(decoder).map_err(zerr)?;
             match kind(&inner_head) {
                 Some(Kind::Mcap) => ros2::mcap::read(path, stream, v),
@@ -133,12 +148,24 @@ fn read_file(path: &Path, v: &mut dyn Visit) -> Result<(), BagError> {
                         path.display(),
                         tmp.path().display()
                     );
-                    let mut out = io::BufWriter::new(tmp.as_file());
-                    io::copy(&mut stream, &mut out).map_err(zerr)?;
-                    io::Write::flush(&mut out).map_err(|source| BagError::Io {
+                    let tmp_err = |source| BagError::Io {
                         path: tmp.path().to_path_buf(),
                         source,
-                    })?;
+                    };
+                    // Read and write errors apart: a full $TMPDIR is not a damaged bag.
+                    let mut out = io::BufWriter::new(tmp.as_file());
+                    let mut buf = vec![0u8; 64 << 10];
+                    loop {
+                        let n = match stream.read(&mut buf) {
+                            Ok(0) => break,
+                            Ok(n) => n,
+                            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                            Err(e) => return Err(io_err(e)),
+                        };
+                        io::Write::write_all(&mut out, buf.get(..n).unwrap_or(&[]))
+                            .map_err(tmp_err)?;
+                    }
+                    io::Write::flush(&mut out).map_err(tmp_err)?;
                     drop(out);
                     ros2::sqlite::read(tmp.path(), path, v)
                 }
