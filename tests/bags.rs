@@ -262,6 +262,7 @@ fn a_missing_topic_a_wrong_type_and_no_imu_topic_are_explained() {
 
 #[test]
 fn truncated_bags_and_other_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
     for (file, phrase) in [
         (
             "truncated.mcap",
@@ -272,9 +273,22 @@ fn truncated_bags_and_other_files_are_clear_errors() {
             "truncated.bag: the bag is cut short: the record at byte 0 of the bz2-compressed chunk",
         ),
         ("calib.csv.gz", "calib.csv.gz: not a ROS bag"),
+        (
+            "truncated.db3",
+            "truncated.db3: not a readable rosbag2 SQLite file",
+        ),
         ("make_bags.py", "make_bags.py: not a ROS bag"),
     ] {
-        let p = data(file);
+        let p = match file {
+            // SQLite's file, cut short.
+            "truncated.db3" => {
+                let bytes = std::fs::read(data("still_db3/still_db3.db3")).unwrap();
+                let p = dir.path().join("truncated.db3");
+                std::fs::write(&p, &bytes[..30000]).unwrap();
+                p
+            }
+            _ => data(file),
+        };
         let o = run(&["calibrate", "--bag", p.to_str().unwrap()]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(65), "{file}: {e}");

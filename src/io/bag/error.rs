@@ -100,6 +100,13 @@ pub enum BagError {
         what: String,
     },
 
+    /// A message refers to a connection (channel, topic id) that no record declares.
+    #[error(
+        "{}: a message of connection {id}, which no connection (channel, topic) record declares",
+        path.display()
+    )]
+    UnknownConnection { path: PathBuf, id: u32 },
+
     /// A compressed part cannot be decompressed.
     #[error("{}: {what} cannot be decompressed", path.display())]
     Decompress {

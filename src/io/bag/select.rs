@@ -312,10 +312,9 @@ impl Visit for Selector<'_> {
 
     fn message(&mut self, id: u32, receive_ns: i64, data: &[u8]) -> Result<(), BagError> {
         let Some(idx) = self.topic_of(id) else {
-            return Err(BagError::Malformed {
+            return Err(BagError::UnknownConnection {
                 path: self.bag.clone(),
-                offset: 0,
-                what: format!("a message of connection {id}, which no connection record declares"),
+                id,
             });
         };
         self.last_id = Some((id, idx));
@@ -360,5 +359,83 @@ impl Visit for Selector<'_> {
                 prev_ns: late.prev_key,
                 window: WINDOW,
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn conn<'a>(
+        id: u32,
+        topic: &'a str,
+        type_name: &'a str,
+        md5: Option<&'a str>,
+    ) -> Connection<'a> {
+        Connection {
+            id,
+            topic,
+            type_name,
+            encoding: Encoding::Ros1,
+            encoding_name: "ros1",
+            md5,
+        }
+    }
+
+    fn imu(stamp_s: u32) -> Vec<u8> {
+        ros1::imu::tests::encode(0, stamp_s, 0, "", [0.0; 3], [0.0, 0.0, 9.8])
+    }
+
+    #[test]
+    fn the_first_imu_topic_is_read_and_others_only_counted() {
+        let mut got = Vec::new();
+        let mut sink = |t: f64, n: u64, _: &Imu| got.push((t, n));
+        let mut s = Selector::new(Path::new("b.bag"), None, StampSource::Header, &mut sink);
+        s.connection(&conn(1, "/imu", "sensor_msgs/Imu", Some(ros1::IMU_MD5)))
+            .unwrap();
+        s.connection(&conn(2, "/temp", "sensor_msgs/Temperature", None))
+            .unwrap();
+        for k in 0..3 {
+            assert!(s.wants(1) && !s.wants(2));
+            s.message(1, k, &imu(10 + k as u32)).unwrap();
+            s.message(2, k, &[]).unwrap();
+        }
+        assert_eq!(s.finish().unwrap(), ("/imu".to_owned(), 3));
+        assert_eq!(got, vec![(10.0, 1), (11.0, 2), (12.0, 3)]);
+    }
+
+    #[test]
+    fn a_wrong_md5sum_and_an_undeclared_connection_are_errors() {
+        let mut sink = |_: f64, _: u64, _: &Imu| {};
+        let mut s = Selector::new(Path::new("b.bag"), None, StampSource::Header, &mut sink);
+        let e = s
+            .connection(&conn(1, "/imu", "sensor_msgs/Imu", Some("0123")))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("md5sum is 0123, not sensor_msgs/Imu's 6a62c6daae103f4ff57a132d6f95cec2"),
+            "{e}"
+        );
+        let e = s.message(9, 0, &[]).unwrap_err().to_string();
+        assert!(e.contains("connection 9, which no connection"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_payload_names_topic_message_and_field() {
+        let mut sink = |_: f64, _: u64, _: &Imu| {};
+        let mut s = Selector::new(
+            Path::new("b.bag"),
+            Some("/imu"),
+            StampSource::Receive,
+            &mut sink,
+        );
+        s.connection(&conn(4, "/imu", "sensor_msgs/Imu", None))
+            .unwrap();
+        s.message(4, 0, &imu(1)).unwrap();
+        let e = s.message(4, 1, &imu(1)[..30]).unwrap_err().to_string();
+        assert!(
+            e.starts_with("b.bag topic /imu, message 2: orientation: expected"),
+            "{e}"
+        );
     }
 }
