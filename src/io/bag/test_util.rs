@@ -10,6 +10,8 @@ use super::select::{Connection, Visit};
 /// Everything a reader handed over.
 #[derive(Default, Debug)]
 pub struct Recorder {
+    /// Only this connection's payloads are wanted (all when `None`).
+    pub only: Option<u32>,
     pub connections: Vec<(u32, String, String, Option<String>)>,
     pub messages: Vec<(u32, i64, Vec<u8>)>,
 }
@@ -25,8 +27,8 @@ impl Visit for Recorder {
         ));
         Ok(())
     }
-    fn wants(&self, _id: u32) -> bool {
-        true
+    fn wants(&self, id: u32) -> bool {
+        self.only.is_none_or(|o| o == id)
     }
     fn message(&mut self, id: u32, receive_ns: i64, data: &[u8]) -> Result<(), BagError> {
         self.messages.push((id, receive_ns, data.to_vec()));

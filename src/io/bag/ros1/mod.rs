@@ -28,6 +28,10 @@ pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
 /// Record headers are a few fields; a larger one is damage, not a header.
 const MAX_HEADER: u32 = 1 << 20;
 
+/// The data held of one record: a connection's definition, or a message of the topic read (an
+/// Imu is about 300 bytes). Larger is damage; it is refused before it is read.
+const MAX_DATA: u64 = 16 << 20;
+
 /// Counts the bytes read, for the offsets errors name.
 struct Counted<R> {
     inner: R,
@@ -225,6 +229,33 @@ impl Reader<'_> {
                 op::CHUNK if matches!(place, Place::File) => {
                     self.chunk(r, &fields, start, data_len)?;
                 }
+                // A message of a topic not read (a camera's, say) is skipped unbuffered: only
+                // the read topic's payloads are held, one at a time.
+                op::MSG_DATA if !self.wanted(&fields) => {
+                    self.message(&fields, &[]).map_err(|e| match e {
+                        Err2::Field(w) => self.malformed(place, start, w),
+                        Err2::Bag(b) => b,
+                    })?;
+                    let skipped = io::copy(&mut r.by_ref().take(data_len), &mut io::sink())
+                        .map_err(|e| self.read_error(place, start, e))?;
+                    if skipped < data_len {
+                        return Err(self.read_error(
+                            place,
+                            start,
+                            io::ErrorKind::UnexpectedEof.into(),
+                        ));
+                    }
+                }
+                op::CONNECTION | op::MSG_DATA if data_len > MAX_DATA => {
+                    return Err(self.malformed(
+                        place,
+                        start,
+                        format!(
+                            "a connection or IMU message of at most {MAX_DATA} bytes, found one of \
+                             {data_len}"
+                        ),
+                    ));
+                }
                 op::CONNECTION | op::MSG_DATA => {
                     self.buf.clear();
                     let got = r
@@ -342,6 +373,12 @@ impl Reader<'_> {
             .map_err(Err2::Bag)
     }
 
+    /// Whether the message with this header is of the topic read (a header without a usable
+    /// `conn` is left to [`Reader::message`] to report).
+    fn wanted(&self, header: &Fields<'_>) -> bool {
+        header.u32("conn").map_or(true, |id| self.visit.wants(id))
+    }
+
     fn message(&mut self, header: &Fields<'_>, data: &[u8]) -> Result<(), Err2> {
         let id = header.u32("conn").map_err(Err2::Field)?;
         let t = header.time_ns("time").map_err(Err2::Field)?;
@@ -442,6 +479,28 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("not a ROS bag"));
+    }
+
+    #[test]
+    fn a_large_message_of_another_topic_is_skipped_and_one_of_the_topic_refused() {
+        let mut bag = ros1_bag("none", &payloads());
+        let big = vec![7u8; (MAX_DATA + 1) as usize];
+        let mut t = 99u32.to_le_bytes().to_vec();
+        t.extend(0u32.to_le_bytes());
+        ros1_record(
+            &mut bag,
+            &[("op", &[0x02]), ("conn", &6u32.to_le_bytes()), ("time", &t)],
+            &big,
+        );
+        let mut r = Recorder {
+            only: Some(5),
+            ..Recorder::default()
+        };
+        read(Path::new("t.bag"), bag.as_slice(), &mut r).unwrap();
+        assert_eq!(r.messages.len(), 21);
+        assert!(r.messages[20].2.is_empty(), "not buffered");
+        let e = read_bytes(&bag).unwrap_err().to_string();
+        assert!(e.contains("IMU message of at most 16777216 bytes"), "{e}");
     }
 
     proptest! {
