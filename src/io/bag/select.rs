@@ -16,7 +16,9 @@ use std::path::{Path, PathBuf};
 use super::error::{BagError, TopicSummary, TopicType};
 use super::imu::{Imu, PayloadError};
 use super::order::{Reorder, WINDOW};
-use super::{ros1, ros2, StampSource};
+use super::ros1::imu::{decode_imu, IMU_MD5};
+use super::ros2::decode_cdr_imu;
+use super::StampSource;
 
 /// How a connection's payloads are serialised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -294,12 +296,12 @@ impl Visit for Selector<'_> {
             self.chosen = Some(idx);
         }
         if imu && self.chosen == Some(idx) {
-            if let Some(md5) = c.md5.filter(|&m| m != ros1::IMU_MD5 && m != "*") {
+            if let Some(md5) = c.md5.filter(|&m| m != IMU_MD5 && m != "*") {
                 return Err(BagError::Md5 {
                     path: self.bag.clone(),
                     topic: c.topic.to_owned(),
                     found: md5.to_owned(),
-                    expected: ros1::IMU_MD5,
+                    expected: IMU_MD5,
                 });
             }
         }
@@ -332,8 +334,8 @@ impl Visit for Selector<'_> {
             return Ok(());
         }
         let imu = match encoding {
-            Encoding::Cdr => ros2::decode_cdr_imu(data),
-            Encoding::Ros1 => ros1::imu::decode_imu(data),
+            Encoding::Cdr => decode_cdr_imu(data),
+            Encoding::Ros1 => decode_imu(data),
             Encoding::Other => return Ok(()),
         }
         .map_err(|e| self.payload_error(n, e))?;
@@ -364,6 +366,7 @@ impl Visit for Selector<'_> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::ros1;
     use super::*;
 
     fn conn<'a>(
@@ -391,8 +394,13 @@ mod tests {
         let mut got = Vec::new();
         let mut sink = |t: f64, n: u64, _: &Imu| got.push((t, n));
         let mut s = Selector::new(Path::new("b.bag"), None, StampSource::Header, &mut sink);
-        s.connection(&conn(1, "/imu", "sensor_msgs/Imu", Some(ros1::IMU_MD5)))
-            .unwrap();
+        s.connection(&conn(
+            1,
+            "/imu",
+            "sensor_msgs/Imu",
+            Some(ros1::imu::IMU_MD5),
+        ))
+        .unwrap();
         s.connection(&conn(2, "/temp", "sensor_msgs/Temperature", None))
             .unwrap();
         for k in 0..3 {
