@@ -410,6 +410,13 @@ fn evaluate_takes_bags_as_calibration_and_test_recordings() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("calib_zstd"), "{out}");
+    // Only bags to test: the uncalibrated baseline takes their SI values as they are.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let b = &report["baseline"];
+    let scale = |k: &str| b[k].as_f64().unwrap_or(f64::NAN);
+    assert!((scale("acc_scale") - 1.0).abs() < 1e-12, "{b}");
+    assert!((scale("gyr_scale") - 1.0).abs() < 1e-12, "{b}");
 }
 
 #[test]

@@ -238,8 +238,8 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l beta 
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l g -d 'Gravity removed from the world-frame acceleration [m/s^2]' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l discard -d 'Seconds at the start of each test given to the filter to converge (the IMU is still); velocity is integrated after them' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l still -d 'Length [s] of each test\'s initial still period, for the re-estimated gyroscope bias' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l baseline-acc-counts-per-g -d 'Uncalibrated baseline: accelerometer datasheet sensitivity [counts per g]' -r
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l baseline-gyr-full-scale-dps -d 'Uncalibrated baseline: gyroscope datasheet full scale [deg/s for 32768 counts]' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l baseline-acc-counts-per-g -d 'Uncalibrated baseline: accelerometer datasheet sensitivity [counts per g]. Default 16384; when every test recording is a bag (SI units), --g (1 count = 1 m/s^2)' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l baseline-gyr-full-scale-dps -d 'Uncalibrated baseline: gyroscope datasheet full scale [deg/s for 32768 counts]. Default 250; when every test recording is a bag (SI units), 32768 rad/s in deg/s (1 count = 1 rad/s)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l baseline-acc-offset -d 'Uncalibrated baseline: accelerometer zero offset [counts] (32768 for unsigned counts)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l json -d 'Write every row (calibration, test, bias policy, both errors) and the parameters as JSON' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand evaluate" -l csv -d 'Write every row as CSV' -r -F

@@ -107,12 +107,17 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     if !(a.discard.is_finite() && a.discard >= 0.0 && a.still.is_finite() && a.still > 0.0) {
         return Err(bad("--discard must be >= 0 and --still > 0 seconds".into()));
     }
+    // A bag's values are SI: its baseline is the values as they are, unless told otherwise.
+    let si = a.test.is_empty() && a.test_imu.is_empty() && !a.test_bag.is_empty();
+    let acc_counts_per_g = a
+        .baseline_acc_counts_per_g
+        .unwrap_or(if si { a.g } else { 16384.0 });
+    let gyr_full_scale_dps =
+        a.baseline_gyr_full_scale_dps
+            .unwrap_or(if si { 32768f64.to_degrees() } else { 250.0 });
     for (name, v) in [
-        ("--baseline-acc-counts-per-g", a.baseline_acc_counts_per_g),
-        (
-            "--baseline-gyr-full-scale-dps",
-            a.baseline_gyr_full_scale_dps,
-        ),
+        ("--baseline-acc-counts-per-g", acc_counts_per_g),
+        ("--baseline-gyr-full-scale-dps", gyr_full_scale_dps),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(bad(format!("{name}: expected a finite value > 0, got {v}")));
@@ -125,8 +130,8 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         still_s: a.still,
     };
     let baseline = Baseline {
-        acc_scale: a.g / a.baseline_acc_counts_per_g,
-        gyr_scale: a.baseline_gyr_full_scale_dps.to_radians() / 32768.0,
+        acc_scale: a.g / acc_counts_per_g,
+        gyr_scale: gyr_full_scale_dps.to_radians() / 32768.0,
         acc_offset: a.baseline_acc_offset,
     };
 

@@ -175,12 +175,15 @@ pub struct EvaluateArgs {
     /// Length [s] of each test's initial still period, for the re-estimated gyroscope bias.
     #[arg(long, default_value_t = 10.0)]
     pub still: f64,
-    /// Uncalibrated baseline: accelerometer datasheet sensitivity [counts per g].
-    #[arg(long = "baseline-acc-counts-per-g", default_value_t = 16384.0)]
-    pub baseline_acc_counts_per_g: f64,
-    /// Uncalibrated baseline: gyroscope datasheet full scale [deg/s for 32768 counts].
-    #[arg(long = "baseline-gyr-full-scale-dps", default_value_t = 250.0)]
-    pub baseline_gyr_full_scale_dps: f64,
+    /// Uncalibrated baseline: accelerometer datasheet sensitivity [counts per g]. Default
+    /// 16384; when every test recording is a bag (SI units), --g (1 count = 1 m/s^2).
+    #[arg(long = "baseline-acc-counts-per-g")]
+    pub baseline_acc_counts_per_g: Option<f64>,
+    /// Uncalibrated baseline: gyroscope datasheet full scale [deg/s for 32768 counts]. Default
+    /// 250; when every test recording is a bag (SI units), 32768 rad/s in deg/s (1 count = 1
+    /// rad/s).
+    #[arg(long = "baseline-gyr-full-scale-dps")]
+    pub baseline_gyr_full_scale_dps: Option<f64>,
     /// Uncalibrated baseline: accelerometer zero offset [counts] (32768 for unsigned counts).
     #[arg(
         long = "baseline-acc-offset",
