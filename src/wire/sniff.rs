@@ -905,6 +905,12 @@ mod tests {
                         encode_v2(&msg, i as u8)
                     });
                 }
+                // Frames enough after the torn start that a false start byte in it (whose
+                // length claims up to a whole frame) is resolved, as it is on a live stream.
+                let tail = encode_v2(&MavMessage::ATTITUDE(ATTITUDE_DATA::default()), 0);
+                while s.len() < 2 * crate::wire::mavlink::MAX_FRAME + cut {
+                    s.extend_from_slice(&tail);
+                }
                 let mut out = garbage;
                 out.extend_from_slice(&s[cut.min(s.len())..]);
                 out
@@ -922,7 +928,8 @@ mod tests {
             let (verdict, look, at) = cut_feed(&bytes, &cuts);
             prop_assert_eq!((verdict, &look, at), (whole.0, &whole.1, whole.2));
             // The shortest frame is 13 bytes: past a cut of under 30, at least three of the six
-            // or more whole frames follow each other.
+            // or more whole frames follow each other, and a false start in the torn part is
+            // resolved within the frames after it.
             prop_assert_eq!(whole.0, Some(Detected::Mavlink(None)));
         }
 
