@@ -83,3 +83,34 @@ impl Recording {
         Some(*m)
     }
 }
+
+/// Magnetometer readings in raw units at their own rate, on the time origin of the
+/// [`Recording`] they were recorded with (a magnetometer usually runs slower than the
+/// accelerometer, so its samples are not paired). `t_s` increases strictly.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MagRecording {
+    pub t_s: Vec<f64>,
+    pub mag_raw: Vec<Vector3<f64>>,
+}
+
+impl MagRecording {
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    pub fn push(&mut self, t_s: f64, mag_raw: Vector3<f64>) {
+        self.t_s.push(t_s);
+        self.mag_raw.push(mag_raw);
+    }
+
+    /// The index range of the samples with `from_s <= t < to_s`.
+    pub fn range(&self, from_s: f64, to_s: f64) -> std::ops::Range<usize> {
+        let a = self.t_s.partition_point(|t| *t < from_s);
+        let b = self.t_s.partition_point(|t| *t < to_s);
+        a..b.max(a)
+    }
+}

@@ -31,6 +31,7 @@ pub mod determined;
 pub mod gyro;
 pub mod live;
 pub mod lm;
+pub mod mag;
 pub mod model;
 pub mod options;
 pub mod quality;

@@ -160,6 +160,7 @@ mod tests {
             acc: [1.0, 2.0, 3.0],
             gyr: [4.0, 5.0, k as f64],
             temperature_c: None,
+            mag: None,
         };
         encode_text_line(&cfg, &s, &mut out);
         out

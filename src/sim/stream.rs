@@ -132,6 +132,7 @@ pub fn encode(
                     acc: [a.x, a.y, a.z],
                     gyr: [g.x, g.y, g.z],
                     temperature_c: Some(temperature_c),
+                    mag: None,
                 };
                 encode_text_line(cfg, &s, &mut line);
                 if corrupt {

@@ -228,6 +228,7 @@ mod tests {
                             acc: a.map(f64::from),
                             gyr: g.map(f64::from),
                             temperature_c: None,
+                            mag: None,
                         };
                         encode_text_line(&cfg, &w, &mut line);
                         if i % 9 == corrupt {

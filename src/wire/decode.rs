@@ -23,6 +23,11 @@ pub struct WireSample {
     pub gyr: [f64; 3],
     /// Sensor temperature in degrees Celsius, when the format carries one.
     pub temperature_c: Option<f64>,
+    /// Magnetometer x, y, z as sent, when this sample carries a reading. Magnetometers often
+    /// run slower than the accelerometer: formats that send them in frames of their own attach
+    /// each reading to the next IMU sample, whose timestamp it takes; a text line without the
+    /// magnetometer columns (or with `_` in them) has `None`.
+    pub mag: Option<[f64; 3]>,
 }
 
 /// What a decoder has seen so far; every field counts up from zero and never goes down.

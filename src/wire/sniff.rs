@@ -549,6 +549,7 @@ mod tests {
                 acc: [k, -2.0 * k, 16384.0 - k],
                 gyr: [3.0, -k, 17.5],
                 temperature_c: Some(24.5),
+                mag: None,
             };
             encode_text_line(&cfg, &s, &mut out);
         }
@@ -804,6 +805,7 @@ mod tests {
                         acc: [f64::from(*a), f64::from(*b), *c],
                         gyr: [*c, f64::from(*a), -1.0],
                         temperature_c: Some(21.0),
+                        mag: None,
                     };
                     let mut line = Vec::new();
                     encode_text_line(&cfg, &s, &mut line);

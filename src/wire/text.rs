@@ -560,6 +560,7 @@ mod tests {
             acc,
             gyr,
             temperature_c: None,
+            mag: None,
         }
     }
 
@@ -568,6 +569,7 @@ mod tests {
         acc: [1.0, 2.0, 3.0],
         gyr: [4.0, 5.0, 6.0],
         temperature_c: None,
+        mag: None,
     };
 
     #[test]
@@ -901,6 +903,7 @@ mod tests {
             acc: [12345.0, -1234.0, 16384.0],
             gyr: [0.1, -1e-7, 3.5e20],
             temperature_c: Some(-40.25),
+            mag: None,
         };
         let mut line = Vec::new();
         encode_text_line(&cfg, &sample, &mut line);
@@ -962,6 +965,7 @@ mod tests {
                     acc,
                     gyr,
                     temperature_c: Some(temp),
+                    mag: None,
                 };
                 (line, sample)
             })

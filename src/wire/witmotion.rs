@@ -225,6 +225,7 @@ impl Core {
                         acc: acc.map(f64::from),
                         gyr: [x, y, z].map(f64::from),
                         temperature_c: Some(f64::from(temp_centi) / 100.0),
+                        mag: None,
                     });
                 }
                 None => self.stats.incomplete_pairs += 1,
@@ -275,6 +276,7 @@ mod tests {
             acc: acc.map(f64::from),
             gyr: gyr.map(f64::from),
             temperature_c: Some(f64::from(temp) / 100.0),
+            mag: None,
         }
     }
 
@@ -302,6 +304,7 @@ mod tests {
                 acc: [1000.0, -1000.0, 16384.0],
                 gyr: [-1.0, 2.0, 300.0],
                 temperature_c: Some(25.0),
+                mag: None,
             }]
         );
         assert_eq!(

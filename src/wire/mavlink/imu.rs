@@ -83,5 +83,6 @@ fn sample(t_s: f64, acc: [f64; 3], gyr: [f64; 3], temperature_c: Option<f64>) ->
         acc,
         gyr,
         temperature_c,
+        mag: None,
     }
 }
