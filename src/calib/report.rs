@@ -85,7 +85,7 @@ pub struct SolveJson {
 }
 
 impl SolveJson {
-    fn new(r: &SolveReport, start: &str) -> Self {
+    pub(crate) fn new(r: &SolveReport, start: &str) -> Self {
         Self {
             termination: r.termination.to_string(),
             iterations: r.iterations,

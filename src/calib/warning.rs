@@ -25,6 +25,16 @@ pub enum WarningKind {
     /// A pose change with clipped gyroscope samples, whose integrated rotation is therefore
     /// wrong; `value` is the number of clipped samples in it.
     ClippedRotation,
+    /// A pose left out of the magnetometer's fit: its field differs from the others' (iron
+    /// nearby); `value` is how far its field's norm is off, percent.
+    MagDisturbed,
+    /// The field directions of the poses cover the sphere poorly.
+    MagLowCoverage,
+    /// The field's norm varies between poses beyond the readings' noise.
+    MagNormVaries,
+    /// Poses left out of the magnetometer's fit for clipped (saturated) readings; `value` is the
+    /// number of clipped readings.
+    MagClipped,
 }
 
 /// One warning: its sentence, and for the summary, where it is and how bad.
@@ -119,8 +129,18 @@ fn summary_line(kind: WarningKind, group: &[&Warning], pose_changes: usize) -> S
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
+        WarningKind::MagDisturbed => format!(
+            "{n} poses left out of the magnetometer's fit: their field differs from the other poses'{}, as near iron (a steel table, a motor); hold those poses away from it",
+            worst_at("% of the norm", 1)
+        ),
+        WarningKind::MagClipped => format!(
+            "{n} poses left out of the magnetometer's fit for clipped (saturated) readings{}: move the IMU away from strong magnets or use a larger magnetometer range",
+            worst_at("readings", 0)
+        ),
         // Kinds the engine gives at most once; should one repeat, every sentence is kept.
         WarningKind::LowCoverage
+        | WarningKind::MagLowCoverage
+        | WarningKind::MagNormVaries
         | WarningKind::FewIntervals
         | WarningKind::NoStillCore
         | WarningKind::Clipped => group
