@@ -11,12 +11,13 @@ use anyhow::{Context, Result};
 
 use imu_dumper::calib;
 use imu_dumper::io::outputs::{self, OutputPlan};
-use imu_dumper::io::{dumper, params};
+use imu_dumper::io::{dumper, mag_params, params};
 
 use super::args::{ApplyArgs, CalibrateArgs};
 use super::inputs::{self, Source};
 use super::logging::peak_rss_kb;
 use super::summary::{print_summary, print_warnings};
+use imu_dumper::session::summary;
 
 /// `calibrate`: read and pair the two files, calibrate, write every output atomically, print
 /// where they went.
@@ -71,8 +72,22 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     plan.ini_g_line = a.ini_g_line;
     plan.plot = a.plot.clone();
     plan.intrinsics_yaml = a.intrinsics_yaml.clone();
+    let mag = match &a.mag.mag_file {
+        Some(path) => {
+            plan.mag_params = Some(outputs::beside_input(path, &a.suffix, a.out_dir.as_deref()));
+            Some(calibrate_mag(
+                &rec,
+                &outcome,
+                path,
+                &a.mag,
+                opts.cancel.clone(),
+            ))
+        }
+        None => None,
+    };
+    let mag_ok = mag.as_ref().and_then(|m| m.as_ref().ok());
     let title = format!("{}: calibrated accelerometer norm", source.main().display());
-    let files = outputs::render(&plan, &outcome, &rec, opts.g_mag, &title)?;
+    let files = outputs::render_with_mag(&plan, &outcome, mag_ok, &rec, opts.g_mag, &title)?;
     if let Some(dir) = &a.out_dir {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -90,6 +105,17 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
     if let Some(p) = &a.intrinsics_yaml {
         println!("Kalibr-form intrinsics:   {}", p.display());
     }
+    if let (Some(m), Some(p)) = (mag_ok, &plan.mag_params) {
+        for line in summary::warning_lines_of(&m.warnings) {
+            tracing::warn!("{line}");
+        }
+        if a.verbose {
+            for line in summary::mag_lines(m, a.mag.field_ut) {
+                println!("{line}");
+            }
+        }
+        println!("magnetometer parameters:  {}", p.display());
+    }
     if a.timing {
         eprintln!(
             "timing: read and pair {:.1} ms, calibrate {:.1} ms, write {:.1} ms, total {:.1} ms, peak RSS {}",
@@ -100,7 +126,32 @@ pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
             peak_rss_kb().map_or("unknown".to_string(), |kb| format!("{kb} kB"))
         );
     }
+    // The accelerometer and gyroscope results are written; a magnetometer that could not be
+    // calibrated still fails the command, so that a script sees it.
+    if let Some(Err(e)) = mag {
+        return Err(e);
+    }
     Ok(())
+}
+
+/// Read the magnetometer file and calibrate it against the session's calibrated poses.
+fn calibrate_mag(
+    rec: &imu_dumper::sample::Recording,
+    outcome: &calib::Outcome,
+    path: &std::path::Path,
+    a: &super::args::MagArgs,
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Result<calib::mag::MagOutcome> {
+    let (mag, repeats) = dumper::read_mag_file(path)?;
+    if repeats > 0 {
+        tracing::warn!("{}: {repeats} repeated timestamps dropped", path.display());
+    }
+    let opts = calib::mag::MagOptions {
+        field_ut: a.field_ut,
+        cancel,
+    };
+    calib::mag::calibrate(rec, outcome, &mag, &opts)
+        .with_context(|| format!("calibrating the magnetometer of {}", path.display()))
 }
 
 fn ms(d: std::time::Duration) -> f64 {
@@ -117,17 +168,59 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         ))
         .into());
     }
-    let [acc_p, gyr_p] = a.params.as_slice() else {
-        anyhow::bail!("--params takes two files: ACC_PARAMS GYR_PARAMS");
+    let (acc_p, gyr_p, mag_p) = match a.params.as_slice() {
+        [acc, gyr] => (acc, gyr, None),
+        [acc, gyr, mag] => (acc, gyr, Some(mag)),
+        _ => anyhow::bail!("--params takes two or three files: ACC_PARAMS GYR_PARAMS [MAG_PARAMS]"),
     };
     let cal = params::load_calibration(acc_p, gyr_p)?;
+    let mag = match (mag_p, &a.mag_file) {
+        (Some(p), Some(f)) => Some((mag_params::load(p)?, f)),
+        (None, None) => None,
+        (Some(p), None) => return Err(super::errors::InvalidOption(format!(
+            "{} is a third parameter file: give the magnetometer file to calibrate with --mag-file",
+            p.display()
+        ))
+        .into()),
+        (None, Some(f)) => {
+            return Err(super::errors::InvalidOption(format!(
+                "--mag-file {} needs the magnetometer's parameter file as the third of --params",
+                f.display()
+            ))
+            .into())
+        }
+    };
+    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
+    if let Some((p, file)) = &mag {
+        let (m, _) = dumper::read_mag_file(file)?;
+        let h: Vec<_> = m
+            .mag_raw
+            .iter()
+            .map(|r| p.apply_scaled(r, a.field_ut))
+            .collect();
+        let mag_out = PathBuf::from(format!("{prefix}mag"));
+        if let Some(dir) = mag_out.parent().filter(|p| !p.as_os_str().is_empty()) {
+            fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let mut buf = Vec::new();
+        dumper::write_triad(&mut buf, &m.t_s, &h).context("formatting")?;
+        outputs::write_all_atomic(&[(mag_out.clone(), buf)])?;
+        let unit = if a.field_ut.is_some() {
+            "µT"
+        } else {
+            "raw units, norm about the estimated field's"
+        };
+        println!(
+            "calibrated magnetometer [{unit}], accelerometer frame: {}",
+            mag_out.display()
+        );
+    }
     let source = inputs::source(
         a.acc_file.as_deref(),
         a.gyr_file.as_deref(),
         a.imu_file.as_deref(),
         &a.table,
     )?;
-    let prefix = a.out.as_os_str().to_string_lossy().into_owned();
     if let Source::One(file, opts) = &source {
         // Line by line: the calibrated triads in place of the raw ones, every other byte (the
         // header, the time, the other columns) as it was.

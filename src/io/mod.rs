@@ -22,6 +22,7 @@ pub mod durable;
 pub mod input;
 pub mod journal;
 pub mod kalibr;
+pub mod mag_params;
 pub mod outputs;
 pub mod params;
 pub mod space;

@@ -10,8 +10,9 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::calib::mag::MagOutcome;
 use crate::calib::{self, Outcome};
-use crate::io::{input, kalibr, params};
+use crate::io::{input, kalibr, mag_params, params};
 use crate::plot;
 use crate::sample::Recording;
 
@@ -49,6 +50,9 @@ pub struct OutputPlan {
     /// The intrinsics in the form of Kalibr's `scale-misalignment` model, with the mean
     /// calibrated scales as the nominal scales ([`kalibr::NominalScales::from_calibration`]).
     pub intrinsics_yaml: Option<PathBuf>,
+    /// The magnetometer's parameter file ([`crate::io::mag_params`]), written when the
+    /// session's magnetometer was calibrated.
+    pub mag_params: Option<PathBuf>,
 }
 
 /// `<path>.<suffix>` (appending, as imu_tk2 does: `acc.mat` -> `acc.mat.params`).
@@ -59,20 +63,24 @@ pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// `<input>.<suffix>` next to the input (named for what a compressed input holds) or inside
+/// `out_dir`.
+pub fn beside_input(input_file: &Path, suffix: &str, out_dir: Option<&Path>) -> PathBuf {
+    let p = input::without_gz(input_file);
+    let placed = match out_dir {
+        Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
+        None => p,
+    };
+    with_suffix(&placed, suffix)
+}
+
 impl OutputPlan {
     /// imu_tk2's names: `<acc_file>.<suffix>`, `<gyr_file>.<suffix>`, `<acc_file>.<suffix>.json`,
     /// next to the inputs or inside `out_dir`. A compressed input is named for what it holds:
     /// `acc.mat.gz` gives `acc.mat.params`.
     pub fn beside(acc_file: &Path, gyr_file: &Path, suffix: &str, out_dir: Option<&Path>) -> Self {
-        let place = |p: &Path| {
-            let p = input::without_gz(p);
-            match out_dir {
-                Some(dir) => dir.join(p.file_name().unwrap_or(p.as_os_str())),
-                None => p,
-            }
-        };
-        let acc_params = with_suffix(&place(acc_file), suffix);
-        let gyr_params = with_suffix(&place(gyr_file), suffix);
+        let acc_params = beside_input(acc_file, suffix, out_dir);
+        let gyr_params = beside_input(gyr_file, suffix, out_dir);
         let report = with_suffix(&acc_params, "json");
         Self {
             acc_params,
@@ -82,6 +90,7 @@ impl OutputPlan {
             ini_g_line: false,
             plot: None,
             intrinsics_yaml: None,
+            mag_params: None,
         }
     }
 }
@@ -90,6 +99,19 @@ impl OutputPlan {
 pub fn render(
     plan: &OutputPlan,
     outcome: &Outcome,
+    rec: &Recording,
+    g_mag: f64,
+    title: &str,
+) -> Result<Vec<(PathBuf, Vec<u8>)>, OutputError> {
+    render_with_mag(plan, outcome, None, rec, g_mag, title)
+}
+
+/// [`render`], with the magnetometer's calibration when the session had one: its parameter
+/// file (at `plan.mag_params`) and the report's `magnetometer` section.
+pub fn render_with_mag(
+    plan: &OutputPlan,
+    outcome: &Outcome,
+    mag: Option<&MagOutcome>,
     rec: &Recording,
     g_mag: f64,
     title: &str,
@@ -109,10 +131,25 @@ pub fn render(
     params::write_imutk_gyr(&mut gyr_txt, &cal.gyr, &cal.gyr_g)
         .map_err(fmt_err("gyroscope parameters"))?;
     out.push((plan.gyr_params.clone(), gyr_txt));
-    let json = serde_json::to_vec_pretty(&outcome.report).map_err(|e| OutputError::Format {
+    let json_err = |e: serde_json::Error| OutputError::Format {
         what: "the report",
         source: Box::new(e),
-    })?;
+    };
+    let mut report = serde_json::to_value(&outcome.report).map_err(json_err)?;
+    if let (Some(m), serde_json::Value::Object(fields)) = (mag, &mut report) {
+        fields.insert(
+            "magnetometer".to_owned(),
+            serde_json::to_value(&m.report).map_err(json_err)?,
+        );
+    }
+    let json = serde_json::to_vec_pretty(&report).map_err(json_err)?;
+    if let (Some(m), Some(path)) = (mag, &plan.mag_params) {
+        let txt = mag_params::text(&m.params).map_err(|e| OutputError::Format {
+            what: "magnetometer parameters",
+            source: Box::new(e),
+        })?;
+        out.push((path.clone(), txt.into_bytes()));
+    }
     out.push((plan.report.clone(), json));
     if let Some(ini) = &plan.ini {
         let mut txt = Vec::new();

@@ -119,7 +119,7 @@ fn imutk_text(p: &TriadParams, g: Option<&Matrix3<f64>>) -> String {
 }
 
 /// Rows as rows: nalgebra iterates columns, so go through [`rows`].
-fn push_matrix(s: &mut String, m: &Matrix3<f64>) {
+pub(crate) fn push_matrix(s: &mut String, m: &Matrix3<f64>) {
     for row in rows(m) {
         let cells: Vec<String> = row.iter().map(|v| exact(*v)).collect();
         s.push_str(&cells.join(" "));
@@ -128,7 +128,7 @@ fn push_matrix(s: &mut String, m: &Matrix3<f64>) {
 }
 
 /// Shortest round-trip scientific form; `+ 0.0` turns `-0` into `0`.
-fn exact(v: f64) -> String {
+pub(crate) fn exact(v: f64) -> String {
     format!("{:e}", v + 0.0)
 }
 

@@ -26,6 +26,12 @@ pub fn recording_line(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> String
     )
 }
 
+/// Warnings of a stage without pose changes of its own (the magnetometer's), one line per
+/// kind.
+pub fn warning_lines_of(warnings: &[calib::warning::Warning]) -> Vec<String> {
+    calib::warning::summarize(warnings, 0)
+}
+
 /// The calibration's warnings, one line per kind (the JSON report keeps every one).
 pub fn warning_lines(outcome: &calib::Outcome) -> Vec<String> {
     calib::warning::summarize(&outcome.warnings, outcome.report.gyroscope.n_pose_pairs)
@@ -98,4 +104,81 @@ pub fn target_lines(
         )
     });
     Some((info, warn))
+}
+
+/// The magnetometer's result: poses, norm, dip and spread, the hard iron, the soft iron, and
+/// which accelerometer axis each magnetometer axis is (with the misalignment beyond that).
+pub fn mag_lines(m: &calib::mag::MagOutcome, field_ut: Option<f64>) -> Vec<String> {
+    let p = &m.params;
+    let sd = &m.std_dev;
+    let unit = |v: f64| match field_ut {
+        Some(f) => format!("{:.2} µT", v * f / p.field_norm),
+        None => format!("{v:.2}"),
+    };
+    let mut out = vec![format!(
+        "magnetometer: {} of {} poses, field norm {}{}, dip {:.2} deg (sigma {}), spread over the poses: norm {:.3} %, dip {:.3} deg",
+        m.used.len(),
+        m.poses.len(),
+        format_args!("{:.2}", p.field_norm),
+        if field_ut.is_some() { " raw" } else { " (raw units)" },
+        p.dip_rad.to_degrees(),
+        sd.dip_deg.map_or("-".to_owned(), |s| format!("{s:.3}")),
+        m.spread.norm_percent,
+        m.spread.dip_deg,
+    )];
+    out.push(format!(
+        "  hard iron {} {} {} (raw units; {} the field)",
+        format_args!("{:.2}", p.hard_iron.x),
+        format_args!("{:.2}", p.hard_iron.y),
+        format_args!("{:.2}", p.hard_iron.z),
+        format_args!("{:.2} times", p.hard_iron.norm() / p.field_norm),
+    ));
+    for r in 0..3 {
+        out.push(format!(
+            "  S   {:.6} {:.6} {:.6}",
+            p.soft_iron[(r, 0)],
+            p.soft_iron[(r, 1)],
+            p.soft_iron[(r, 2)]
+        ));
+    }
+    let (axes, off_deg) = axis_map(&p.rotation);
+    let rot_sd = sd
+        .rotation_deg
+        .iter()
+        .map(|s| s.map_or("-".to_owned(), |s| format!("{s:.3}")))
+        .collect::<Vec<_>>()
+        .join(" ");
+    out.push(format!(
+        "  axes: {axes}, misaligned by {off_deg:.3} deg beyond that (sigma {rot_sd} deg about x y z)"
+    ));
+    if let Some(f) = field_ut {
+        out.push(format!(
+            "  calibrated output scaled to {f} µT: 1 raw unit = {}",
+            unit(1.0)
+        ));
+    }
+    out
+}
+
+/// `x_acc = +y_mag, ...`: the signed magnetometer axis nearest each accelerometer axis, and
+/// the angle of the rest of the rotation.
+fn axis_map(r: &nalgebra::Matrix3<f64>) -> (String, f64) {
+    let names = ["x", "y", "z"];
+    let mut perm = nalgebra::Matrix3::zeros();
+    let mut parts = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let (j, v) = (0..3)
+            .map(|j| (j, r[(i, j)]))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .unwrap_or((i, 1.0));
+        perm[(i, j)] = v.signum();
+        parts.push(format!(
+            "{name}_acc = {}{}_mag",
+            if v < 0.0 { "-" } else { "+" },
+            names[j]
+        ));
+    }
+    let rest = r * perm.transpose();
+    let cos = ((rest.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    (parts.join(", "), cos.acos().to_degrees())
 }

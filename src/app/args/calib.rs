@@ -168,6 +168,34 @@ pub enum StampArg {
     Receive,
 }
 
+/// The magnetometer of the session (`calibrate`).
+#[derive(Debug, Args, Clone)]
+pub struct MagArgs {
+    /// The session's magnetometer file (`t mx my mz` a line, the clock of the acc and gyr
+    /// files): also calibrate the magnetometer (hard and soft iron, its rotation to the
+    /// accelerometer's frame, the field's norm and dip). Output: <FILE>.<suffix>.
+    #[arg(
+        long = "mag-file",
+        visible_alias = "mag_file",
+        value_name = "FILE",
+        conflicts_with = "bag"
+    )]
+    pub mag_file: Option<PathBuf>,
+    /// The field's strength at the site in µT (e.g. from the World Magnetic Model): the
+    /// report and `apply` give the field in µT; without it, in the magnetometer's raw units.
+    #[arg(long = "mag-field-ut", value_name = "UT", value_parser = positive_ut)]
+    pub field_ut: Option<f64>,
+}
+
+fn positive_ut(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v < 1000.0 => Ok(v),
+        _ => Err(format!(
+            "expected the field's strength in µT, a number between 0 and 1000 (the Earth's is 22 to 67), found `{s}`"
+        )),
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Accelerometer file (IMUCalibDumper format: `t x y z` per line).
@@ -192,6 +220,8 @@ pub struct CalibrateArgs {
     pub bag: Option<PathBuf>,
     #[command(flatten)]
     pub bag_args: BagArgs,
+    #[command(flatten)]
+    pub mag: MagArgs,
     #[command(flatten)]
     pub calib: CalibOptionArgs,
     /// Suffix of the output files: <acc_file>.<suffix>, <gyr_file>.<suffix>, <acc_file>.<suffix>.json.
@@ -226,9 +256,17 @@ pub struct CalibrateArgs {
 
 #[derive(Debug, Args)]
 pub struct ApplyArgs {
-    /// The accelerometer and gyroscope parameter files (IMU-TK layout).
-    #[arg(long, num_args = 2, value_names = ["ACC_PARAMS", "GYR_PARAMS"], required = true)]
+    /// The accelerometer and gyroscope parameter files (IMU-TK layout), and the
+    /// magnetometer's (with --mag-file).
+    #[arg(long, num_args = 2..=3, value_names = ["ACC_PARAMS", "GYR_PARAMS", "MAG_PARAMS"], required = true)]
     pub params: Vec<PathBuf>,
+    /// The magnetometer file to calibrate with the third parameter file: writes <PREFIX>mag,
+    /// the field in the accelerometer's frame (µT with --mag-field-ut, else raw units).
+    #[arg(long = "mag-file", visible_alias = "mag_file", value_name = "FILE")]
+    pub mag_file: Option<PathBuf>,
+    /// The field's strength at the site in µT: <PREFIX>mag is scaled to it.
+    #[arg(long = "mag-field-ut", value_name = "UT", value_parser = positive_ut, requires = "mag_file")]
+    pub field_ut: Option<f64>,
     /// Accelerometer file of the recording (IMUCalibDumper format).
     #[arg(
         long = "acc-file",

@@ -106,14 +106,25 @@ pub struct MagOutcome {
 }
 
 /// Calibrate the magnetometer of a session whose accelerometer and gyroscope `outcome`
-/// calibrated; `mag` shares `rec`'s time origin.
+/// calibrated; `mag` is on `rec`'s clock (the files' stamps: the outcome's spans count from
+/// the recording's first sample).
 pub fn calibrate(
     rec: &Recording,
     outcome: &Outcome,
     mag: &MagRecording,
     opts: &MagOptions,
 ) -> Result<MagOutcome, MagError> {
-    let poses = poses::extract(rec, &outcome.calibration, &outcome.still_cores_s, mag);
+    let t0 = rec.t_s.first().copied().unwrap_or(0.0);
+    let cores: Vec<(f64, f64)> = outcome
+        .still_cores_s
+        .iter()
+        .map(|(a, b)| (a + t0, b + t0))
+        .collect();
+    let mut poses = poses::extract(rec, &outcome.calibration, &cores, mag);
+    // Places in warnings and the report count from the first sample, as the other sensors'.
+    for p in &mut poses {
+        p.span_s = (p.span_s.0 - t0, p.span_s.1 - t0);
+    }
     calibrate_poses(poses, opts)
 }
 

@@ -16,6 +16,9 @@
 //!   header line, comma, semicolon, tab or space separated, extra columns, no time column),
 //!   read into the two [`TriadFile`]s the two files give and paired as they are
 //!   ([`read_imu_recording`]); written by the simulator, rewritten in place by `apply`.
+//! - The magnetometer's file (`mag`): [`read_mag_file`], the same layout into a
+//!   [`MagRecording`](crate::sample::MagRecording) (not paired: a magnetometer runs at its own
+//!   rate).
 //! - Writing (`writing`): [`write_triad`], [`format_line`] and [`write_recording_files`] write
 //!   the layout (`\t<t>\t<x>\t<y>\t<z>\n`, 6-decimal timestamps, values that read back bit for
 //!   bit) with hand-made number formatting; [`written_timestamp`] is what a reader gets back.
@@ -24,12 +27,14 @@
 //! writing; stamps and writing use neither (its tests read back what it wrote). This file only declares the parts and re-exports their public items, so every
 //! `imu_dumper::io::dumper::X` path names the item wherever it lives.
 
+mod mag;
 mod pairing;
 mod reading;
 pub mod stamps;
 pub mod table;
 mod writing;
 
+pub use mag::read_mag_file;
 pub(crate) use pairing::pair_one_file;
 pub use pairing::{pair, pair_owned, read_recording, PairReport, StampRebuild};
 pub use reading::{for_each_sample, parse_triad, read_pair, read_triad_file, TriadFile};
