@@ -6,6 +6,8 @@
 //! - [`truth`]: a triad's estimated parameters against the known truth ([`triad_errors`]).
 //! - [`closed_loop`]: scoring a calibration on a closed-loop test recording
 //!   ([`closed_loop_error_deg`], [`closed_loop::score`]), with the [`madgwick`] filter.
+//! - [`heading`]: a magnetometer calibration on a test recording: the compass heading against
+//!   the gyroscope's, and the spread of the field's norm and dip, all without a truth.
 //! - [`accuracy`]: the calibration's accuracy on simulated sessions with known truth.
 //! - [`guided`]: guided (pose guide + simulated person, through the real tracker) against
 //!   unguided sessions: poses until the live figures meet their targets, truth at the stop.
@@ -16,6 +18,7 @@
 pub mod accuracy;
 pub mod closed_loop;
 pub mod guided;
+pub mod heading;
 pub mod madgwick;
 pub mod matrix;
 pub mod truth;
