@@ -177,11 +177,13 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     let mag = match (mag_p, &a.mag_file) {
         (Some(p), Some(f)) => Some((mag_params::load(p)?, f)),
         (None, None) => None,
-        (Some(p), None) => return Err(super::errors::InvalidOption(format!(
+        (Some(p), None) => {
+            return Err(super::errors::InvalidOption(format!(
             "{} is a third parameter file: give the magnetometer file to calibrate with --mag-file",
             p.display()
         ))
-        .into()),
+            .into())
+        }
         (None, Some(f)) => {
             return Err(super::errors::InvalidOption(format!(
                 "--mag-file {} needs the magnetometer's parameter file as the third of --params",

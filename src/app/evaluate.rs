@@ -22,6 +22,7 @@ use imu_dumper::sample::Recording;
 
 use super::args::EvaluateArgs;
 use super::errors::InvalidOption;
+use super::heading;
 use super::inputs::{self, Source};
 
 /// Short, unique names for a list of acc files: the parent folders when every file has the same
@@ -144,9 +145,20 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     let mut candidates: Vec<Candidate> = Vec::new();
     let given = pairs(&a.params);
     let given_names = labels(&given.iter().map(|(a, _)| *a).collect::<Vec<_>>());
-    for ((acc, gyr), name) in given.iter().zip(given_names) {
+    if a.mag_params.len() > given.len() {
+        return Err(bad(format!(
+            "{} --mag-params for {} --params calibrations: give one for each of the first, in order",
+            a.mag_params.len(),
+            given.len()
+        )));
+    }
+    let mut with_mag = Vec::new();
+    for (i, ((acc, gyr), name)) in given.iter().zip(given_names).enumerate() {
         let cal = params::load_calibration(acc, gyr)
             .with_context(|| format!("reading {} and {}", acc.display(), gyr.display()))?;
+        if let Some(m) = a.mag_params.get(i) {
+            with_mag.push((name.clone(), cal, m.clone()));
+        }
         candidates.push(Candidate {
             trial: name,
             option_set: "given".into(),
@@ -199,6 +211,10 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     );
 
     print!("{}", table(&rows));
+    let mag_rows = heading::score(&tests, &a.test_mag, &with_mag, &baseline, &opts)?;
+    if !mag_rows.is_empty() {
+        print!("{}", heading::table(&mag_rows, a.discard));
+    }
     if let Some(p) = &a.csv {
         write(p, csv(&rows).as_bytes())?;
     }
@@ -215,6 +231,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
                 Err(e) => serde_json::json!({"trial": c.trial, "option_set": c.option_set, "error": e}),
             }).collect::<Vec<_>>(),
             "rows": rows,
+            "magnetometer": mag_rows,
         });
         let text = serde_json::to_string_pretty(&doc).context("encoding the JSON")?;
         write(p, text.as_bytes())?;

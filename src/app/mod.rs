@@ -23,6 +23,7 @@ pub mod calibrate;
 pub mod config;
 pub mod errors;
 pub mod evaluate;
+pub mod heading;
 pub mod inputs;
 pub mod install;
 pub mod logging;

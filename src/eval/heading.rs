@@ -213,8 +213,14 @@ mod tests {
         // Without noise and with the gyroscope integrated (beta 0), what is left is the 4 ms
         // between a reading and the filter's sample (0.8 rad/s * 4 ms = 0.18 deg at most) and
         // the filter's interpolation of the rates where they jump (half a step, 0.23 deg).
-        assert!(good.heading_rms_deg < 0.15 && good.heading_max_deg < 0.5, "{good:?}");
-        assert!(good.norm_spread_percent < 1e-6 && good.dip_spread_deg < 0.2, "{good:?}");
+        assert!(
+            good.heading_rms_deg < 0.15 && good.heading_max_deg < 0.5,
+            "{good:?}"
+        );
+        assert!(
+            good.norm_spread_percent < 1e-6 && good.dip_spread_deg < 0.2,
+            "{good:?}"
+        );
         let raw = score(&ideal(), &uncalibrated(1.0), &rec, &mag, &opts).unwrap();
         assert!(raw.heading_rms_deg > 10.0, "{raw:?}");
         assert!(raw.norm_spread_percent > 10.0, "{raw:?}");
@@ -223,8 +229,8 @@ mod tests {
     #[test]
     fn the_difference_of_two_calibrations_cancels_what_they_share() {
         let (rec, mag) = session(&Matrix3::identity(), &Vector3::zeros());
-        let truth = MagParams::from_correction(&Matrix3::identity(), Vector3::zeros(), 44.7, 1.1)
-            .unwrap();
+        let truth =
+            MagParams::from_correction(&Matrix3::identity(), Vector3::zeros(), 44.7, 1.1).unwrap();
         let mut off = truth;
         off.rotation = Rotation3::from_euler_angles(0.0, 0.0, 0.01).into_inner();
         let opts = EvalOptions {

@@ -156,6 +156,15 @@ pub struct EvaluateArgs {
     /// A closed-loop test recording in a ROS bag. Repeatable; listed after the --test-imu ones.
     #[arg(long = "test-bag", value_name = "PATH", action = clap::ArgAction::Append)]
     pub test_bag: Vec<PathBuf>,
+    /// The magnetometer's parameter file of a --params calibration (the n-th belongs to the
+    /// n-th --params). Repeatable.
+    #[arg(long = "mag-params", value_name = "MAG_PARAMS", action = clap::ArgAction::Append, requires = "params")]
+    pub mag_params: Vec<PathBuf>,
+    /// The magnetometer file of a test recording (the n-th belongs to the n-th test, counted
+    /// over --test, then --test-imu): scores the compass heading against the gyroscope's and
+    /// the field's spread. Repeatable.
+    #[arg(long = "test-mag", value_name = "FILE", action = clap::ArgAction::Append)]
+    pub test_mag: Vec<PathBuf>,
     #[command(flatten)]
     pub table: TableArgs,
     #[command(flatten)]
