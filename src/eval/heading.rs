@@ -28,6 +28,15 @@ use crate::sample::{MagRecording, Recording};
 /// Seconds after the convergence time over which the starting offset is averaged.
 const REFERENCE_S: f64 = 1.0;
 
+/// One scored reading: its time, heading error (degrees), the field's norm and dip (degrees).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scored {
+    pub t_s: f64,
+    pub heading_deg: f64,
+    pub norm: f64,
+    pub dip_deg: f64,
+}
+
 /// What a magnetometer calibration does on one test recording.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct HeadingScore {
@@ -52,7 +61,7 @@ pub fn heading_errors(
     rec: &Recording,
     readings: &MagRecording,
     opts: &EvalOptions,
-) -> Option<Vec<(f64, f64, f64, f64)>> {
+) -> Option<Vec<Scored>> {
     let t0 = *rec.t_s.first()?;
     let acc0 = cal.apply_acc(&rec.acc_raw[0]);
     let mut filter =
@@ -76,22 +85,28 @@ pub fn heading_errors(
             }
             let offset = h.y.atan2(h.x).to_degrees();
             let dip = (-h.z / n).clamp(-1.0, 1.0).asin().to_degrees();
-            out.push((t, offset, n, dip));
+            out.push(Scored {
+                t_s: t,
+                heading_deg: offset,
+                norm: n,
+                dip_deg: dip,
+            });
         }
     }
     if out.is_empty() {
         return None;
     }
-    let start = out[0].0;
-    let (s, c) = out
-        .iter()
-        .filter(|r| r.0 - start <= REFERENCE_S)
-        .fold((0.0, 0.0), |(s, c), r| {
-            (s + r.1.to_radians().sin(), c + r.1.to_radians().cos())
-        });
+    let start = out[0].t_s;
+    let (s, c) =
+        out.iter()
+            .filter(|r| r.t_s - start <= REFERENCE_S)
+            .fold((0.0, 0.0), |(s, c), r| {
+                let a = r.heading_deg.to_radians();
+                (s + a.sin(), c + a.cos())
+            });
     let reference = s.atan2(c).to_degrees();
     for r in &mut out {
-        r.1 = wrap_deg(r.1 - reference);
+        r.heading_deg = wrap_deg(r.heading_deg - reference);
     }
     Some(out)
 }
@@ -106,16 +121,16 @@ pub fn score(
 ) -> Option<HeadingScore> {
     let e = heading_errors(cal, mag, rec, readings, opts)?;
     let n = e.len() as f64;
-    let rms = |f: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
-        let mean = e.iter().map(f).sum::<f64>() / n;
-        let spread = (e.iter().map(|r| (f(r) - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let mean_spread = |v: &dyn Fn(&Scored) -> f64| {
+        let mean = e.iter().map(v).sum::<f64>() / n;
+        let spread = (e.iter().map(|r| (v(r) - mean).powi(2)).sum::<f64>() / n).sqrt();
         (mean, spread)
     };
-    let (norm_mean, norm_spread) = rms(&|r| r.2);
-    let (_, dip_spread) = rms(&|r| r.3);
+    let (norm_mean, norm_spread) = mean_spread(&|r| r.norm);
+    let (_, dip_spread) = mean_spread(&|r| r.dip_deg);
     Some(HeadingScore {
-        heading_rms_deg: (e.iter().map(|r| r.1 * r.1).sum::<f64>() / n).sqrt(),
-        heading_max_deg: e.iter().map(|r| r.1.abs()).fold(0.0, f64::max),
+        heading_rms_deg: (e.iter().map(|r| r.heading_deg.powi(2)).sum::<f64>() / n).sqrt(),
+        heading_max_deg: e.iter().map(|r| r.heading_deg.abs()).fold(0.0, f64::max),
         norm_spread_percent: 100.0 * norm_spread / norm_mean,
         dip_spread_deg: dip_spread,
         n: e.len(),
@@ -125,14 +140,14 @@ pub fn score(
 /// The RMS difference of two calibrations' heading errors on the same readings (a
 /// calibration against the true parameters: what the calibration costs beyond the noise,
 /// which both share).
-pub fn rms_difference(a: &[(f64, f64, f64, f64)], b: &[(f64, f64, f64, f64)]) -> Option<f64> {
+pub fn rms_difference(a: &[Scored], b: &[Scored]) -> Option<f64> {
     if a.len() != b.len() || a.is_empty() {
         return None;
     }
     let s: f64 = a
         .iter()
         .zip(b)
-        .map(|(x, y)| wrap_deg(x.1 - y.1).powi(2))
+        .map(|(x, y)| wrap_deg(x.heading_deg - y.heading_deg).powi(2))
         .sum();
     Some((s / a.len() as f64).sqrt())
 }
