@@ -9,9 +9,11 @@
 //!
 //! # Layout
 //!
-//! - [`trajectory`]: pieces of still, hold and motion; analytic angular velocity, linear
-//!   acceleration and orientation; the integrated truth at the output instants
+//! - [`trajectory`]: pieces of still, hold and motion strung into sessions; analytic angular
+//!   velocity, linear acceleration and orientation; the integrated truth at the output instants
 //!   ([`Trajectory::sample_truth`]).
+//! - `profile` (private): the closed-form motion of one piece (angle profiles, elementary
+//!   rotations), which `trajectory` strings together.
 //! - [`sensor`]: [`SensorSpec`] (error ranges, noise, range; presets
 //!   [`SensorSpec::mpu9250_like`] and [`SensorSpec::xsens_like`]), a drawn [`SensorUnit`] and its
 //!   exact [`Calibration`](crate::calib::model::Calibration), and the running [`Sensor`].
@@ -73,6 +75,7 @@ pub mod autopilot;
 pub mod choice;
 pub mod config;
 pub mod person;
+mod profile;
 pub mod sensor;
 pub mod session;
 pub mod stream;

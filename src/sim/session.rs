@@ -568,4 +568,91 @@ mod tests {
             Err(SimError::TooManySamples { .. })
         ));
     }
+
+    /// FNV-1a over the bits of every acc/gyr output of a session: the IMU side of the output
+    /// and of the unit, not the magnetometer's.
+    fn imu_fingerprint(out: &SimOutput) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        let rec = &out.recording;
+        for i in 0..rec.len() {
+            eat(rec.t_s[i]);
+            rec.acc_raw[i]
+                .iter()
+                .chain(rec.gyr_raw[i].iter())
+                .for_each(|v| eat(*v));
+            eat(out.true_t_s[i]);
+            out.true_orientation[i].coords.iter().for_each(|v| eat(*v));
+            out.true_angular_velocity_rads[i]
+                .iter()
+                .for_each(|v| eat(*v));
+            out.true_specific_force_mps2[i].iter().for_each(|v| eat(*v));
+        }
+        for t in [&out.truth.acc, &out.truth.gyr] {
+            t.t.iter()
+                .chain(t.scale.iter())
+                .chain(t.bias.iter())
+                .for_each(|v| eat(*v));
+        }
+        out.truth.gyr_g.iter().for_each(|v| eat(*v));
+        for t in [&out.unit.acc, &out.unit.gyr] {
+            t.axes
+                .iter()
+                .chain(t.gains.iter())
+                .chain(t.bias_counts.iter())
+                .for_each(|v| eat(*v));
+        }
+        for s in &out.segments {
+            eat(s.start_s);
+            eat(s.end_s);
+        }
+        eat(out.time_offset_s);
+        eat(out.clipped_samples as f64);
+        eat(out.dropped_samples as f64);
+        out.final_acc_drift_counts
+            .iter()
+            .chain(out.final_gyr_drift_counts.iter())
+            .for_each(|v| eat(*v));
+        h
+    }
+
+    #[test]
+    fn acc_gyr_output_is_bit_identical_to_before_the_magnetometer() {
+        // Fingerprints of main at 4c54f0c, before the simulator had a magnetometer: the
+        // magnetometer draws from streams of its own, so nothing the IMU outputs may move.
+        // (Taken on x86-64 Linux: another libm's sin and cos may round the last bit apart.)
+        let spec = SensorSpec::mpu9250_like();
+        let mut cal = SessionConfig::calibration(200.0, 17);
+        cal.n_poses = 6;
+        cal.tremor_deg = 0.1;
+        cal.jitter_s = 0.1e-3;
+        cal.drop_prob = 0.01;
+        cal.drop_bursts = 2;
+        cal.drop_burst_max_samples = 10;
+        let outs = [
+            simulate(&cal, &spec, SessionKind::Calibration),
+            simulate(
+                &SessionConfig::closed_loop_test(100.0, 4),
+                &spec,
+                SessionKind::ClosedLoopTest,
+            ),
+            still_recording(20.0, 500.0, &SensorSpec::xsens_like(), 9),
+        ];
+        let got: Vec<u64> = outs
+            .iter()
+            .map(|o| imu_fingerprint(o.as_ref().expect("valid")))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                0x911d_a0e5_4afe_b326,
+                0x0b13_3c70_8ef1_0364,
+                0xb985_d175_2b50_51e1
+            ]
+        );
+    }
 }
