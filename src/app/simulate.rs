@@ -105,6 +105,7 @@ pub fn simulated_session_of(a: &SimulateArgs) -> Result<sim::SimOutput> {
         duration_s: a.duration,
         noise_density: [a.acc_noise_density, a.gyr_noise_density],
         random_walk: [a.acc_random_walk, a.gyr_random_walk],
+        mag_disturbed_holds: 0,
     })
     .context("setting up the simulation")
 }

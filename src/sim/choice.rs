@@ -1,6 +1,6 @@
 //! The simulated sessions the binary's `simulate` and `demo` commands offer: an MPU-9250-like
-//! unit whose noise and errors are scaled or replaced by a few knobs ([`SimChoice`]), run
-//! through [`simulated_session`].
+//! unit (with its magnetometer) whose noise and errors are scaled or replaced by a few knobs
+//! ([`SimChoice`]), run through [`simulated_session`].
 
 use super::{
     simulate_with_unit, unit_of_seed, SensorSpec, SessionConfig, SessionKind, SimError, SimOutput,
@@ -23,6 +23,9 @@ pub struct SimChoice {
     pub noise_density: [Option<f64>; 2],
     /// Bias random walks (acc, gyr) replacing the part's, SI per sqrt(s).
     pub random_walk: [Option<f64>; 2],
+    /// Calibration holds with nearby iron for the magnetometer
+    /// ([`SessionConfig::mag_disturbed_holds`]).
+    pub mag_disturbed_holds: usize,
 }
 
 impl SimChoice {
@@ -39,6 +42,7 @@ impl SimChoice {
             duration_s: 3600.0,
             noise_density: [None; 2],
             random_walk: [None; 2],
+            mag_disturbed_holds: 0,
         }
     }
 }
@@ -62,7 +66,17 @@ pub fn simulated_session(c: &SimChoice) -> Result<SimOutput, SimError> {
         t.max_bias_counts *= c.error_scale;
     }
     spec.gyr_max_misalignment_rad *= c.error_scale;
-    let cfg = match c.session {
+    // The magnetometer's noise and errors follow the same knobs (its noise has no Allan
+    // figure to replace).
+    if let Some(m) = &mut spec.mag {
+        m.noise_ut *= c.noise_scale;
+        m.hard_iron_min_ut *= c.error_scale;
+        m.hard_iron_max_ut *= c.error_scale;
+        m.max_soft_iron_diag *= c.error_scale;
+        m.max_soft_iron_off_diag *= c.error_scale;
+        m.max_misalignment_rad *= c.error_scale;
+    }
+    let mut cfg = match c.session {
         SessionKind::Calibration => {
             let mut cfg = SessionConfig::calibration(c.rate, c.seed);
             cfg.n_poses = c.poses;
@@ -74,6 +88,7 @@ pub fn simulated_session(c: &SimChoice) -> Result<SimOutput, SimError> {
             ..SessionConfig::calibration(c.rate, c.seed)
         },
     };
+    cfg.mag_disturbed_holds = c.mag_disturbed_holds;
     spec.validate()?;
     let unit = unit_of_seed(&spec, c.unit_seed.unwrap_or(c.seed));
     simulate_with_unit(&cfg, &spec, &unit, c.session)

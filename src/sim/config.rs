@@ -121,6 +121,10 @@ pub struct SessionConfig {
     pub drop_burst_max_samples: usize,
     /// Local gravity, m/s^2 (default imu_tk2's `g_mag`).
     pub g_mag: f64,
+    /// Number of calibration holds with nearby iron (a steel table under that pose) that adds
+    /// 15 % to 40 % of the Earth's field to what the magnetometer sees, drawn from the seed
+    /// among the trajectory's holds (at most that many; ignored without a magnetometer).
+    pub mag_disturbed_holds: usize,
     /// The one seed of all randomness.
     pub seed: u64,
 }
@@ -128,7 +132,7 @@ pub struct SessionConfig {
 impl SessionConfig {
     /// The calibration session of the method doc: 50 s still, 40 poses of 60..85 degrees,
     /// 1-2 s moves with 3 degrees of wobble and 3 cm of translation, 3 s holds, no tremor,
-    /// no jitter, no drops.
+    /// no jitter, no drops, no disturbed holds.
     pub fn calibration(rate_hz: f64, seed: u64) -> Self {
         Self {
             rate_hz,
@@ -152,6 +156,7 @@ impl SessionConfig {
             drop_bursts: 0,
             drop_burst_max_samples: 1,
             g_mag: 9.805622,
+            mag_disturbed_holds: 0,
             seed,
         }
     }
@@ -214,6 +219,12 @@ impl SessionConfig {
             self.drop_bursts as f64,
             self.drop_bursts <= 100_000,
             "at most 100000 bursts",
+        )?;
+        c(
+            "mag_disturbed_holds",
+            self.mag_disturbed_holds as f64,
+            self.mag_disturbed_holds <= 100_000,
+            "at most 100000 holds",
         )?;
         c(
             "drop_burst_max_samples",

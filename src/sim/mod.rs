@@ -12,16 +12,20 @@
 //! - [`trajectory`]: pieces of still, hold and motion strung into sessions; analytic angular
 //!   velocity, linear acceleration and orientation; the integrated truth at the output instants
 //!   ([`Trajectory::sample_truth`]).
-//! - `profile` (private): the closed-form motion of one piece (angle profiles, elementary
-//!   rotations), which `trajectory` strings together.
+//! - `profile` (private): the closed-form motion of one piece (angle profiles, elementary rotations),
+//!   which `trajectory` strings together.
 //! - [`sensor`]: [`SensorSpec`] (error ranges, noise, range; presets
 //!   [`SensorSpec::mpu9250_like`] and [`SensorSpec::xsens_like`]), a drawn [`SensorUnit`] and its
 //!   exact [`Calibration`](crate::calib::model::Calibration), and the running [`Sensor`].
+//! - [`magnetometer`]: the Earth's field ([`EarthField`]), [`MagSpec`] (preset
+//!   [`MagSpec::ak8963_like`], the MPU-9250's), a drawn [`MagUnit`] (hard iron, soft iron,
+//!   mounting) and its exact [`MagParams`](crate::calib::mag::MagParams), nearby iron in chosen
+//!   holds, and the sampling at the magnetometer's own rate into a [`SimMag`].
 //! - [`config`]: [`SessionConfig`] (with its [`Turn`]s), [`SessionKind`], their validation and
 //!   [`SimError`]; read by both the trajectory and the sampling, which depend on it and not on
 //!   each other.
 //! - [`session`]: [`simulate`] and [`still_recording`]: sampling, jitter, drops, and the
-//!   [`SimOutput`] with the recording and its truth.
+//!   [`SimOutput`] with the recording and its truth (and the magnetometer's, [`SimOutput::mag`]).
 //! - [`person`]: [`Person`], a simulated person who follows turn suggestions with a hand's
 //!   errors (or ignores them), giving the [`Move`]s of a session built pose by pose
 //!   ([`Trajectory::from_moves`], [`simulate_trajectory`]).
@@ -51,6 +55,11 @@
 //! let w = out.truth.apply_gyr(&rec.gyr_raw[0], &a);
 //! assert!((a.norm() - 9.805622).abs() < 0.1); // still and level at the start: noise only
 //! assert!(w.norm() < 0.02);
+//! // out.mag: the magnetometer's raw counts at its own rate and its truth (the MPU-9250's
+//! // AK8963); calibrated, it reads the site's field.
+//! let mag = out.mag.as_ref().expect("the MPU-9250 has a magnetometer");
+//! let h = mag.truth.apply_scaled(&mag.recording.mag_raw[0], Some(mag.field.norm_ut));
+//! assert!((h.norm() - 50.0).abs() < 2.0); // 0.5 µT of noise per axis
 //! # Ok(())
 //! # }
 //! ```
@@ -67,13 +76,17 @@
 //! - Samples are taken at `k / rate_hz`; reported times carry the jitter, increase strictly and
 //!   start at 0 for the first written sample.
 //! - All randomness comes from `SessionConfig::seed` (ChaCha8, one stream per concern): the same
-//!   configuration gives bit-identical output.
+//!   configuration gives bit-identical output, and a magnetometer (its own streams) changes
+//!   nothing of the acc/gyr output (tested against the fingerprints of the simulator before it).
+//! - The magnetometer's world frame is the same, with x along the field's horizontal component:
+//!   `h_world = |h| (cos dip, 0, -sin dip)`; its samples are on the recording's time origin.
 //! - Every setting is validated; invalid ones give [`SimError::InvalidSetting`] naming the
 //!   field. Nothing here panics on user input.
 
 pub mod autopilot;
 pub mod choice;
 pub mod config;
+pub mod magnetometer;
 pub mod person;
 mod profile;
 pub mod sensor;
@@ -83,6 +96,7 @@ pub mod trajectory;
 
 pub use choice::{simulated_session, SimChoice};
 pub use config::{SessionConfig, SessionKind, SimError, Turn};
+pub use magnetometer::{EarthField, MagReading, MagSpec, MagUnit, Magnetometer, SimMag};
 pub use person::{Person, PersonSpec};
 pub use sensor::{Reading, Sensor, SensorSpec, SensorUnit, TriadSpec, TriadUnit};
 pub use session::{

@@ -32,12 +32,16 @@
 //! - the gyroscope's axes are non-orthogonal and the whole triad is also slightly rotated with
 //!   respect to the body frame, so its true `T` is a full matrix;
 //! - the truth's bias is the turn-on bias (the random walk starts at zero at the first instant).
+//!
+//! A part with a magnetometer ([`SensorSpec::mag`]) carries its spec here and its drawn errors in
+//! [`SensorUnit::mag`]; its physics is `magnetometer`'s, and nothing of it reaches the triads.
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
 use super::config::{check, SimError};
+use super::magnetometer::{MagSpec, MagUnit};
 use crate::calib::model::{Calibration, TriadParams};
 
 /// Standard gravity, used only to express datasheet values given in g (not the simulated local
@@ -83,6 +87,8 @@ pub struct SensorSpec {
     pub acc_nonlinearity_per_mps2: f64,
     /// Round readings to integer counts.
     pub quantize: bool,
+    /// The magnetometer, when the part has one.
+    pub mag: Option<MagSpec>,
 }
 
 /// The drawn (or given) parameters of one triad of one unit.
@@ -116,7 +122,7 @@ impl TriadUnit {
     }
 }
 
-/// One simulated unit: both triads and its `G`.
+/// One simulated unit: both triads, its `G`, and its magnetometer's errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorUnit {
     pub acc: TriadUnit,
@@ -125,6 +131,8 @@ pub struct SensorUnit {
     pub gyr_g_counts_per_mps2: Matrix3<f64>,
     /// [`SensorSpec::acc_nonlinearity_per_mps2`].
     pub acc_nonlinearity_per_mps2: f64,
+    /// The magnetometer's hard iron, soft iron and mounting (with a [`SensorSpec::mag`]).
+    pub mag: Option<MagUnit>,
 }
 
 impl SensorUnit {
@@ -238,7 +246,8 @@ impl SensorSpec {
     ///   rotation up to +-0.5 deg per component (about 1 deg in total), turn-on bias up to
     ///   +-2 deg/s (+-65.6 counts), noise 0.01 deg/s/sqrt(Hz) (datasheet), bias random walk
     ///   0.001 deg/s/sqrt(s);
-    /// - `G` zero, readings quantised.
+    /// - `G` zero, readings quantised;
+    /// - its AK8963 magnetometer: [`MagSpec::ak8963_like`].
     pub fn mpu9250_like() -> Self {
         let acc_cpu = 8192.0 / STANDARD_GRAVITY_MPS2;
         let gyr_cpu = 32.8 / 1f64.to_radians();
@@ -267,6 +276,7 @@ impl SensorSpec {
             gyr_g_counts_per_mps2: Matrix3::zeros(),
             acc_nonlinearity_per_mps2: 0.0,
             quantize: true,
+            mag: Some(MagSpec::ak8963_like()),
         }
     }
 
@@ -281,7 +291,8 @@ impl SensorSpec {
     ///   +-1 %, axis tilts up to +-1 deg plus a triad rotation up to +-1.5 deg, turn-on bias up
     ///   to +-350 counts, noise 7.85e-4 rad/s/sqrt(Hz) (the reference's 26.5 counts at 100 Hz),
     ///   bias random walk 1e-5 rad/s/sqrt(s);
-    /// - `G` zero, readings quantised.
+    /// - `G` zero, readings quantised;
+    /// - no magnetometer (the reference recording has none).
     pub fn xsens_like() -> Self {
         Self {
             acc: TriadSpec {
@@ -308,17 +319,20 @@ impl SensorSpec {
             gyr_g_counts_per_mps2: Matrix3::zeros(),
             acc_nonlinearity_per_mps2: 0.0,
             quantize: true,
+            mag: None,
         }
     }
 
     /// The same part without noise, drift or quantisation (range clipping stays: it is part of
-    /// the physics, and the presets' ranges are not reached by the default sessions).
+    /// the physics, and the presets' ranges are not reached by the default sessions); its
+    /// magnetometer too ([`MagSpec::noise_free`]).
     pub fn noise_free(mut self) -> Self {
         for t in [&mut self.acc, &mut self.gyr] {
             t.noise_density = 0.0;
             t.bias_random_walk = 0.0;
         }
         self.quantize = false;
+        self.mag = self.mag.map(MagSpec::noise_free);
         self
     }
 
@@ -341,11 +355,14 @@ impl SensorSpec {
             self.acc_nonlinearity_per_mps2.abs() <= 1e-3,
             "at most 1e-3 per m/s^2 in size",
         )?;
-        Ok(())
+        self.mag.as_ref().map_or(Ok(()), MagSpec::validate)
     }
 
     /// Draw one unit's errors. The accelerometer's axes are upper triangular by construction
     /// (they define the body frame); the gyroscope's are tilted and then rotated as a whole.
+    /// The magnetometer's (with a [`SensorSpec::mag`]) come from the draws after the triads',
+    /// so the triads are the same with or without it; `session::unit_of_seed` draws it from a
+    /// stream of its own instead.
     pub fn draw_unit(&self, rng: &mut impl Rng) -> SensorUnit {
         let at = self.acc.max_axis_tilt_rad;
         let mut tan = |max: f64| uniform_sym(rng, max).tan();
@@ -385,6 +402,7 @@ impl SensorSpec {
             },
             gyr_g_counts_per_mps2: self.gyr_g_counts_per_mps2,
             acc_nonlinearity_per_mps2: self.acc_nonlinearity_per_mps2,
+            mag: self.mag.map(|m| m.draw_unit(rng)),
         }
     }
 }
@@ -582,6 +600,17 @@ mod tests {
     }
 
     #[test]
+    fn the_magnetometer_s_draws_come_after_the_triads() {
+        let with = SensorSpec::mpu9250_like();
+        let without = SensorSpec { mag: None, ..with };
+        let a = with.draw_unit(&mut ChaCha8Rng::seed_from_u64(4));
+        let b = without.draw_unit(&mut ChaCha8Rng::seed_from_u64(4));
+        assert!(a.mag.is_some() && b.mag.is_none());
+        assert_eq!(SensorUnit { mag: None, ..a }, b);
+        assert!(SensorSpec::xsens_like().mag.is_none());
+    }
+
+    #[test]
     fn validation_names_the_bad_field() {
         let mut spec = SensorSpec::mpu9250_like();
         spec.gyr.noise_density = -1.0;
@@ -594,5 +623,10 @@ mod tests {
         assert!(spec.validate().is_err());
         assert!(SensorSpec::mpu9250_like().validate().is_ok());
         assert!(SensorSpec::xsens_like().validate().is_ok());
+        let mut spec = SensorSpec::mpu9250_like();
+        if let Some(m) = &mut spec.mag {
+            m.noise_ut = -1.0;
+        }
+        assert!(spec.validate().is_err());
     }
 }

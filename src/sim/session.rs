@@ -7,8 +7,13 @@
 //! so that the first written sample is at exactly `t = 0` (method doc, section 10).
 //!
 //! Randomness: one `u64` seed; each concern draws from its own ChaCha8 stream of that seed
-//! (trajectory, unit errors, sensor noise, jitter, drops), so changing e.g. `drop_prob` leaves the
-//! trajectory, the unit and the noise realisation unchanged.
+//! (trajectory, unit errors, sensor noise, jitter, drops, and the magnetometer's unit, noise,
+//! disturbances and jitter), so changing e.g. `drop_prob` leaves the trajectory, the unit and
+//! the noise realisation unchanged, and a part with a magnetometer gives exactly the acc/gyr
+//! output of the same part without one (tested).
+//!
+//! A part with a magnetometer also gets [`SimOutput::mag`]: the magnetometer samples the same
+//! trajectory at its own rate (`magnetometer`), on the recording's time origin.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -16,6 +21,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use super::config::SimError;
+use super::magnetometer::{
+    draw_disturbances, sample_magnetometer, MagClock, MagSpec, MagStreams, MagUnit, SimMag,
+};
 // Re-exported so that `sim::session::SessionConfig` and friends keep naming the settings, which
 // live in `config` (the trajectory needs them too, and must not depend on the sampling here).
 pub use super::config::{SessionConfig, SessionKind, Turn};
@@ -65,6 +73,8 @@ pub struct SimOutput {
     pub final_acc_drift_counts: Vector3<f64>,
     /// Gyroscope bias drift at the end of the session, counts.
     pub final_gyr_drift_counts: Vector3<f64>,
+    /// The magnetometer's samples and truth, when the spec has a magnetometer.
+    pub mag: Option<SimMag>,
 }
 
 // Stream numbers of the one seed; fixed forever so that outputs stay reproducible.
@@ -73,6 +83,10 @@ const STREAM_UNIT: u64 = 2;
 const STREAM_NOISE: u64 = 3;
 const STREAM_JITTER: u64 = 4;
 const STREAM_DROPS: u64 = 5;
+const STREAM_MAG_UNIT: u64 = 6;
+const STREAM_MAG_NOISE: u64 = 7;
+const STREAM_MAG_DISTURBANCES: u64 = 8;
+const STREAM_MAG_JITTER: u64 = 9;
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -93,12 +107,21 @@ pub fn simulate(
 }
 
 /// The unit [`simulate`] draws for a session seeded `seed`: sessions simulated with the same
-/// unit (a calibration and its test recordings) come from one physical IMU.
+/// unit (a calibration and its test recordings) come from one physical IMU. The magnetometer's
+/// errors come from a stream of their own, so the triads are those of the part without it.
 pub fn unit_of_seed(spec: &SensorSpec, seed: u64) -> SensorUnit {
-    spec.draw_unit(&mut stream(seed, STREAM_UNIT))
+    let triads = SensorSpec { mag: None, ..*spec };
+    SensorUnit {
+        mag: spec
+            .mag
+            .map(|m| m.draw_unit(&mut stream(seed, STREAM_MAG_UNIT))),
+        ..triads.draw_unit(&mut stream(seed, STREAM_UNIT))
+    }
 }
 
 /// Simulate a session with a given unit; `spec` supplies noise, drift, quantisation and range.
+/// A unit without a magnetometer simulated with a spec that has one gets its magnetometer's
+/// errors drawn as [`unit_of_seed`] would for `cfg.seed`.
 pub fn simulate_with_unit(
     cfg: &SessionConfig,
     spec: &SensorSpec,
@@ -211,10 +234,26 @@ fn sample_trajectory(
         })
         .collect();
     let (final_acc_drift_counts, final_gyr_drift_counts) = sensor.drift_counts();
+    let clock = MagClock {
+        true_origin_s: time_offset_s,
+        reported_origin_s: origin.map_or(0.0, |(_, r)| r),
+        jitter_s: cfg.jitter_s,
+        jitter_clamp_periods: JITTER_CLAMP_PERIODS,
+    };
+    let mut unit = *unit;
+    let mag = match spec.mag {
+        Some(mag_spec) => {
+            let mag_unit = *unit
+                .mag
+                .get_or_insert_with(|| mag_spec.draw_unit(&mut stream(cfg.seed, STREAM_MAG_UNIT)));
+            Some(sample_mag(cfg, &mag_spec, &mag_unit, &trajectory, &clock)?)
+        }
+        None => None,
+    };
     Ok(SimOutput {
         recording: out,
         truth,
-        unit: *unit,
+        unit,
         trajectory,
         true_t_s,
         true_orientation,
@@ -226,7 +265,37 @@ fn sample_trajectory(
         dropped_samples,
         final_acc_drift_counts,
         final_gyr_drift_counts,
+        mag,
     })
+}
+
+/// The magnetometer's side of [`sample_trajectory`]: its disturbances, noise and jitter, each
+/// from a stream of its own.
+fn sample_mag(
+    cfg: &SessionConfig,
+    spec: &MagSpec,
+    unit: &MagUnit,
+    trajectory: &Trajectory,
+    clock: &MagClock,
+) -> Result<SimMag, SimError> {
+    let samples = trajectory.duration_s() * spec.rate_hz;
+    if samples >= MAX_SAMPLES as f64 {
+        return Err(SimError::TooManySamples {
+            samples,
+            limit: MAX_SAMPLES,
+        });
+    }
+    let disturbances = draw_disturbances(
+        trajectory,
+        cfg.mag_disturbed_holds,
+        spec.field.norm_ut,
+        &mut stream(cfg.seed, STREAM_MAG_DISTURBANCES),
+    )?;
+    let streams = MagStreams {
+        noise: stream(cfg.seed, STREAM_MAG_NOISE),
+        jitter: stream(cfg.seed, STREAM_MAG_JITTER),
+    };
+    sample_magnetometer(spec, unit, trajectory, &disturbances, clock, streams)
 }
 
 /// Which of the `n` instants are lost: independent drops plus bursts at uniform positions.

@@ -9,8 +9,8 @@
 //! closed form (`w = E_n^T ... E_2^T a_1 th_1' + ... + a_n th_n'`), so there are two independent
 //! descriptions of the same motion:
 //!
-//! - the *analytic* orientation ([`Trajectory::analytic_orientation`]), used to plan poses and to
-//!   check the integrator, and
+//! - the *analytic* orientation ([`Trajectory::analytic_orientation`]), used to plan poses, to
+//!   check the integrator, and at the magnetometer's instants (which are not the IMU's), and
 //! - the *integrated* orientation ([`Trajectory::sample_truth`]): the analytic angular velocity
 //!   integrated with quaternion RK4 at `substeps` (>= 10) steps per output sample, renormalised
 //!   after every step. This is what the simulator reports as the truth and what the specific
