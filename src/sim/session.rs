@@ -7,8 +7,13 @@
 //! so that the first written sample is at exactly `t = 0` (method doc, section 10).
 //!
 //! Randomness: one `u64` seed; each concern draws from its own ChaCha8 stream of that seed
-//! (trajectory, unit errors, sensor noise, jitter, drops), so changing e.g. `drop_prob` leaves the
-//! trajectory, the unit and the noise realisation unchanged.
+//! (trajectory, unit errors, sensor noise, jitter, drops, and the magnetometer's unit, noise,
+//! disturbances and jitter), so changing e.g. `drop_prob` leaves the trajectory, the unit and
+//! the noise realisation unchanged, and a part with a magnetometer gives exactly the acc/gyr
+//! output of the same part without one (tested).
+//!
+//! A part with a magnetometer also gets [`SimOutput::mag`]: the magnetometer samples the same
+//! trajectory at its own rate (`magnetometer`), on the recording's time origin.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -16,6 +21,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use super::config::SimError;
+use super::magnetometer::{
+    draw_disturbances, sample_magnetometer, MagClock, MagSpec, MagStreams, MagUnit, SimMag,
+};
 // Re-exported so that `sim::session::SessionConfig` and friends keep naming the settings, which
 // live in `config` (the trajectory needs them too, and must not depend on the sampling here).
 pub use super::config::{SessionConfig, SessionKind, Turn};
@@ -65,6 +73,8 @@ pub struct SimOutput {
     pub final_acc_drift_counts: Vector3<f64>,
     /// Gyroscope bias drift at the end of the session, counts.
     pub final_gyr_drift_counts: Vector3<f64>,
+    /// The magnetometer's samples and truth, when the spec has a magnetometer.
+    pub mag: Option<SimMag>,
 }
 
 // Stream numbers of the one seed; fixed forever so that outputs stay reproducible.
@@ -73,6 +83,10 @@ const STREAM_UNIT: u64 = 2;
 const STREAM_NOISE: u64 = 3;
 const STREAM_JITTER: u64 = 4;
 const STREAM_DROPS: u64 = 5;
+const STREAM_MAG_UNIT: u64 = 6;
+const STREAM_MAG_NOISE: u64 = 7;
+const STREAM_MAG_DISTURBANCES: u64 = 8;
+const STREAM_MAG_JITTER: u64 = 9;
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -93,12 +107,21 @@ pub fn simulate(
 }
 
 /// The unit [`simulate`] draws for a session seeded `seed`: sessions simulated with the same
-/// unit (a calibration and its test recordings) come from one physical IMU.
+/// unit (a calibration and its test recordings) come from one physical IMU. The magnetometer's
+/// errors come from a stream of their own, so the triads are those of the part without it.
 pub fn unit_of_seed(spec: &SensorSpec, seed: u64) -> SensorUnit {
-    spec.draw_unit(&mut stream(seed, STREAM_UNIT))
+    let triads = SensorSpec { mag: None, ..*spec };
+    SensorUnit {
+        mag: spec
+            .mag
+            .map(|m| m.draw_unit(&mut stream(seed, STREAM_MAG_UNIT))),
+        ..triads.draw_unit(&mut stream(seed, STREAM_UNIT))
+    }
 }
 
 /// Simulate a session with a given unit; `spec` supplies noise, drift, quantisation and range.
+/// A unit without a magnetometer simulated with a spec that has one gets its magnetometer's
+/// errors drawn as [`unit_of_seed`] would for `cfg.seed`.
 pub fn simulate_with_unit(
     cfg: &SessionConfig,
     spec: &SensorSpec,
@@ -211,10 +234,26 @@ fn sample_trajectory(
         })
         .collect();
     let (final_acc_drift_counts, final_gyr_drift_counts) = sensor.drift_counts();
+    let clock = MagClock {
+        true_origin_s: time_offset_s,
+        reported_origin_s: origin.map_or(0.0, |(_, r)| r),
+        jitter_s: cfg.jitter_s,
+        jitter_clamp_periods: JITTER_CLAMP_PERIODS,
+    };
+    let mut unit = *unit;
+    let mag = match spec.mag {
+        Some(mag_spec) => {
+            let mag_unit = *unit
+                .mag
+                .get_or_insert_with(|| mag_spec.draw_unit(&mut stream(cfg.seed, STREAM_MAG_UNIT)));
+            Some(sample_mag(cfg, &mag_spec, &mag_unit, &trajectory, &clock)?)
+        }
+        None => None,
+    };
     Ok(SimOutput {
         recording: out,
         truth,
-        unit: *unit,
+        unit,
         trajectory,
         true_t_s,
         true_orientation,
@@ -226,7 +265,37 @@ fn sample_trajectory(
         dropped_samples,
         final_acc_drift_counts,
         final_gyr_drift_counts,
+        mag,
     })
+}
+
+/// The magnetometer's side of [`sample_trajectory`]: its disturbances, noise and jitter, each
+/// from a stream of its own.
+fn sample_mag(
+    cfg: &SessionConfig,
+    spec: &MagSpec,
+    unit: &MagUnit,
+    trajectory: &Trajectory,
+    clock: &MagClock,
+) -> Result<SimMag, SimError> {
+    let samples = trajectory.duration_s() * spec.rate_hz;
+    if samples >= MAX_SAMPLES as f64 {
+        return Err(SimError::TooManySamples {
+            samples,
+            limit: MAX_SAMPLES,
+        });
+    }
+    let disturbances = draw_disturbances(
+        trajectory,
+        cfg.mag_disturbed_holds,
+        spec.field.norm_ut,
+        &mut stream(cfg.seed, STREAM_MAG_DISTURBANCES),
+    )?;
+    let streams = MagStreams {
+        noise: stream(cfg.seed, STREAM_MAG_NOISE),
+        jitter: stream(cfg.seed, STREAM_MAG_JITTER),
+    };
+    sample_magnetometer(spec, unit, trajectory, &disturbances, clock, streams)
 }
 
 /// Which of the `n` instants are lost: independent drops plus bursts at uniform positions.
@@ -567,5 +636,92 @@ mod tests {
             simulate(&cfg, &spec, Still),
             Err(SimError::TooManySamples { .. })
         ));
+    }
+
+    /// FNV-1a over the bits of every acc/gyr output of a session: the IMU side of the output
+    /// and of the unit, not the magnetometer's.
+    fn imu_fingerprint(out: &SimOutput) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        let rec = &out.recording;
+        for i in 0..rec.len() {
+            eat(rec.t_s[i]);
+            rec.acc_raw[i]
+                .iter()
+                .chain(rec.gyr_raw[i].iter())
+                .for_each(|v| eat(*v));
+            eat(out.true_t_s[i]);
+            out.true_orientation[i].coords.iter().for_each(|v| eat(*v));
+            out.true_angular_velocity_rads[i]
+                .iter()
+                .for_each(|v| eat(*v));
+            out.true_specific_force_mps2[i].iter().for_each(|v| eat(*v));
+        }
+        for t in [&out.truth.acc, &out.truth.gyr] {
+            t.t.iter()
+                .chain(t.scale.iter())
+                .chain(t.bias.iter())
+                .for_each(|v| eat(*v));
+        }
+        out.truth.gyr_g.iter().for_each(|v| eat(*v));
+        for t in [&out.unit.acc, &out.unit.gyr] {
+            t.axes
+                .iter()
+                .chain(t.gains.iter())
+                .chain(t.bias_counts.iter())
+                .for_each(|v| eat(*v));
+        }
+        for s in &out.segments {
+            eat(s.start_s);
+            eat(s.end_s);
+        }
+        eat(out.time_offset_s);
+        eat(out.clipped_samples as f64);
+        eat(out.dropped_samples as f64);
+        out.final_acc_drift_counts
+            .iter()
+            .chain(out.final_gyr_drift_counts.iter())
+            .for_each(|v| eat(*v));
+        h
+    }
+
+    #[test]
+    fn acc_gyr_output_is_bit_identical_to_before_the_magnetometer() {
+        // Fingerprints of main at 4c54f0c, before the simulator had a magnetometer: the
+        // magnetometer draws from streams of its own, so nothing the IMU outputs may move.
+        // (Taken on x86-64 Linux: another libm's sin and cos may round the last bit apart.)
+        let spec = SensorSpec::mpu9250_like();
+        let mut cal = SessionConfig::calibration(200.0, 17);
+        cal.n_poses = 6;
+        cal.tremor_deg = 0.1;
+        cal.jitter_s = 0.1e-3;
+        cal.drop_prob = 0.01;
+        cal.drop_bursts = 2;
+        cal.drop_burst_max_samples = 10;
+        let outs = [
+            simulate(&cal, &spec, SessionKind::Calibration),
+            simulate(
+                &SessionConfig::closed_loop_test(100.0, 4),
+                &spec,
+                SessionKind::ClosedLoopTest,
+            ),
+            still_recording(20.0, 500.0, &SensorSpec::xsens_like(), 9),
+        ];
+        let got: Vec<u64> = outs
+            .iter()
+            .map(|o| imu_fingerprint(o.as_ref().expect("valid")))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                0x911d_a0e5_4afe_b326,
+                0x0b13_3c70_8ef1_0364,
+                0xb985_d175_2b50_51e1
+            ]
+        );
     }
 }
