@@ -10,6 +10,13 @@
 //! least 99 %), beside the same fractions for the textbook independent-residual sigmas, pooled
 //! over the cases of 24-40 poses, over those of 10-15, and per case.
 //!
+//! `cargo bench --bench accuracy -- magnetometer [SEEDS]` (default 20; the default run prints
+//! it too) runs the magnetometer's cases (`mag_cases`: 40 poses, AK8963-like, without and with
+//! three poses near iron): per case the largest and median over the seeds of the heading's
+//! RMS difference from the true parameters' on a test recording, of the rotation error, and of
+//! the calibrated norm's spread over the truth's; the true parameters' and the uncalibrated
+//! heading RMS; and the disturbed poses found.
+//!
 //! `cargo bench --bench accuracy -- rotation [SEEDS]` (default 20) runs only the sweep of the
 //! rotation size between poses (`rotation_cases`): per case its move speed (the fastest true
 //! rate of the session), the largest errors over the seeds as in the default table, the median
@@ -23,6 +30,7 @@ use imu_dumper::eval::accuracy::{
     rotation_cases, rotation_reference, run_case, standard_cases, CaseResult, Entry, Normalised,
     Sensor,
 };
+use imu_dumper::eval::mag_accuracy::{mag_cases, run_mag_case, MagCaseResult};
 use rayon::prelude::*;
 
 fn main() {
@@ -32,9 +40,70 @@ fn main() {
         coverage(number.unwrap_or(100));
     } else if args.iter().any(|a| a == "rotation") {
         rotation(number.unwrap_or(20));
+    } else if args.iter().any(|a| a == "magnetometer") {
+        magnetometer(number.unwrap_or(20));
     } else {
         accuracy(number.unwrap_or(20));
+        magnetometer(number.unwrap_or(20));
     }
+}
+
+fn magnetometer(seeds: u64) {
+    println!("magnetometer over seeds 1..={seeds}: largest (median) over the seeds");
+    println!(
+        "{:<24} {:>17} {:>17} {:>17} {:>11} {:>9} {:>11} {:>7}",
+        "case",
+        "heading vs truth",
+        "rotation err",
+        "norm spread diff",
+        "truth rms",
+        "uncal",
+        "left out",
+        "failed"
+    );
+    for case in mag_cases() {
+        let results: Vec<MagCaseResult> = (1..=seeds)
+            .into_par_iter()
+            .map(|s| run_mag_case(&case, s))
+            .collect();
+        let ok: Vec<&MagCaseResult> = results.iter().filter(|r| r.error.is_none()).collect();
+        let stat = |f: &dyn Fn(&MagCaseResult) -> f64| {
+            let mut v: Vec<f64> = ok.iter().map(|r| f(r)).collect();
+            v.sort_by(f64::total_cmp);
+            let max = v.last().copied().unwrap_or(f64::NAN);
+            let med = v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+            (max, med)
+        };
+        let h = stat(&|r| r.heading_vs_truth_deg);
+        let rot = stat(&|r| r.rotation_error_deg);
+        let n = stat(&|r| (r.norm_spread_percent - r.norm_spread_truth_percent).abs());
+        let truth = stat(&|r| r.heading_truth_rms_deg);
+        let raw = stat(&|r| r.heading_uncalibrated_rms_deg);
+        let found: usize = ok.iter().map(|r| r.left_out_disturbed).sum();
+        let left: usize = ok.iter().map(|r| r.left_out).sum();
+        let disturbed: usize = ok.iter().map(|r| r.disturbed).sum();
+        println!(
+            "{:<24} {:>7.3} ({:.3}) deg {:>7.3} ({:.3}) deg {:>8.3} ({:.3}) % {:>7.2} deg {:>5.1} deg {:>4}/{:<3}{:>3} {:>7}",
+            case.name,
+            h.0,
+            h.1,
+            rot.0,
+            rot.1,
+            n.0,
+            n.1,
+            truth.1,
+            raw.1,
+            found,
+            disturbed,
+            left - found,
+            results.len() - ok.len()
+        );
+        for r in results.iter().filter(|r| r.error.is_some()) {
+            println!("  seed {}: {}", r.seed, r.error.as_deref().unwrap_or(""));
+        }
+    }
+    println!("targets: heading vs truth <= 0.5 deg rms (<= 0.7 with poses near iron), rotation <= 0.2 deg, norm spread within 0.3 % of the truth's");
+    println!("(truth rms: median heading error RMS of the true parameters, the noise and the gyroscope's drift; uncal: median uncalibrated; left out: disturbed poses found / disturbed, then undisturbed poses left out)");
 }
 
 fn accuracy(seeds: u64) {

@@ -20,6 +20,7 @@ pub mod closed_loop;
 pub mod guided;
 pub mod heading;
 pub mod madgwick;
+pub mod mag_accuracy;
 pub mod matrix;
 pub mod truth;
 
