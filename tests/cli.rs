@@ -1972,6 +1972,53 @@ fn simulate_writes_coarse_stamps_that_calibrate_rebuilds() {
     assert_eq!(bad.code, Some(64), "{bad}");
 }
 
+/// `simulate --mag-file` writes the magnetometer's samples in the acc/gyr files' layout and on
+/// their clock, at the magnetometer's own 100 Hz: the library's session, sample for sample.
+#[test]
+fn simulate_writes_the_magnetometer_beside_the_acc_gyr_files() {
+    use imu_dumper::io::dumper::written_timestamp;
+    use imu_dumper::sim::{simulated_session, SimChoice};
+    let dir = tempdir();
+    let args = [
+        "simulate",
+        "--rate",
+        "200",
+        "--seed",
+        "5",
+        "--poses",
+        "6",
+        "--acc-file",
+        "acc",
+        "--gyr-file",
+        "gyr",
+        "--mag-file",
+        "out/mag",
+        "--mag-disturbed-holds",
+        "2",
+    ];
+    run(dir.path(), &args).expect_ok("simulate --mag-file");
+    let mag = fields(&read(&dir.path().join("out/mag")));
+    let acc = fields(&read(&dir.path().join("acc")));
+    let sim = simulated_session(&SimChoice {
+        poses: 6,
+        mag_disturbed_holds: 2,
+        ..SimChoice::calibration(200.0, 5)
+    })
+    .expect("simulated session");
+    let want = sim.mag.expect("a magnetometer").recording;
+    assert_eq!(mag.len(), want.len());
+    for (line, (t, m)) in mag.iter().zip(want.t_s.iter().zip(&want.mag_raw)) {
+        assert_eq!(line.len(), 4, "t x y z");
+        assert_eq!(line[0], written_timestamp(*t));
+        assert_eq!(&line[1..], m.as_slice());
+    }
+    // Both clocks start at the first IMU sample and end together; 100 Hz, not 200.
+    let (t_mag, t_acc) = (mag[mag.len() - 1][0], acc[acc.len() - 1][0]);
+    assert_eq!((mag[0][0], acc[0][0]), (0.0, 0.0));
+    assert!((t_acc - t_mag).abs() < 0.01 + 1e-9, "{t_mag} vs {t_acc}");
+    assert!((mag.len() as f64 - t_mag * 100.0 - 1.0).abs() < 1e-6);
+}
+
 // ---------------------------------------------------------------------------------------------
 // One-file input (--imu-file) and repeated lines
 // ---------------------------------------------------------------------------------------------

@@ -1421,7 +1421,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__simulate)
-            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --no-time --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --autopilot-answer --stream-rate --help"
+            opts="-h --session --rate --seed --poses --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --no-time --mag_file --mag-file --mag-disturbed-holds --duration --acc-noise-density --acc-random-walk --gyr-noise-density --gyr-random-walk --unit-seed --truth --stamp-resolution --port --pty --speed --noise-scale --error-scale --format --columns --time-unit --autopilot-answer --stream-rate --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1464,6 +1464,18 @@ _imu__dumper() {
                     return 0
                     ;;
                 --imu_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-disturbed-holds)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

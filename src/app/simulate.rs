@@ -1,7 +1,8 @@
 //! The `simulate` command: a simulated session (calibration, closed-loop test or still) written
-//! to acc/gyr files or one file with both (`--imu-file`, with or without its time column), or
-//! streamed in a wire format to a serial port or a new pseudo-terminal
-//! (`--port` / `--pty`), paced at `--speed`.
+//! to acc/gyr files or one file with both (`--imu-file`, with or without its time column), and
+//! the magnetometer's samples to their own file (`--mag-file`), or streamed in a wire format to
+//! a serial port or a new pseudo-terminal (`--port` / `--pty`, without the magnetometer), paced
+//! at `--speed`.
 
 use std::fs;
 use std::io::Write;
@@ -34,7 +35,16 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             "simulate: give --acc-file and --gyr-file, or --imu-file (or --port / --pty to stream)"
         ),
     };
-    for p in &files {
+    // The simulated part (an MPU-9250) always has its magnetometer; refused before anything
+    // is written should that change.
+    let mut mag = match (&a.mag_file, out.mag.as_mut()) {
+        (Some(path), Some(mag)) => Some((path, &mut mag.recording)),
+        (Some(_), None) => {
+            anyhow::bail!("simulate --mag-file: the simulated part has no magnetometer")
+        }
+        (None, _) => None,
+    };
+    for p in files.iter().copied().chain(mag.as_ref().map(|(p, _)| *p)) {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
@@ -48,10 +58,19 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         }
         // In whole microseconds, the written timestamps' unit, so that truncation is exact.
         let res_us = (res * 1e6).round() as u64;
-        for t in &mut out.recording.t_s {
+        let mag_t = mag.iter_mut().flat_map(|(_, m)| m.t_s.iter_mut());
+        for t in out.recording.t_s.iter_mut().chain(mag_t) {
             let us = (*t * 1e6).round().max(0.0) as u64;
             *t = (us / res_us * res_us) as f64 * 1e-6;
         }
+    }
+    if let Some((path, m)) = &mag {
+        let write = || -> std::io::Result<()> {
+            let mut f = std::io::BufWriter::new(fs::File::create(path)?);
+            dumper::write_triad(&mut f, &m.t_s, &m.mag_raw)?;
+            f.flush()
+        };
+        write().with_context(|| format!("writing {}", path.display()))?;
     }
     let (truth_acc, truth_gyr) = match (files.as_slice(), &a.imu_file) {
         ([acc, gyr], None) => {
@@ -80,6 +99,8 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         a.rate,
         files
             .iter()
+            .copied()
+            .chain(mag.as_ref().map(|(p, _)| *p))
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(" and ")
@@ -105,7 +126,7 @@ pub fn simulated_session_of(a: &SimulateArgs) -> Result<sim::SimOutput> {
         duration_s: a.duration,
         noise_density: [a.acc_noise_density, a.gyr_noise_density],
         random_walk: [a.acc_random_walk, a.gyr_random_walk],
-        mag_disturbed_holds: 0,
+        mag_disturbed_holds: a.mag_disturbed_holds,
     })
     .context("setting up the simulation")
 }

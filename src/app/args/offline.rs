@@ -39,6 +39,15 @@ pub struct SimulateArgs {
         conflicts_with = "stamp_resolution"
     )]
     pub no_time: bool,
+    /// Also write the magnetometer's samples (the simulated MPU-9250's AK8963: 100 Hz, raw
+    /// counts of 0.15 uT) to this file, in the layout and on the clock of the acc/gyr files.
+    /// Not streamed with --port / --pty.
+    #[arg(long = "mag-file", visible_alias = "mag_file", value_name = "FILE")]
+    pub mag_file: Option<PathBuf>,
+    /// Number of calibration poses, drawn from the seed, held over nearby iron: the
+    /// magnetometer sees 15 % to 40 % of the Earth's field added during those holds.
+    #[arg(long = "mag-disturbed-holds", value_name = "N", default_value_t = 0)]
+    pub mag_disturbed_holds: usize,
     /// Length of a still recording (--session still) [s].
     #[arg(long, default_value_t = 3600.0)]
     pub duration: f64,
