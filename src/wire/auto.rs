@@ -285,6 +285,46 @@ mod tests {
     }
 
     #[test]
+    fn nine_axis_streams_keep_their_magnetometer_readings_at_every_split() {
+        use crate::wire::witmotion::encode_witmotion_mag_frame;
+        let cfg = config("t,ax,ay,az,gx,gy,gz,mx,my,mz");
+        let mut text = b"5,6,_,_\r\n".to_vec();
+        let mut wit = encode_witmotion_pair([1, 2, 3], [4, 5, 6], 7)[4..].to_vec();
+        for k in 0..12i16 {
+            let mag = (k % 3 == 0).then_some([f64::from(k), -2.0, 300.0]);
+            let w = WireSample {
+                device_time_s: Some(f64::from(k) * 1e-3),
+                acc: [f64::from(k), 2.0, 3.0],
+                gyr: [4.0, 5.0, 6.0],
+                temperature_c: None,
+                mag,
+            };
+            encode_text_line(&cfg.text, &w, &mut text);
+            if k % 3 == 0 {
+                wit.extend_from_slice(&encode_witmotion_mag_frame([k, -2, 300], 2500));
+            }
+            wit.extend_from_slice(&encode_witmotion_pair([k, 2, 3], [4, 5, 6], 7));
+        }
+        for (input, explicit) in [
+            (
+                &text,
+                Box::new(TextDecoder::new(cfg.text.clone())) as Box<dyn Decoder>,
+            ),
+            (&wit, Box::new(WitmotionDecoder::default())),
+        ] {
+            let mut explicit = explicit;
+            let want = run(explicit.as_mut(), input, &[]);
+            let readings = want.iter().filter(|s| s.mag.is_some()).count();
+            assert_eq!((want.len(), readings), (12, 4));
+            for i in (0..=input.len()).step_by(3) {
+                let mut d = AutoDecoder::new(cfg.clone());
+                assert_eq!(run(&mut d, input, &[i]), want, "split {i}");
+                assert_eq!(d.stats(), explicit.stats(), "split {i}");
+            }
+        }
+    }
+
+    #[test]
     fn undecided_streams_hold_bounded_bytes_and_count_them_all() {
         let mut d = AutoDecoder::new(config("ax,ay,az,gx,gy,gz"));
         let mut out = Vec::new();

@@ -141,13 +141,19 @@ impl Diagnosis {
 
     /// What to do about it ("try --format witmotion"), when there is something to do.
     pub fn advice(&self) -> Option<String> {
-        let suggest = |fields: usize, rising: bool| {
-            let (named, rest) = if rising && fields > MIN_FIELDS {
-                ("t,ax,ay,az,gx,gy,gz", fields - MIN_FIELDS - 1)
-            } else {
-                ("ax,ay,az,gx,gy,gz", fields.saturating_sub(MIN_FIELDS))
+        // Placeholders in the last three fields are a magnetometer's (the sniffer marks them);
+        // other fields beyond the IMU's are not guessed at.
+        let suggest = |fields: usize, rising: bool, mag_last: bool| {
+            let (imu, mag) = match fields.checked_sub(3) {
+                Some(imu) if mag_last && imu >= MIN_FIELDS => (imu, ",mx,my,mz"),
+                _ => (fields, ""),
             };
-            format!("{named}{}", ",_".repeat(rest))
+            let (named, rest) = if rising && imu > MIN_FIELDS {
+                ("t,ax,ay,az,gx,gy,gz", imu - MIN_FIELDS - 1)
+            } else {
+                ("ax,ay,az,gx,gy,gz", imu.saturating_sub(MIN_FIELDS))
+            };
+            format!("{named}{}{mag}", ",_".repeat(rest))
         };
         let too_few = "a sample needs at least 6 numbers a line (ax, ay, az, gx, gy, gz): \
                        check what the device prints";
@@ -161,6 +167,7 @@ impl Diagnosis {
                 Look::NumberLines {
                     fields,
                     first_rising,
+                    mag_last,
                     ..
                 },
             ) => {
@@ -173,7 +180,7 @@ impl Diagnosis {
                     format!(
                         "name {fields} columns in the order the device prints them, e.g. \
                          --columns {}",
-                        suggest(*fields, *first_rising)
+                        suggest(*fields, *first_rising, *mag_last)
                     )
                 }
             }
@@ -182,6 +189,7 @@ impl Diagnosis {
                 Look::NumberLines {
                     fields,
                     first_rising,
+                    mag_last,
                     ..
                 },
             ) => {
@@ -190,7 +198,7 @@ impl Diagnosis {
                 } else {
                     format!(
                         "try --format text --columns {}",
-                        suggest(*fields, *first_rising)
+                        suggest(*fields, *first_rising, *mag_last)
                     )
                 }
             }
@@ -199,6 +207,7 @@ impl Diagnosis {
                 Look::NumberLines {
                     fields,
                     first_rising,
+                    mag_last,
                     ..
                 },
             ) => {
@@ -208,7 +217,7 @@ impl Diagnosis {
                     format!(
                         "--format auto chooses text after {TEXT_LINES_NEEDED} such lines; or \
                          pass --format text --columns {}",
-                        suggest(*fields, *first_rising)
+                        suggest(*fields, *first_rising, *mag_last)
                     )
                 }
             }
@@ -626,6 +635,49 @@ mod tests {
         let b = lines(5, |i| format!("{i}{}", ",123456.125".repeat(8)));
         let d = diagnose(&text("t,ax,ay,az,gx,gy,gz"), &b);
         assert!(d.finding().ends_with("...`"), "{}", d.finding());
+    }
+
+    #[test]
+    fn a_magnetometer_sent_without_its_columns_is_suggested_as_mx_my_mz() {
+        // A 9-axis device: a reading on every fifth line, placeholders on the others.
+        let nine = |i: usize| {
+            let mag = if i.is_multiple_of(5) {
+                "12,-40,-310"
+            } else {
+                "_,_,_"
+            };
+            format!("{},{i},-3,16384,1,2,3,{mag}", 1000 * i)
+        };
+        let d = diagnose(&text("t,ax,ay,az,gx,gy,gz"), &lines(20, nine));
+        assert_eq!(
+            d.finding(),
+            "a line has 10 numbers but --columns names 7: `1000,1,-3,16384,1,2,3,_,_,_`"
+        );
+        assert_eq!(
+            d.advice().as_deref(),
+            Some(
+                "name 10 columns in the order the device prints them, e.g. --columns \
+                 t,ax,ay,az,gx,gy,gz,mx,my,mz"
+            )
+        );
+        // Read as WitMotion: text, with the magnetometer's columns.
+        assert_eq!(
+            diagnose(&wit(), &lines(20, nine)).advice().as_deref(),
+            Some("try --format text --columns t,ax,ay,az,gx,gy,gz,mx,my,mz")
+        );
+        // Ten numbers on every line say nothing of a magnetometer: no guess.
+        let ten = lines(20, |i| {
+            format!("{},{i},-3,16384,1,2,3,12,-40,-310", 1000 * i)
+        });
+        assert_eq!(
+            diagnose(&text("t,ax,ay,az,gx,gy,gz"), &ten)
+                .advice()
+                .as_deref(),
+            Some(
+                "name 10 columns in the order the device prints them, e.g. --columns \
+                 t,ax,ay,az,gx,gy,gz,_,_,_"
+            )
+        );
     }
 
     #[test]

@@ -9,9 +9,11 @@
 //! # Formats
 //!
 //! - [`text`]: ASCII lines of numbers as Arduino/ESP32 sketches print them, columns named by a
-//!   spec such as `t,ax,ay,az,gx,gy,gz` ([`TextConfig`]).
+//!   spec such as `t,ax,ay,az,gx,gy,gz` or, with a magnetometer, `t,ax,ay,az,gx,gy,gz,mx,my,mz`
+//!   ([`TextConfig`]).
 //! - [`witmotion`]: WitMotion / HiWonder 11-byte binary frames, a `0x51` acceleration frame and
-//!   a `0x52` angular-rate frame making one sample ([`WitmotionConfig`]).
+//!   a `0x52` angular-rate frame making one sample, a `0x54` magnetic-field frame attached to
+//!   the next ([`WitmotionConfig`]).
 //! - [`mavlink`]: MAVLink v1/v2 frames of a flight controller and their IMU messages
 //!   ([`mavlink::MavlinkConfig`]), with the link events the recorder's rate request hears
 //!   ([`mavlink::LinkEvent`]).
@@ -21,9 +23,11 @@
 //!
 //! - [`decode`]: what every decoder shares: the [`Decoder`] trait, [`WireSample`] and
 //!   [`DecodeStats`].
+//! - [`columns`]: the column layout of text lines ([`TextConfig`], [`Column`], [`TimeUnit`]),
+//!   pure configuration; it depends on nothing here.
 //! - [`text`], [`witmotion`] and [`mavlink`] (its framing, its IMU messages, its scan for the
 //!   sniffer): one decoder (and encoder, for tests and the simulator) each; they depend on
-//!   [`decode`] only.
+//!   [`decode`] only (and [`text`] on [`columns`]).
 //! - [`sniff`]: what a byte stream looks like (text lines, WitMotion frames, MAVLink frames,
 //!   none), from the rules of [`text`], [`witmotion`] and [`mavlink`]; the verdict `auto` acts
 //!   on.
@@ -65,11 +69,14 @@
 //!   at most), whatever the input; `auto` holds at most [`auto::HOLD_LIMIT`] bytes until it has
 //!   chosen.
 //! - **Raw units**: values are what the device sent (counts or SI, per format); scaling belongs to
-//!   the calibration, which may start from [`Decoder::nominal_scales`].
+//!   the calibration, which may start from [`Decoder::nominal_scales`]. The same holds for a
+//!   magnetometer reading ([`WireSample::mag`]), which rides on the IMU sample it came with (or,
+//!   sent in a message of its own, the next one) and is delivered once.
 //! - **Honest counters**: [`DecodeStats::bytes`] is every byte fed, [`DecodeStats::samples`] every
 //!   sample pushed; counters only grow.
 
 pub mod auto;
+pub mod columns;
 pub mod decode;
 pub mod diagnose;
 pub mod factory;
@@ -86,5 +93,6 @@ pub use text::{
     encode_text_line, Column, TextConfig, TextDecoder, TimeUnit, WireConfigError, MAX_LINE_BYTES,
 };
 pub use witmotion::{
-    encode_witmotion_frame, encode_witmotion_pair, WitmotionConfig, WitmotionDecoder,
+    encode_witmotion_frame, encode_witmotion_mag_frame, encode_witmotion_pair, WitmotionConfig,
+    WitmotionDecoder,
 };

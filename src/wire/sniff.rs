@@ -10,7 +10,10 @@
 //! - **As text**: everything up to the first `\n` is skipped (the stream may start in the middle
 //!   of a line). Every later line is *blank*, *binary* (a byte outside printable ASCII, tab and
 //!   CR), a *number line* (every field, split at the text decoder's separators, is a finite
-//!   number with nothing glued to it: the text decoder's own test), or *other text*. Lines
+//!   number with nothing glued to it: the text decoder's own test), or *other text*. A field
+//!   that is `_` alone is the placeholder of a magnetometer reading the line does not carry
+//!   (as the text encoder writes it): a line of at least [`MIN_FIELDS`] numbers whose other
+//!   fields are placeholders is a number line too, its field count counting them. Lines
 //!   longer than [`MAX_LINE_BYTES`] are overlong and count as nothing.
 //! - **As WitMotion frames**: the decoder's own greedy scan: at a `0x55` followed by a frame type
 //!   (`0x50..=0x5F`), 11 bytes whose checksum matches are a frame and the scan goes on after it;
@@ -49,7 +52,18 @@
 //! - Random bytes (a wrong baud rate) hold a number line of six numbers with odds far below
 //!   either: every one of at least 11 bytes must be a digit, sign, point, exponent or separator.
 //!
+//! - A placeholder `_` changes none of this: a line with one still needs six numbers, so at
+//!   least 11 bytes without a `U`.
+//!
 //! So on a stream that is neither (or both), the verdict stays undecided rather than wrong.
+//!
+//! # What the count of fields means
+//!
+//! Nothing beyond the count: lines of 9 or 10 numbers may be a magnetometer's
+//! (`t,ax,ay,az,gx,gy,gz,mx,my,mz`) or anything else a sketch prints (a temperature, a
+//! counter), and `auto` decodes text with `--columns` whatever the count. Only placeholders
+//! say more: a group whose lines have `_` in exactly their last three fields is marked
+//! ([`Look::NumberLines::mag_last`]), and the diagnosis then suggests `mx,my,mz` for them.
 //!
 //! # Guarantees
 //!
@@ -96,6 +110,9 @@ struct FieldGroup {
     last_first: Option<f64>,
     /// Whether the first numbers so far are strictly increasing (a device clock).
     first_rising: bool,
+    /// Some line of the group had placeholders in exactly its last three fields: a
+    /// magnetometer's, sent without a reading.
+    mag_last: bool,
 }
 
 /// The sniffer; see the module docs.
@@ -169,6 +186,9 @@ pub enum Look {
         example: String,
         /// The first number rose on every line (of at least [`RISING_LINES`]): a device clock.
         first_rising: bool,
+        /// Some of them had the placeholder `_` in exactly their last three fields: the
+        /// magnetometer's `mx,my,mz` without a reading.
+        mag_last: bool,
     },
     /// WitMotion frames with valid checksums.
     Witmotion {
@@ -312,19 +332,29 @@ impl Sniffer {
         } else {
             self.textlike_line_bytes += len;
             let mut fields = 0usize;
-            let mut numbers = true;
+            let mut numbers = 0usize;
+            let mut others = 0usize;
+            // Bit k set: field k from the end is a placeholder (the last 64 fields).
+            let mut placeholders = 0u64;
             let mut first = None;
             for f in line.split(|&b| is_separator(b)).filter(|f| !f.is_empty()) {
                 fields += 1;
+                placeholders <<= 1;
                 match parse_number(f) {
                     Some((v, used)) if used == f.len() => {
+                        numbers += 1;
                         first.get_or_insert(v);
                     }
-                    _ => numbers = false,
+                    _ if f == b"_" => placeholders |= 1,
+                    _ => others += 1,
                 }
             }
-            match first.filter(|_| numbers) {
-                Some(first) => self.number_line(&line, fields, first),
+            let placeheld = fields - numbers - others;
+            // Placeholders only beside a whole IMU sample of numbers.
+            let number_line = others == 0 && (placeheld == 0 || numbers >= MIN_FIELDS);
+            let mag_last = placeheld == 3 && placeholders == 0b111;
+            match first.filter(|_| number_line) {
+                Some(first) => self.number_line(&line, fields, first, mag_last),
                 None => {
                     self.other_lines += 1;
                     if self.other_example.is_none() {
@@ -337,7 +367,7 @@ impl Sniffer {
         self.line = line;
     }
 
-    fn number_line(&mut self, line: &[u8], fields: usize, first: f64) {
+    fn number_line(&mut self, line: &[u8], fields: usize, first: f64, mag_last: bool) {
         let i = match self.groups.iter().position(|g| g.fields == fields) {
             Some(i) => i,
             None => {
@@ -347,6 +377,7 @@ impl Sniffer {
                     example: line.to_vec(),
                     last_first: None,
                     first_rising: true,
+                    mag_last: false,
                 });
                 self.groups.len() - 1
             }
@@ -357,6 +388,7 @@ impl Sniffer {
             g.first_rising = false;
         }
         g.last_first = Some(first);
+        g.mag_last |= mag_last;
         self.decide();
     }
 
@@ -476,6 +508,7 @@ impl Sniffer {
                     lines: g.lines,
                     example: shown(&g.example),
                     first_rising: g.first_rising && g.lines >= RISING_LINES,
+                    mag_last: g.mag_last,
                 };
             }
             if let Some((line, fields)) = &self.other_example {
@@ -528,7 +561,9 @@ pub fn shown(line: &[u8]) -> String {
 mod tests {
     use super::*;
     use crate::wire::text::{encode_text_line, TextConfig, TimeUnit};
-    use crate::wire::witmotion::{encode_witmotion_frame, encode_witmotion_pair};
+    use crate::wire::witmotion::{
+        encode_witmotion_frame, encode_witmotion_mag_frame, encode_witmotion_pair,
+    };
     use crate::wire::WireSample;
     use proptest::prelude::*;
 
@@ -645,6 +680,58 @@ mod tests {
         };
         assert_eq!((outside_printable_pct, line_ends), (100.0, false));
         assert_eq!(sniff(&noise).verdict(), None);
+    }
+
+    #[test]
+    fn magnetometer_placeholders_make_number_lines_of_the_whole_count() {
+        let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz,mx,my,mz", TimeUnit::S).expect("spec");
+        let mut b = Vec::new();
+        for i in 0..12 {
+            let s = WireSample {
+                device_time_s: Some(1000.0 + i as f64),
+                acc: [1.0, 2.0, 3.0],
+                gyr: [4.0, 5.0, 6.0],
+                temperature_c: None,
+                mag: (i % 6 == 0).then_some([10.0, -20.0, 30.0]),
+            };
+            encode_text_line(&cfg, &s, &mut b);
+        }
+        let ends: Vec<usize> = (0..b.len()).filter(|&i| b[i] == b'\n').collect();
+        let mut sn = Sniffer::new();
+        // Placeholder lines count: decided on the fourth line as for any text.
+        assert_eq!(sn.feed_until_decided(&b), ends[3] + 1);
+        assert_eq!(sn.verdict(), Some(Detected::TextLines { fields: 10 }));
+        sn.feed(&b[ends[3] + 1..]);
+        let Look::NumberLines {
+            fields,
+            lines,
+            mag_last,
+            first_rising,
+            ..
+        } = sn.look()
+        else {
+            panic!("{:?}", sn.look());
+        };
+        assert_eq!(
+            (fields, lines, mag_last, first_rising),
+            (10, 11, true, true)
+        );
+        // Placeholders elsewhere, or beside too few numbers: not a magnetometer's.
+        let s = sniff(b"x\n1,2,3,4,5,6,_,7,8,9\n1,2,3,4,5,6,_,7,8,9\n1,2,3,4,5,6,_,7,8,9\n");
+        assert!(
+            matches!(
+                s.look(),
+                Look::NumberLines {
+                    mag_last: false,
+                    ..
+                }
+            ),
+            "{:?}",
+            s.look()
+        );
+        let s = sniff(b"x\n1,2,_,_,_,_\n1,2,_,_,_,_\n1,2,_,_,_,_\n1,2,_,_,_,_\n");
+        assert_eq!(s.verdict(), None);
+        assert!(matches!(s.look(), Look::TextLines { .. }), "{:?}", s.look());
     }
 
     #[test]
@@ -778,6 +865,7 @@ mod tests {
             "t,ax,ay,az,gx,gy,gz,temp",
             "ax,ay,az,gx,gy,gz,_,_,_",
             "t,gx,gy,gz,ax,ay,az,_,_,_,temp",
+            "t,ax,ay,az,gx,gy,gz,mx,my,mz",
         ]);
         (
             specs,
@@ -805,7 +893,8 @@ mod tests {
                         acc: [f64::from(*a), f64::from(*b), *c],
                         gyr: [*c, f64::from(*a), -1.0],
                         temperature_c: Some(21.0),
-                        mag: None,
+                        // A slower magnetometer: a reading on some lines, `_` on the others.
+                        mag: (i % 4 == 0).then_some([f64::from(*b), -1.5, 3.0]),
                     };
                     let mut line = Vec::new();
                     encode_text_line(&cfg, &s, &mut line);
@@ -840,6 +929,10 @@ mod tests {
                     // Garbage between some samples (any bytes: they may hold 0x55).
                     if i % 4 == 3 {
                         s.extend_from_slice(garbage);
+                    }
+                    // A 9-axis model's magnetic-field frame before some pairs.
+                    if i % 3 == 1 {
+                        s.extend_from_slice(&encode_witmotion_mag_frame([a[1], g[0], -9], 2500));
                     }
                     s.extend_from_slice(&encode_witmotion_pair(*a, *g, 2500));
                     if *angle {

@@ -1,8 +1,9 @@
-//! ASCII lines of numbers, as Arduino/ESP32 sketches print them.
+//! ASCII lines of numbers, as Arduino/ESP32 sketches print them: the decoder and the encoder.
 //!
 //! A line is numbers separated by any mix of commas, semicolons, spaces and tabs (repeats
 //! allowed, so `1, 2,,3` is three fields), ended by `\n` or `\r\n`. Which number is which comes
-//! from a column spec such as `t,ax,ay,az,gx,gy,gz` ([`TextConfig::parse`]).
+//! from a column spec such as `t,ax,ay,az,gx,gy,gz` ([`TextConfig::parse`], in
+//! [`columns`](super::columns), re-exported here).
 //!
 //! # Invariants
 //!
@@ -11,6 +12,11 @@
 //!   number). Anything else (banners like `MPU9250 ready`, header lines like `ax,ay,az`, torn
 //!   lines) is skipped and counted in [`DecodeStats::skipped_lines`]; blank lines are skipped
 //!   without being counted, since sketches print them harmlessly.
+//! - The magnetometer (`mx,my,mz` in the spec) usually runs slower than the accelerometer, so
+//!   most lines carry no reading of it. A line whose three magnetometer fields are each `_` is a
+//!   sample with [`WireSample::mag`] `None`; so is a line that lacks exactly those three fields
+//!   when they are the spec's last columns ([`TextConfig::mag_last`]). Magnetometer fields that
+//!   are partly `_` and partly numbers make the line a skipped one.
 //! - A line holds at most [`MAX_LINE_BYTES`] bytes before its `\n` (a `\r` counts). A longer
 //!   line is dropped up to the next `\n` and counted once in [`DecodeStats::overlong_lines`], so
 //!   a device that never sends a newline costs bounded memory and the decoder recovers at the
@@ -21,311 +27,10 @@
 //! - A line without its `\n` is held until the newline arrives, so output is the same however
 //!   the stream is split; the last line of a stream that never ends in `\n` is never emitted.
 
-use std::fmt;
 use std::io::Write as _;
-use std::str::FromStr;
 
+pub use super::columns::{Column, TextConfig, TimeUnit, WireConfigError, MAX_LINE_BYTES};
 use super::decode::{DecodeStats, Decoder, WireSample};
-
-/// The most bytes a line may hold before its `\n` (a trailing `\r` counts).
-///
-/// Realistic lines are well under 100 bytes; 256 leaves room for long float formats while
-/// keeping the buffer for a line torn across reads small.
-pub const MAX_LINE_BYTES: usize = 256;
-
-/// The most columns a line within [`MAX_LINE_BYTES`] can carry: one-byte fields, one separator
-/// between each. A spec with more could never match a line.
-const MAX_COLUMNS: usize = MAX_LINE_BYTES.div_ceil(2);
-
-/// A wire format option that cannot work, with what to write instead.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum WireConfigError {
-    /// The column spec has no names at all.
-    #[error("empty column spec: name the columns in order, e.g. `t,ax,ay,az,gx,gy,gz`")]
-    EmptyColumns,
-    /// Two commas in a row, or a leading/trailing comma.
-    #[error(
-        "empty column name at position {position} in `{spec}`: \
-         use `_` for a column to ignore"
-    )]
-    EmptyColumnName {
-        /// 1-based position of the empty name.
-        position: usize,
-        /// The spec as given.
-        spec: String,
-    },
-    /// A name that is not a column.
-    #[error(
-        "unknown column `{name}` at position {position} in `{spec}`: \
-         expected t, ax, ay, az, gx, gy, gz, temp or _"
-    )]
-    UnknownColumn {
-        /// The name as given.
-        name: String,
-        /// 1-based position of the name.
-        position: usize,
-        /// The spec as given.
-        spec: String,
-    },
-    /// A column other than `_` named twice.
-    #[error("column `{name}` appears more than once in `{spec}`: each column may appear once")]
-    DuplicateColumn {
-        /// The repeated column.
-        name: &'static str,
-        /// The spec as given.
-        spec: String,
-    },
-    /// Some of ax..gz are missing.
-    #[error(
-        "column spec `{spec}` lacks {missing}: ax, ay, az, gx, gy and gz must each appear once"
-    )]
-    MissingColumns {
-        /// The missing names, comma separated.
-        missing: String,
-        /// The spec as given.
-        spec: String,
-    },
-    /// More columns than a line within the length bound can hold.
-    #[error(
-        "column spec `{spec}` has {count} columns, more than the {max} that fit in a \
-         {line_bytes}-byte line"
-    )]
-    TooManyColumns {
-        /// Columns in the spec.
-        count: usize,
-        /// The most a line can carry.
-        max: usize,
-        /// The line length bound.
-        line_bytes: usize,
-        /// The spec as given.
-        spec: String,
-    },
-    /// A time unit other than s, ms, us or ns.
-    #[error("unknown time unit `{0}`: expected s, ms, us or ns")]
-    UnknownTimeUnit(String),
-}
-
-/// The unit of the `t` column.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TimeUnit {
-    /// Seconds.
-    S,
-    /// Milliseconds (Arduino `millis()`).
-    Ms,
-    /// Microseconds (Arduino `micros()`).
-    Us,
-    /// Nanoseconds (ROS stamps, `rostopic echo -p`).
-    Ns,
-}
-
-impl TimeUnit {
-    /// `value` in this unit, in seconds.
-    ///
-    /// Divides rather than multiplying by 1e-3, so whole milliseconds give the closest `f64` to
-    /// the true number of seconds.
-    pub fn to_seconds(self, value: f64) -> f64 {
-        match self {
-            TimeUnit::S => value,
-            TimeUnit::Ms => value / 1e3,
-            TimeUnit::Us => value / 1e6,
-            TimeUnit::Ns => value / 1e9,
-        }
-    }
-
-    /// `seconds` in this unit (the inverse of [`TimeUnit::to_seconds`], up to rounding).
-    pub fn from_seconds(self, seconds: f64) -> f64 {
-        match self {
-            TimeUnit::S => seconds,
-            TimeUnit::Ms => seconds * 1e3,
-            TimeUnit::Us => seconds * 1e6,
-            TimeUnit::Ns => seconds * 1e9,
-        }
-    }
-}
-
-impl FromStr for TimeUnit {
-    type Err = WireConfigError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.trim() {
-            "s" => Ok(TimeUnit::S),
-            "ms" => Ok(TimeUnit::Ms),
-            "us" => Ok(TimeUnit::Us),
-            "ns" => Ok(TimeUnit::Ns),
-            other => Err(WireConfigError::UnknownTimeUnit(other.to_owned())),
-        }
-    }
-}
-
-impl fmt::Display for TimeUnit {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            TimeUnit::S => "s",
-            TimeUnit::Ms => "ms",
-            TimeUnit::Us => "us",
-            TimeUnit::Ns => "ns",
-        })
-    }
-}
-
-/// What one field of a line holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Column {
-    /// Device time, in the config's [`TimeUnit`] (`t`).
-    Time,
-    /// Accelerometer x (`ax`).
-    Ax,
-    /// Accelerometer y (`ay`).
-    Ay,
-    /// Accelerometer z (`az`).
-    Az,
-    /// Gyroscope x (`gx`).
-    Gx,
-    /// Gyroscope y (`gy`).
-    Gy,
-    /// Gyroscope z (`gz`).
-    Gz,
-    /// Temperature in degrees Celsius (`temp`).
-    Temperature,
-    /// A field to ignore, whatever it holds (`_`); it need not be a number.
-    Ignore,
-}
-
-impl Column {
-    /// The six columns every spec must name exactly once.
-    const REQUIRED: [Column; 6] = [
-        Column::Ax,
-        Column::Ay,
-        Column::Az,
-        Column::Gx,
-        Column::Gy,
-        Column::Gz,
-    ];
-
-    /// The spec name of this column.
-    pub fn name(self) -> &'static str {
-        match self {
-            Column::Time => "t",
-            Column::Ax => "ax",
-            Column::Ay => "ay",
-            Column::Az => "az",
-            Column::Gx => "gx",
-            Column::Gy => "gy",
-            Column::Gz => "gz",
-            Column::Temperature => "temp",
-            Column::Ignore => "_",
-        }
-    }
-
-    fn from_name(name: &str) -> Option<Column> {
-        [
-            Column::Time,
-            Column::Ax,
-            Column::Ay,
-            Column::Az,
-            Column::Gx,
-            Column::Gy,
-            Column::Gz,
-            Column::Temperature,
-            Column::Ignore,
-        ]
-        .into_iter()
-        .find(|c| c.name().eq_ignore_ascii_case(name))
-    }
-}
-
-/// A validated column layout for [`TextDecoder`]: each of ax..gz exactly once, `t` and `temp`
-/// at most once, any number of `_`.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TextConfig {
-    /// Field roles in line order.
-    columns: Vec<Column>,
-    /// Unit of the `t` column (unused without one).
-    time_unit: TimeUnit,
-}
-
-impl TextConfig {
-    /// Parse a comma-separated column spec such as `t,ax,ay,az,gx,gy,gz` or
-    /// `ax,ay,az,gx,gy,gz,_`. Names are case-insensitive; spaces around them are ignored.
-    pub fn parse(columns: &str, time_unit: TimeUnit) -> Result<TextConfig, WireConfigError> {
-        if columns.trim().is_empty() {
-            return Err(WireConfigError::EmptyColumns);
-        }
-        let mut parsed: Vec<Column> = Vec::new();
-        for (i, raw) in columns.split(',').enumerate() {
-            let name = raw.trim();
-            if name.is_empty() {
-                return Err(WireConfigError::EmptyColumnName {
-                    position: i + 1,
-                    spec: columns.to_owned(),
-                });
-            }
-            let column = Column::from_name(name).ok_or_else(|| WireConfigError::UnknownColumn {
-                name: name.to_owned(),
-                position: i + 1,
-                spec: columns.to_owned(),
-            })?;
-            if column != Column::Ignore && parsed.contains(&column) {
-                return Err(WireConfigError::DuplicateColumn {
-                    name: column.name(),
-                    spec: columns.to_owned(),
-                });
-            }
-            parsed.push(column);
-        }
-        let missing: Vec<&str> = Column::REQUIRED
-            .iter()
-            .filter(|c| !parsed.contains(c))
-            .map(|c| c.name())
-            .collect();
-        if !missing.is_empty() {
-            return Err(WireConfigError::MissingColumns {
-                missing: missing.join(", "),
-                spec: columns.to_owned(),
-            });
-        }
-        if parsed.len() > MAX_COLUMNS {
-            return Err(WireConfigError::TooManyColumns {
-                count: parsed.len(),
-                max: MAX_COLUMNS,
-                line_bytes: MAX_LINE_BYTES,
-                spec: columns.to_owned(),
-            });
-        }
-        Ok(TextConfig {
-            columns: parsed,
-            time_unit,
-        })
-    }
-
-    /// Field roles in line order.
-    pub fn columns(&self) -> &[Column] {
-        &self.columns
-    }
-
-    /// Unit of the `t` column.
-    pub fn time_unit(&self) -> TimeUnit {
-        self.time_unit
-    }
-
-    /// Whether lines carry a device timestamp.
-    pub fn has_time(&self) -> bool {
-        self.columns.contains(&Column::Time)
-    }
-}
-
-/// The spec string, which [`TextConfig::parse`] reads back to the same columns.
-impl fmt::Display for TextConfig {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, c) in self.columns.iter().enumerate() {
-            if i > 0 {
-                f.write_str(",")?;
-            }
-            f.write_str(c.name())?;
-        }
-        Ok(())
-    }
-}
 
 /// Decoder for ASCII lines; see the module docs for what it accepts.
 #[derive(Debug, Clone)]
@@ -422,7 +127,10 @@ fn parse_line(
     out: &mut Vec<WireSample>,
 ) {
     let mut sample = WireSample::default();
-    let mut roles = config.columns.iter();
+    let mut mag = [0.0; 3];
+    // Magnetometer fields that were numbers, and that were the `_` placeholder.
+    let (mut mag_numbers, mut mag_placeholders) = (0usize, 0usize);
+    let mut roles = config.columns().iter();
     let mut fields = 0usize;
     let mut rest = line;
     loop {
@@ -440,11 +148,16 @@ fn parse_line(
             stats.skipped_lines += 1;
             return;
         };
+        let end = rest
+            .iter()
+            .position(|&b| is_separator(b))
+            .unwrap_or(rest.len());
         if role == Column::Ignore {
-            let end = rest
-                .iter()
-                .position(|&b| is_separator(b))
-                .unwrap_or(rest.len());
+            rest = rest.get(end..).unwrap_or_default();
+            continue;
+        }
+        if role.is_mag() && rest.get(..end) == Some(b"_") {
+            mag_placeholders += 1;
             rest = rest.get(end..).unwrap_or_default();
             continue;
         }
@@ -462,13 +175,19 @@ fn parse_line(
             _ => {}
         }
         match role {
-            Column::Time => sample.device_time_s = Some(config.time_unit.to_seconds(value)),
+            Column::Time => sample.device_time_s = Some(config.time_unit().to_seconds(value)),
             Column::Ax => sample.acc[0] = value,
             Column::Ay => sample.acc[1] = value,
             Column::Az => sample.acc[2] = value,
             Column::Gx => sample.gyr[0] = value,
             Column::Gy => sample.gyr[1] = value,
             Column::Gz => sample.gyr[2] = value,
+            Column::Mx | Column::My | Column::Mz => {
+                if let Some(k) = role.mag_axis() {
+                    mag[k] = value;
+                    mag_numbers += 1;
+                }
+            }
             Column::Temperature => sample.temperature_c = Some(value),
             Column::Ignore => {}
         }
@@ -477,10 +196,22 @@ fn parse_line(
         // Blank line: sketches print them; not worth a counter.
         return;
     }
-    if roles.next().is_some() {
-        // Fewer fields than columns.
+    let missing = roles.len();
+    // A line may stop short of exactly the magnetometer's columns when they come last: the
+    // device printed no reading on it.
+    let short_of_mag = missing == Column::MAG.len() && config.mag_last();
+    if missing > 0 && !short_of_mag {
         stats.skipped_lines += 1;
         return;
+    }
+    match (mag_numbers, mag_placeholders) {
+        (3, 0) => sample.mag = Some(mag),
+        (0, _) => {}
+        // Half a reading: neither a reading nor clearly none.
+        _ => {
+            stats.skipped_lines += 1;
+            return;
+        }
     }
     stats.samples += 1;
     out.push(sample);
@@ -511,16 +242,17 @@ fn push_number(out: &mut Vec<u8>, value: f64) {
 /// Append one line for `sample` in `config`'s column order, comma separated, ended by `\n`.
 ///
 /// The time is written in the config's unit (0 when the sample has none), the temperature as
-/// given (0 when none), ignored columns as `0`. For the simulator and tests: decoding the line
-/// gives the sample back exactly, except for the time, which goes through the unit conversion.
+/// given (0 when none), ignored columns as `0`, the magnetometer's columns as the reading or,
+/// for a sample without one, `_` each. For the simulator and tests: decoding the line gives the
+/// sample back exactly, except for the time, which goes through the unit conversion.
 pub fn encode_text_line(config: &TextConfig, sample: &WireSample, out: &mut Vec<u8>) {
-    for (i, column) in config.columns.iter().enumerate() {
+    for (i, column) in config.columns().iter().enumerate() {
         if i > 0 {
             out.push(b',');
         }
         let value = match column {
             Column::Time => config
-                .time_unit
+                .time_unit()
                 .from_seconds(sample.device_time_s.unwrap_or(0.0)),
             Column::Ax => sample.acc[0],
             Column::Ay => sample.acc[1],
@@ -528,6 +260,13 @@ pub fn encode_text_line(config: &TextConfig, sample: &WireSample, out: &mut Vec<
             Column::Gx => sample.gyr[0],
             Column::Gy => sample.gyr[1],
             Column::Gz => sample.gyr[2],
+            Column::Mx | Column::My | Column::Mz => match (sample.mag, column.mag_axis()) {
+                (Some(m), Some(k)) => m[k],
+                _ => {
+                    out.push(b'_');
+                    continue;
+                }
+            },
             Column::Temperature => sample.temperature_c.unwrap_or(0.0),
             Column::Ignore => 0.0,
         };
@@ -708,6 +447,92 @@ mod tests {
         Ok(())
     }
 
+    fn nine_axis() -> Result<TextConfig, WireConfigError> {
+        TextConfig::parse("t,ax,ay,az,gx,gy,gz,mx,my,mz", TimeUnit::Ms)
+    }
+
+    fn with_mag(t_ms: f64, mag: Option<[f64; 3]>) -> WireSample {
+        WireSample {
+            device_time_s: Some(t_ms / 1e3),
+            mag,
+            ..ONE_TO_SIX
+        }
+    }
+
+    #[test]
+    fn magnetometer_fields_a_reading_a_placeholder_or_left_out_at_the_end() -> TestResult {
+        let (out, stats) = decode(
+            &nine_axis()?,
+            b"1000,1,2,3,4,5,6,10,-20.5,30\n\
+              1010,1,2,3,4,5,6,_,_,_\r\n\
+              1020;1;2;3;4;5;6\n\
+              1030 1 2 3 4 5 6  _ _ _\n",
+        );
+        assert_eq!(
+            out,
+            vec![
+                with_mag(1000.0, Some([10.0, -20.5, 30.0])),
+                with_mag(1010.0, None),
+                with_mag(1020.0, None),
+                with_mag(1030.0, None),
+            ]
+        );
+        assert_eq!((stats.samples, stats.skipped_lines), (4, 0));
+        Ok(())
+    }
+
+    #[test]
+    fn malformed_magnetometer_fields_skip_the_line() -> TestResult {
+        let (out, stats) = decode(
+            &nine_axis()?,
+            b"1000,1,2,3,4,5,6,_,2,3\n\
+              1000,1,2,3,4,5,6,1,_,_\n\
+              1000,1,2,3,4,5,6,1,2\n\
+              1000,1,2,3,4,5,6,1\n\
+              1000,1,2,3,4,5\n\
+              1000,1,2,3,4,5,6,x,y,z\n\
+              1000,1,2,3,4,5,6,__,_,_\n\
+              1000,1,2,3,4,5,6,1,2,3,4\n\
+              _,1,2,3,4,5,6,1,2,3\n\
+              1000,1,2,3,4,5,_,1,2,3\n\
+              1000,1,2,3,4,5,6,nan,2,3\n\
+              1040,1,2,3,4,5,6,7,8,9\n",
+        );
+        assert_eq!(out, vec![with_mag(1040.0, Some([7.0, 8.0, 9.0]))]);
+        assert_eq!(stats.skipped_lines, 11);
+        Ok(())
+    }
+
+    #[test]
+    fn magnetometer_columns_inside_the_line_cannot_be_left_out() -> TestResult {
+        let cfg = TextConfig::parse("t,mx,my,mz,ax,ay,az,gx,gy,gz", TimeUnit::Ms)?;
+        let (out, stats) = decode(&cfg, b"1000,_,_,_,1,2,3,4,5,6\n1000,1,2,3,4,5,6\n");
+        assert_eq!(out, vec![with_mag(1000.0, None)]);
+        assert_eq!(stats.skipped_lines, 1);
+        // Without magnetometer columns a `_` is no number, as before.
+        let (out, stats) = decode(&six()?, b"1,2,3,4,5,_\n");
+        assert_eq!((out.len(), stats.skipped_lines), (0, 1));
+        Ok(())
+    }
+
+    #[test]
+    fn encoder_writes_the_reading_or_placeholders() -> TestResult {
+        let cfg = nine_axis()?;
+        for (sample, text) in [
+            (
+                with_mag(1500.0, Some([-12.0, 0.25, 4096.0])),
+                "1500,1,2,3,4,5,6,-12,0.25,4096\n",
+            ),
+            (with_mag(1510.0, None), "1510,1,2,3,4,5,6,_,_,_\n"),
+        ] {
+            let mut line = Vec::new();
+            encode_text_line(&cfg, &sample, &mut line);
+            assert_eq!(String::from_utf8_lossy(&line), text);
+            assert_eq!(decode(&cfg, &line).0, vec![sample]);
+        }
+        Ok(())
+    }
+
     #[test]
     fn line_length_bound_is_exact() -> TestResult {
         let cfg = six()?;
@@ -836,66 +661,6 @@ mod tests {
     }
 
     #[test]
-    fn config_accepts_valid_specs() -> TestResult {
-        let cfg = TextConfig::parse(" T , ax,ay,az,gx,gy,gz,_,_,temp ", TimeUnit::Ms)?;
-        assert_eq!(cfg.columns().len(), 10);
-        assert_eq!(cfg.columns()[0], Column::Time);
-        assert!(cfg.has_time());
-        assert_eq!(cfg.time_unit(), TimeUnit::Ms);
-        assert_eq!(cfg.to_string(), "t,ax,ay,az,gx,gy,gz,_,_,temp");
-        assert_eq!(TextConfig::parse(&cfg.to_string(), TimeUnit::Ms)?, cfg);
-        assert!(!six()?.has_time());
-        Ok(())
-    }
-
-    #[test]
-    fn config_rejects_bad_specs_with_named_problems() {
-        let cases: [(&str, &str); 8] = [
-            ("", "empty column spec"),
-            ("ax,ay,,az,gx,gy,gz", "empty column name at position 3"),
-            ("ax,ay,az,gx,gy,gz,", "empty column name at position 7"),
-            ("ax,ay,az,gx,gy,gz,mx", "unknown column `mx` at position 7"),
-            ("ax,ay,az,ax,gx,gy,gz", "column `ax` appears more than once"),
-            ("t,ax,ay,az,gx,gy,gz,t", "column `t` appears more than once"),
-            (
-                "temp,ax,ay,az,gx,gy,gz,temp",
-                "column `temp` appears more than once",
-            ),
-            ("t,ax,az,gx", "lacks ay, gy, gz"),
-        ];
-        for (spec, message) in cases {
-            match TextConfig::parse(spec, TimeUnit::S) {
-                Ok(cfg) => panic!("`{spec}` accepted as {cfg}"),
-                Err(e) => assert!(
-                    e.to_string().contains(message),
-                    "`{spec}`: `{e}` lacks `{message}`"
-                ),
-            }
-        }
-        let many = format!("ax,ay,az,gx,gy,gz{}", ",_".repeat(MAX_COLUMNS));
-        assert!(matches!(
-            TextConfig::parse(&many, TimeUnit::S),
-            Err(WireConfigError::TooManyColumns { .. })
-        ));
-    }
-
-    #[test]
-    fn time_unit_from_str() {
-        assert_eq!("s".parse::<TimeUnit>(), Ok(TimeUnit::S));
-        assert_eq!("ms".parse::<TimeUnit>(), Ok(TimeUnit::Ms));
-        assert_eq!("us".parse::<TimeUnit>(), Ok(TimeUnit::Us));
-        assert_eq!("ns".parse::<TimeUnit>(), Ok(TimeUnit::Ns));
-        for unit in [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns] {
-            assert_eq!(unit.to_string().parse::<TimeUnit>(), Ok(unit));
-        }
-        let err = "min".parse::<TimeUnit>();
-        assert_eq!(err, Err(WireConfigError::UnknownTimeUnit("min".into())));
-        if let Err(e) = err {
-            assert!(e.to_string().contains("expected s, ms, us or ns"));
-        }
-    }
-
-    #[test]
     fn encoder_output_decodes_to_the_sample() -> TestResult {
         let cfg = TextConfig::parse("t,ax,ay,az,gx,gy,gz,temp,_", TimeUnit::S)?;
         let sample = WireSample {
@@ -981,6 +746,115 @@ mod tests {
         }
         d.feed(rest, &mut out);
         out
+    }
+
+    /// One line of `t,ax,ay,az,gx,gy,gz,mx,my,mz` (ms): a reading, placeholders, a line without
+    /// the magnetometer's fields, or a malformed one; with the sample it must decode to.
+    fn nine_axis_line() -> impl Strategy<Value = (Vec<u8>, Option<WireSample>)> {
+        (
+            0u32..1_000_000,
+            any::<[i16; 6]>(),
+            any::<[i16; 3]>(),
+            0u8..5,
+            any::<bool>(),
+        )
+            .prop_map(|(t, imu, m, kind, crlf)| {
+                let acc = [imu[0], imu[1], imu[2]].map(f64::from);
+                let gyr = [imu[3], imu[4], imu[5]].map(f64::from);
+                let mag = m.map(f64::from);
+                let sample = WireSample {
+                    device_time_s: Some(TimeUnit::Ms.to_seconds(f64::from(t))),
+                    acc,
+                    gyr,
+                    temperature_c: None,
+                    mag: (kind == 0).then_some(mag),
+                };
+                let mut line = Vec::new();
+                let cfg =
+                    TextConfig::parse("t,ax,ay,az,gx,gy,gz,mx,my,mz", TimeUnit::Ms).expect("spec");
+                encode_text_line(&cfg, &sample, &mut line);
+                line.pop();
+                let want = match kind {
+                    // Without the three magnetometer fields (`,_,_,_`).
+                    2 => {
+                        line.truncate(line.len() - 6);
+                        Some(sample)
+                    }
+                    // Half a reading.
+                    3 => {
+                        line.truncate(line.len() - 6);
+                        line.extend_from_slice(b",7,_,_");
+                        None
+                    }
+                    // A letter glued to the time.
+                    4 => {
+                        line.insert(1, b'k');
+                        None
+                    }
+                    _ => Some(sample),
+                };
+                line.extend_from_slice(if crlf { b"\r\n" } else { b"\n" });
+                (line, want)
+            })
+    }
+
+    proptest! {
+        /// Lines with and without readings, cut anywhere: the same samples and counters as the
+        /// whole stream, each counter only growing from one feed to the next, and exactly the
+        /// lines that are samples delivered.
+        #[test]
+        fn magnetometer_lines_split_anywhere(
+            lines in prop::collection::vec(nine_axis_line(), 1..40),
+            cuts in prop::collection::vec(0usize..200, 0..10),
+        ) {
+            let cfg = nine_axis().map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let input: Vec<u8> = lines.iter().flat_map(|(l, _)| l.clone()).collect();
+            let want: Vec<WireSample> = lines.iter().filter_map(|(_, s)| *s).collect();
+            let (whole, whole_stats) = decode(&cfg, &input);
+            prop_assert_eq!(&whole, &want);
+            prop_assert_eq!(
+                whole_stats.skipped_lines,
+                lines.iter().filter(|(_, s)| s.is_none()).count() as u64
+            );
+            let mut d = TextDecoder::new(cfg);
+            let mut out = Vec::new();
+            let mut rest = &input[..];
+            let mut before = d.stats().clone();
+            for &cut in cuts.iter().chain(std::iter::once(&usize::MAX)) {
+                let (a, b) = rest.split_at(cut.min(rest.len()));
+                d.feed(a, &mut out);
+                rest = b;
+                let now = d.stats().clone();
+                prop_assert!(now.samples >= before.samples && now.bytes >= before.bytes);
+                prop_assert!(now.skipped_lines >= before.skipped_lines);
+                prop_assert!(now.overlong_lines >= before.overlong_lines);
+                before = now;
+            }
+            prop_assert_eq!(&out, &whole);
+            prop_assert_eq!(d.stats(), &whole_stats);
+        }
+
+        #[test]
+        fn arbitrary_bytes_never_panic_with_magnetometer_columns(
+            input in prop::collection::vec(
+                prop_oneof![any::<u8>(), prop::sample::select(b"0123456789_,;. \n-".to_vec())],
+                0..2000,
+            ),
+            cuts in prop::collection::vec(0usize..400, 0..8),
+        ) {
+            for spec in ["t,ax,ay,az,gx,gy,gz,mx,my,mz", "mx,ax,ay,az,my,gx,gy,gz,mz"] {
+                let cfg = TextConfig::parse(spec, TimeUnit::Us)
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                let mut d = TextDecoder::new(cfg);
+                let out = feed_in_chunks(&mut d, &input, &cuts);
+                prop_assert_eq!(d.stats().bytes, input.len() as u64);
+                prop_assert_eq!(d.stats().samples, out.len() as u64);
+                prop_assert!(out
+                    .iter()
+                    .filter_map(|s| s.mag)
+                    .all(|m| m.iter().all(|v| v.is_finite())));
+            }
+        }
     }
 
     proptest! {

@@ -4,10 +4,13 @@
 //! that is the low byte of the sum of the first 10 bytes. A `0x51` acceleration frame
 //! (ax, ay, az, temperature) followed by a `0x52` angular-rate frame (wx, wy, wz, and a fourth
 //! word that is temperature on some models and supply voltage on others) makes one sample.
-//! Other frame types (`0x50` time, `0x53` angle, `0x54` magnetometer, ...) are valid but carry
-//! nothing the calibration uses; they are skipped and show up only in [`DecodeStats::bytes`].
+//! A `0x54` magnetic-field frame (Hx, Hy, Hz, temperature) carries the magnetometer of a 9-axis
+//! model (WT901, JY901), usually at a lower rate. Other frame types (`0x50` time, `0x53` angle,
+//! ...) are valid but carry nothing the recorder uses; they are skipped and show up only in
+//! [`DecodeStats::bytes`].
 //!
-//! Samples hold the raw `i16` counts; the temperature is the `0x51` frame's fourth word / 100
+//! Samples hold the raw `i16` counts (the magnetometer's too); the temperature is the `0x51`
+//! frame's fourth word / 100
 //! (degrees Celsius, the WitMotion convention), taken from the acceleration frame because that
 //! word is a temperature on every model. The format has no device timestamp usable here, so
 //! [`WireSample::device_time_s`] is `None`.
@@ -37,6 +40,11 @@
 //! A `0x51` waits for the next `0x52`, across any other frames and garbage in between. A `0x52`
 //! with no `0x51` waiting, or a `0x51` replacing one that was still waiting, counts one
 //! [`DecodeStats::incomplete_pairs`].
+//!
+//! A `0x54` reading waits for the next sample to complete (its `0x52`), wherever it came among
+//! the frames, and goes out with it as [`WireSample::mag`], taking that sample's timestamp; each
+//! reading goes out once. A second `0x54` before that replaces the first (the newest reading is
+//! the one nearest the sample). A `0x54` is never an error and does not touch the pairing.
 
 use super::decode::{DecodeStats, Decoder, WireSample};
 
@@ -48,6 +56,8 @@ pub const SYNC: u8 = 0x55;
 pub const TYPE_ACC: u8 = 0x51;
 /// Angular-rate frame: wx, wy, wz, temperature or voltage.
 pub const TYPE_GYR: u8 = 0x52;
+/// Magnetic-field frame: Hx, Hy, Hz (raw counts), temperature.
+pub const TYPE_MAG: u8 = 0x54;
 
 /// Full scale the device normalises accelerations to: ±16 g over the `i16` range.
 const ACC_FULL_SCALE_G: f64 = 16.0;
@@ -77,6 +87,8 @@ pub struct WitmotionDecoder {
 struct Core {
     /// Acceleration counts and temperature of a `0x51` waiting for its `0x52`.
     pending: Option<([i16; 3], i16)>,
+    /// The newest `0x54` reading, waiting for the next sample to complete.
+    pending_mag: Option<[i16; 3]>,
     /// Counters.
     stats: DecodeStats,
 }
@@ -225,11 +237,12 @@ impl Core {
                         acc: acc.map(f64::from),
                         gyr: [x, y, z].map(f64::from),
                         temperature_c: Some(f64::from(temp_centi) / 100.0),
-                        mag: None,
+                        mag: self.pending_mag.take().map(|m| m.map(f64::from)),
                     });
                 }
                 None => self.stats.incomplete_pairs += 1,
             },
+            TYPE_MAG => self.pending_mag = Some([x, y, z]),
             _ => {}
         }
     }
@@ -245,6 +258,12 @@ pub fn encode_witmotion_frame(kind: u8, words: [i16; 4]) -> [u8; FRAME_LEN] {
     }
     frame[FRAME_LEN - 1] = checksum(&frame[..FRAME_LEN - 1]);
     frame
+}
+
+/// A `0x54` magnetic-field frame of raw counts, the temperature in hundredths of a degree
+/// Celsius in its fourth word.
+pub fn encode_witmotion_mag_frame(mag: [i16; 3], temp_centi: i16) -> [u8; FRAME_LEN] {
+    encode_witmotion_frame(TYPE_MAG, [mag[0], mag[1], mag[2], temp_centi])
 }
 
 /// A `0x51` frame then a `0x52` frame: one sample of raw counts, the temperature in hundredths
@@ -352,14 +371,69 @@ mod tests {
             ([i16::MAX, i16::MIN, 7], [8, 9, 10], -500),
         ];
         let mut s = Vec::new();
+        let mut want = Vec::new();
         for (i, p) in pairs.iter().enumerate() {
             s.extend_from_slice(&encode_witmotion_frame(0x50, [i as i16, 0x55, 0, 0]));
             s.extend_from_slice(&encode_witmotion_pair(p.0, p.1, p.2));
             s.extend_from_slice(&encode_witmotion_frame(0x53, [100, -100, 0x5555, 0]));
-            s.extend_from_slice(&encode_witmotion_frame(0x54, [1, 2, 3, 0]));
+            s.extend_from_slice(&encode_witmotion_mag_frame([i as i16, -2, 0x5555], 2500));
+            // The reading after a pair rides on the next one.
+            let mag = i.checked_sub(1).map(|k| [k as f64, -2.0, 21845.0]);
+            want.push(WireSample { mag, ..expected(p) });
         }
         s.extend_from_slice(&encode_witmotion_pair([9, 9, 9], [9, 9, 9], 9)[..15]);
-        (s, pairs.iter().map(expected).collect())
+        (s, want)
+    }
+
+    #[test]
+    fn hand_built_mag_frame_decodes_to_known_counts() {
+        // 100, -200, 300, 2500; checksum 0x3E worked out by hand.
+        const MAG: [u8; 11] = [
+            0x55, 0x54, 0x64, 0x00, 0x38, 0xFF, 0x2C, 0x01, 0xC4, 0x09, 0x3E,
+        ];
+        assert_eq!(encode_witmotion_mag_frame([100, -200, 300], 2500), MAG);
+        let (out, stats) = decode(&[&MAG[..], &HAND_BUILT].concat());
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].mag, Some([100.0, -200.0, 300.0]));
+        assert_eq!(out[0].acc, [1000.0, -1000.0, 16384.0]);
+        assert_eq!(
+            stats,
+            DecodeStats {
+                samples: 1,
+                bytes: 33,
+                ..DecodeStats::default()
+            }
+        );
+    }
+
+    #[test]
+    fn a_mag_reading_rides_on_the_next_completed_sample_once() {
+        let acc = encode_witmotion_frame(TYPE_ACC, [1, 2, 3, 2500]);
+        let gyr = encode_witmotion_frame(TYPE_GYR, [4, 5, 6, 2500]);
+        let mag = |k: i16| encode_witmotion_mag_frame([k, -k, 7], 2500);
+        let input = [
+            // Between the halves of a pair, and replaced by a newer one first.
+            mag(1),
+            acc,
+            mag(2),
+            gyr,
+            // A pair without a reading.
+            acc,
+            gyr,
+            // A 0x52 alone completes nothing: the reading waits for the next whole pair.
+            mag(3),
+            gyr,
+            acc,
+            gyr,
+            // Left waiting at the end: never sent.
+            mag(4),
+        ]
+        .concat();
+        let (out, stats) = decode(&input);
+        let mags: Vec<Option<[f64; 3]>> = out.iter().map(|s| s.mag).collect();
+        assert_eq!(mags, [Some([2.0, -2.0, 7.0]), None, Some([3.0, -3.0, 7.0])]);
+        assert_eq!(stats.incomplete_pairs, 1, "only the lone 0x52");
+        assert_eq!((stats.checksum_errors, stats.resync_bytes), (0, 0));
     }
 
     #[test]
@@ -586,7 +660,73 @@ mod tests {
         (input, want, garbage_syncs, stray_frames)
     }
 
+    /// Garbage, a reading (or none), a pair, and whether the reading comes between the pair's
+    /// halves.
+    type MagRun = (Vec<u8>, Option<[i16; 3]>, Pair, bool);
+
+    /// Pairs with an optional `0x54` frame before each (and garbage without 0x55 between):
+    /// (stream, samples expected).
+    fn with_mag_frames(runs: &[MagRun]) -> (Vec<u8>, Vec<WireSample>) {
+        let mut input = Vec::new();
+        let mut want = Vec::new();
+        let mut waiting = None;
+        for (garbage, mag, p, mag_after_acc) in runs {
+            input.extend_from_slice(garbage);
+            let pair = encode_witmotion_pair(p.0, p.1, p.2);
+            let frame = mag.map(|m| encode_witmotion_mag_frame(m, 2400));
+            if let (Some(f), false) = (frame, *mag_after_acc) {
+                input.extend_from_slice(&f);
+            }
+            input.extend_from_slice(&pair[..FRAME_LEN]);
+            if let (Some(f), true) = (frame, *mag_after_acc) {
+                input.extend_from_slice(&f);
+            }
+            input.extend_from_slice(&pair[FRAME_LEN..]);
+            waiting = mag.map(|m| m.map(f64::from)).or(waiting);
+            want.push(WireSample {
+                mag: waiting.take(),
+                ..expected(p)
+            });
+        }
+        (input, want)
+    }
+
     proptest! {
+        /// 0x54 frames anywhere around the pairs: every pair recovered with the reading sent
+        /// before it, at every split, no error counted, and the counters only grow.
+        #[test]
+        fn mag_frames_split_anywhere_ride_on_their_sample(
+            runs in prop::collection::vec(
+                (
+                    prop::collection::vec(not_sync(), 0..12),
+                    prop::option::of(any::<[i16; 3]>()),
+                    pair(),
+                    any::<bool>(),
+                ),
+                1..30,
+            ),
+            cuts in prop::collection::vec(0usize..64, 0..16),
+        ) {
+            let (input, want) = with_mag_frames(&runs);
+            let mut d = WitmotionDecoder::default();
+            let mut out = Vec::new();
+            let mut rest = &input[..];
+            let mut before = d.stats().clone();
+            for &cut in cuts.iter().chain(std::iter::once(&usize::MAX)) {
+                let (a, b) = rest.split_at(cut.min(rest.len()));
+                d.feed(a, &mut out);
+                rest = b;
+                let now = d.stats().clone();
+                prop_assert!(now.samples >= before.samples && now.bytes >= before.bytes);
+                prop_assert!(now.resync_bytes >= before.resync_bytes);
+                before = now;
+            }
+            prop_assert_eq!(&out, &want);
+            prop_assert_eq!(d.stats().checksum_errors, 0);
+            prop_assert_eq!(d.stats().incomplete_pairs, 0);
+            prop_assert_eq!(d.stats().bytes, input.len() as u64);
+        }
+
         #[test]
         fn random_garbage_never_panics(
             input in prop::collection::vec(sync_rich(), 0..3000),

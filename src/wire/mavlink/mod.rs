@@ -214,9 +214,13 @@ mod tests {
             xgyro: 3,
             ygyro: -4,
             zgyro: 5,
+            // A compass reading too, so that the split tests cover it (no start byte 0xFD or
+            // 0xFE among its bytes, which the damaged-frame test would trip over).
+            xmag: 100,
+            ymag: acc[0],
+            zmag: 7,
             id,
             temperature: 2512,
-            ..RAW_IMU_DATA::default()
         })
     }
 
@@ -273,6 +277,63 @@ mod tests {
         assert_eq!(s[0].acc, [0.5, 0.0, f64::from(-9.81f32)]);
         assert_eq!(s[0].gyr, [0.0, 0.25, 0.0]);
         assert_eq!(s[0].temperature_c, Some(31.5));
+    }
+
+    #[test]
+    fn the_magnetometer_rides_in_each_imu_message_as_sent() {
+        use mavlink::dialects::common::HighresImuUpdatedFlags as F;
+        let first = |m: &MavMessage, imu_index: u8| {
+            let cfg = MavlinkConfig {
+                imu_index,
+                message: None,
+            };
+            decode_all(&encode_v2(m, 0), cfg)
+                .0
+                .first()
+                .and_then(|s| s.mag)
+        };
+        let raw = |mag: [i16; 3]| {
+            MavMessage::RAW_IMU(RAW_IMU_DATA {
+                xmag: mag[0],
+                ymag: mag[1],
+                zmag: mag[2],
+                ..RAW_IMU_DATA::default()
+            })
+        };
+        assert_eq!(first(&raw([100, -200, 0]), 0), Some([100.0, -200.0, 0.0]));
+        assert_eq!(first(&raw([0, 0, 0]), 0), None, "no compass");
+        let scaled = |mag: [i16; 3]| {
+            MavMessage::SCALED_IMU2(SCALED_IMU2_DATA {
+                xmag: mag[0],
+                ymag: mag[1],
+                zmag: mag[2],
+                ..SCALED_IMU2_DATA::default()
+            })
+        };
+        assert_eq!(
+            first(&scaled([-250, 180, 410]), 1),
+            Some([-250.0, 180.0, 410.0])
+        );
+        assert_eq!(first(&scaled([0; 3]), 1), None);
+        let hr = |flags: F, z: f32| {
+            MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+                xmag: 0.25,
+                ymag: -0.5,
+                zmag: z,
+                fields_updated: flags,
+                ..HIGHRES_IMU_DATA::default()
+            })
+        };
+        let mag =
+            F::HIGHRES_IMU_UPDATED_XMAG | F::HIGHRES_IMU_UPDATED_YMAG | F::HIGHRES_IMU_UPDATED_ZMAG;
+        assert_eq!(first(&hr(mag, 0.125), 0), Some([0.25, -0.5, 0.125]));
+        // Not all three updated, or not a number: no reading.
+        let two = F::HIGHRES_IMU_UPDATED_XMAG | F::HIGHRES_IMU_UPDATED_YMAG;
+        assert_eq!(first(&hr(two, 0.125), 0), None);
+        assert_eq!(
+            first(&hr(mag | F::HIGHRES_IMU_UPDATED_XACC, f32::NAN), 0),
+            None
+        );
     }
 
     #[test]

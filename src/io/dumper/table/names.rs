@@ -49,7 +49,8 @@ impl Role {
             Column::Gy => Role::Gyr(1),
             Column::Gz => Role::Gyr(2),
             Column::Temperature => Role::Temperature,
-            Column::Ignore => Role::Skip,
+            // The calibration of acc and gyr reads no magnetometer: its columns are skipped.
+            Column::Ignore | Column::Mx | Column::My | Column::Mz => Role::Skip,
         }
     }
 
