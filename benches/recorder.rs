@@ -241,6 +241,7 @@ fn main() {
         0.01,
         1.0,
         25.0,
+        None,
     );
     let n = sim.recording.len();
 

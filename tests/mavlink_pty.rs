@@ -59,6 +59,7 @@ fn a_simulated_autopilot_session_is_recorded_whole_and_calibrated() {
         0.05,
         3.25,
         25.0,
+        None,
     );
     let (mut master, slave) = pty();
     let name = slave.name().expect("slave name");

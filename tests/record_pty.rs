@@ -51,6 +51,7 @@ fn sigint_writes_every_valid_sample_and_calibrates() {
         0.05,
         3.25,
         25.0,
+        None,
     );
     let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
@@ -103,7 +104,15 @@ fn sigterm_stops_a_witmotion_recording_without_losing_samples() {
         corrupt_every: Some(31),
         garbage_every: Some(17),
     };
-    let s = stream::encode(&rec, &StreamFormat::Witmotion, &damage, 0.01, 0.0, 24.5);
+    let s = stream::encode(
+        &rec,
+        &StreamFormat::Witmotion,
+        &damage,
+        0.01,
+        0.0,
+        24.5,
+        None,
+    );
     let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
     let dir = tempfile::tempdir().expect("temp dir");
@@ -153,6 +162,7 @@ fn kill_9_loses_at_most_a_second_once_recovered() {
         0.05,
         1.0,
         25.0,
+        None,
     );
     let (mut master, slave) = pty();
     let slave_name = slave.name().expect("slave name");
@@ -215,6 +225,7 @@ fn unplug_and_replug_at_the_same_path_loses_nothing_recorded() {
         0.05,
         5.0,
         25.0,
+        None,
     );
     let dir = tempfile::tempdir().expect("temp dir");
     let link = dir.path().join("imu");

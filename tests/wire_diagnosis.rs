@@ -375,7 +375,7 @@ fn auto_records_every_valid_sample_of_both_formats() {
             "wire format: WitMotion frames (auto)",
         ),
     ] {
-        let s = stream::encode(&rec, &format, &damage, 0.01, 2.5, 24.0);
+        let s = stream::encode(&rec, &format, &damage, 0.01, 2.5, 24.0, None);
         let (mut master, slave) = pty();
         let port = slave.name().expect("slave name");
         let dir = tempfile::tempdir().expect("temp dir");

@@ -544,7 +544,15 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
         mavlink_message: None,
         mavlink_rate: None,
     };
-    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
+    let s = stream::encode(
+        &out.recording,
+        &fmt,
+        &Damage::default(),
+        0.01,
+        12.345,
+        25.0,
+        None,
+    );
     let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
     let slave_path = PathBuf::from(slave.name().unwrap_or_default());
     std::fs::create_dir_all(&a.out_dir)

@@ -115,7 +115,15 @@ pub fn simulate_stream(a: &SimulateArgs, shutdown: Shutdown) -> Result<()> {
     if let StreamFormat::Mavlink(cfg) = fmt {
         return simulate_autopilot(a, &out.recording, cfg, shutdown);
     }
-    let s = stream::encode(&out.recording, &fmt, &Damage::default(), 0.01, 12.345, 25.0);
+    let s = stream::encode(
+        &out.recording,
+        &fmt,
+        &Damage::default(),
+        0.01,
+        12.345,
+        25.0,
+        None,
+    );
     let stop = || shutdown.count() > 0;
     if a.pty {
         let (mut master, slave) =

@@ -152,6 +152,7 @@ pub fn text_stream(sim: &SimOutput, device_time_offset_s: f64) -> Stream {
         0.05,
         device_time_offset_s,
         25.0,
+        None,
     )
 }
 
