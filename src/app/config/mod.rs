@@ -1,8 +1,9 @@
 //! The configuration file of `record` and the `check-config` command.
 //!
 //! The file is TOML (the commented reference is `config/imu-dumper.toml`, installed as
-//! [`SYSTEM_CONFIG`] for the systemd service). This module owns which file is read, its schema,
-//! merging it into [`RecordArgs`], the validation of the merged settings and their rendering.
+//! [`SYSTEM_CONFIG`] for the systemd service). This module owns which file is read, its schema
+//! (`schema`: the keys and their checked types), merging it into [`RecordArgs`], the validation
+//! of the merged settings, and their rendering (`render`).
 //!
 //! Invariants:
 //! - Precedence: command line (and environment) > file > built-in defaults. A file value is
@@ -11,7 +12,7 @@
 //! - Where the recording goes is one choice (`acc_file` + `gyr_file`, or a session folder in
 //!   `sessions_dir`): if the command line names any of the three, the file's three are all
 //!   ignored, so the file's pair can never silently override `--sessions-dir`.
-//! - Every option of `record` has exactly one key ([`KEYS`]), except `--config` itself and
+//! - Every option of `record` has exactly one key (`schema::KEYS`), except `--config` itself and
 //!   imu_tk2's accepted-but-unused `alpha` and `use_acc_G`; unknown keys are errors. Tests hold
 //!   the key table, the schema, the merge, the rendering and the shipped file to each other.
 //! - Every error names the file; an error in the file also gives its line and column.
@@ -21,300 +22,31 @@
 //! - Paths are kept as written: relative ones are relative to the working directory; `plot` and
 //!   `ini` are relative to the session folder in sessions mode (resolved by `record`).
 
-use std::fmt::{self, Write as _};
-use std::marker::PhantomData;
-use std::path::{Path, PathBuf};
+use std::fmt;
+use std::path::Path;
 use std::str::FromStr;
 
 use anyhow::{Context, Result};
 use clap::parser::ValueSource;
-use clap::{ArgMatches, CommandFactory, FromArgMatches, ValueEnum};
-use serde::de::{self, Deserializer, Visitor};
-use serde::Deserialize;
+use clap::{ArgMatches, CommandFactory, FromArgMatches};
 
 use imu_dumper::serial::{DataBits, FlowControl, Parity, StopBits};
-use imu_dumper::wire::mavlink::ImuMessage;
 use imu_dumper::wire::text::{TextConfig, TimeUnit};
 
-use super::args::{CheckConfigArgs, Cli, FormatArg, RecordArgs, RecoverPolicy};
+use super::args::{CheckConfigArgs, Cli, FormatArg, RecordArgs};
 use super::errors::ConfigError;
+
+mod render;
+mod schema;
+
+pub use render::render;
+#[cfg(test)]
+use schema::KEYS;
+use schema::{ConfigFile, LogFilter};
 
 /// The file `record` and `check-config` read when neither `--config` nor `IMU_DUMPER_CONFIG`
 /// names one (and it exists).
 pub const SYSTEM_CONFIG: &str = "/etc/imu-dumper/config.toml";
-
-/// `(section, key, clap argument id)` of every setting, in the order they are rendered.
-pub const KEYS: &[(&str, &str, &str)] = &[
-    ("port", "path", "port"),
-    ("port", "baud", "baud"),
-    ("port", "data_bits", "data_bits"),
-    ("port", "parity", "parity"),
-    ("port", "stop_bits", "stop_bits"),
-    ("port", "flow", "flow"),
-    ("port", "wait_device", "wait_device"),
-    ("port", "unplugged_timeout", "unplugged_timeout"),
-    ("port", "lock_dir", "lock_dir"),
-    ("wire", "format", "format"),
-    ("wire", "columns", "columns"),
-    ("wire", "time_unit", "time_unit"),
-    ("wire", "imu_index", "imu_index"),
-    ("wire", "mavlink_message", "mavlink_message"),
-    ("wire", "mavlink_rate", "mavlink_rate"),
-    ("session", "t_wait", "t_wait"),
-    ("session", "poses", "poses"),
-    ("session", "target_acc_ppm", "target_acc_ppm"),
-    ("session", "target_gyr_ppm", "target_gyr_ppm"),
-    ("session", "min_poses", "min_poses"),
-    ("session", "bell", "bell"),
-    ("session", "warmup", "warmup"),
-    ("session", "auto_stop", "auto_stop"),
-    ("session", "recover", "recover"),
-    ("session", "calibrate", "no_calibrate"),
-    ("output", "sessions_dir", "sessions_dir"),
-    ("output", "acc_file", "acc_file"),
-    ("output", "gyr_file", "gyr_file"),
-    ("output", "overwrite", "overwrite"),
-    ("output", "write_retry_timeout", "write_retry_timeout"),
-    ("output", "fallback_dir", "fallback_dir"),
-    ("output", "suffix", "suffix"),
-    ("output", "plot", "plot"),
-    ("output", "ini", "ini"),
-    ("output", "ini_g_line", "ini_g_line"),
-    ("calibration", "g_mag", "g_mag"),
-    (
-        "calibration",
-        "init_interval_duration",
-        "init_interval_duration",
-    ),
-    ("calibration", "gyr_dt", "gyr_dt"),
-    ("calibration", "nominal_1g_norm", "nominal_1g_norm"),
-    ("calibration", "min_num_intervals", "min_num_intervals"),
-    ("calibration", "interval_n_samples", "interval_n_samples"),
-    ("calibration", "win_n_samples", "win_n_samples"),
-    ("calibration", "max_iter", "max_iter"),
-    ("calibration", "acc_use_means", "acc_use_means"),
-    ("calibration", "opt_gyr_b", "opt_gyr_b"),
-    ("calibration", "use_gyr_G", "use_gyr_g"),
-    ("calibration", "init_acc_bias", "init_acc_bias"),
-    ("calibration", "init_gyr_scale", "init_gyr_scale"),
-    ("calibration", "acc_bias_bound", "acc_bias_bound"),
-    ("calibration", "legacy_spans", "legacy_spans"),
-    ("log", "level", "log_level"),
-];
-
-// ---- schema -----------------------------------------------------------------------------
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ConfigFile {
-    #[serde(default)]
-    port: PortKeys,
-    #[serde(default)]
-    wire: WireKeys,
-    #[serde(default)]
-    session: SessionKeys,
-    #[serde(default)]
-    output: OutputKeys,
-    #[serde(default)]
-    calibration: CalibrationKeys,
-    #[serde(default)]
-    log: LogKeys,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PortKeys {
-    path: Option<PathBuf>,
-    baud: Option<u32>,
-    data_bits: Option<Checked<DataBits>>,
-    parity: Option<Checked<Parity>>,
-    stop_bits: Option<Checked<StopBits>>,
-    flow: Option<Checked<FlowControl>>,
-    wait_device: Option<f64>,
-    unplugged_timeout: Option<f64>,
-    lock_dir: Option<PathBuf>,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct WireKeys {
-    format: Option<Choice<FormatArg>>,
-    columns: Option<Checked<ColumnSpec>>,
-    time_unit: Option<Checked<TimeUnit>>,
-    imu_index: Option<u8>,
-    mavlink_message: Option<Checked<ImuMessage>>,
-    mavlink_rate: Option<f64>,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SessionKeys {
-    t_wait: Option<f64>,
-    poses: Option<usize>,
-    target_acc_ppm: Option<f64>,
-    target_gyr_ppm: Option<f64>,
-    min_poses: Option<usize>,
-    bell: Option<bool>,
-    warmup: Option<f64>,
-    auto_stop: Option<bool>,
-    recover: Option<Choice<RecoverPolicy>>,
-    calibrate: Option<bool>,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OutputKeys {
-    sessions_dir: Option<PathBuf>,
-    acc_file: Option<PathBuf>,
-    gyr_file: Option<PathBuf>,
-    overwrite: Option<bool>,
-    write_retry_timeout: Option<f64>,
-    fallback_dir: Option<PathBuf>,
-    suffix: Option<String>,
-    plot: Option<PathBuf>,
-    ini: Option<PathBuf>,
-    ini_g_line: Option<bool>,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CalibrationKeys {
-    g_mag: Option<f64>,
-    init_interval_duration: Option<f64>,
-    gyr_dt: Option<f64>,
-    nominal_1g_norm: Option<f64>,
-    min_num_intervals: Option<usize>,
-    interval_n_samples: Option<usize>,
-    win_n_samples: Option<usize>,
-    max_iter: Option<usize>,
-    acc_use_means: Option<bool>,
-    opt_gyr_b: Option<bool>,
-    #[serde(rename = "use_gyr_G")]
-    use_gyr_g: Option<bool>,
-    init_acc_bias: Option<f64>,
-    init_gyr_scale: Option<f64>,
-    acc_bias_bound: Option<bool>,
-    legacy_spans: Option<bool>,
-}
-
-#[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LogKeys {
-    level: Option<Checked<LogFilter>>,
-}
-
-/// A text setting kept as written (`RecordArgs` holds it as text) but checked on load by the
-/// parser that reads it later, so that toml puts the line and column on the error. Integers are
-/// accepted too: `data_bits = 8` is the natural spelling.
-struct Checked<T>(String, PhantomData<fn() -> T>);
-
-impl<T> From<Checked<T>> for String {
-    fn from(v: Checked<T>) -> String {
-        v.0
-    }
-}
-
-impl<'de, T> Deserialize<'de> for Checked<T>
-where
-    T: FromStr,
-    T::Err: fmt::Display,
-{
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(TextVisitor(|s: &str| match s.parse::<T>() {
-            Ok(_) => Ok(Checked(s.to_owned(), PhantomData)),
-            Err(e) => Err(e.to_string()),
-        }))
-    }
-}
-
-/// A value of one of the command line's enums, spelled as on the command line.
-struct Choice<T>(T);
-
-impl<'de, T: ValueEnum> Deserialize<'de> for Choice<T> {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(TextVisitor(|s: &str| {
-            T::from_str(s, false).map(Choice).map_err(|_| {
-                let names: Vec<String> = T::value_variants()
-                    .iter()
-                    .filter_map(|v| v.to_possible_value())
-                    .map(|v| format!("`{}`", v.get_name()))
-                    .collect();
-                format!("`{s}` is not one of {}", names.join(", "))
-            })
-        }))
-    }
-}
-
-impl From<Choice<FormatArg>> for FormatArg {
-    fn from(v: Choice<FormatArg>) -> FormatArg {
-        v.0
-    }
-}
-
-impl From<Choice<RecoverPolicy>> for RecoverPolicy {
-    fn from(v: Choice<RecoverPolicy>) -> RecoverPolicy {
-        v.0
-    }
-}
-
-/// Deserializes a string (or an integer, as its decimal text) through `F`.
-struct TextVisitor<F>(F);
-
-impl<'de, R, F: FnOnce(&str) -> Result<R, String>> Visitor<'de> for TextVisitor<F> {
-    type Value = R;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("a string")
-    }
-
-    fn visit_str<E: de::Error>(self, v: &str) -> Result<R, E> {
-        (self.0)(v).map_err(E::custom)
-    }
-
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<R, E> {
-        self.visit_str(&v.to_string())
-    }
-
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<R, E> {
-        self.visit_str(&v.to_string())
-    }
-}
-
-/// A text-format column spec (the time unit does not affect which specs are valid).
-struct ColumnSpec;
-
-impl FromStr for ColumnSpec {
-    type Err = imu_dumper::wire::WireConfigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        TextConfig::parse(s, TimeUnit::Us).map(|_| ColumnSpec)
-    }
-}
-
-/// A log filter: a level, or `tracing` directives such as `info,imu_dumper=debug`.
-struct LogFilter;
-
-impl FromStr for LogFilter {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        const LEVELS: [&str; 6] = ["error", "warn", "info", "debug", "trace", "off"];
-        let expected = "expected error, warn, info, debug, trace or off, or directives such as \
-                        `info,imu_dumper=debug`";
-        if s.trim().is_empty() {
-            return Err(format!("empty log level: {expected}"));
-        }
-        // A bare word is a *target* to EnvFilter: a misspelt level would pass and silence
-        // everything else.
-        for d in s.split(',').map(str::trim).filter(|d| !d.is_empty()) {
-            let bare = !d.contains(['=', '[']);
-            if bare && !LEVELS.iter().any(|l| l.eq_ignore_ascii_case(d)) {
-                return Err(format!("unknown log level `{d}`: {expected}"));
-            }
-        }
-        tracing_subscriber::EnvFilter::try_new(s)
-            .map(|_| LogFilter)
-            .map_err(|e| format!("invalid log filter `{s}`: {e}"))
-    }
-}
 
 // ---- loading and merging ----------------------------------------------------------------
 
@@ -581,98 +313,6 @@ pub fn describe_source(a: &RecordArgs) -> String {
     }
 }
 
-// ---- rendering --------------------------------------------------------------------------
-
-/// All settings as TOML, in the sections of the file; unset optional ones as comments
-/// (`# nominal_1g_norm = (unset)`). The output is itself a valid configuration file.
-pub fn render(a: &RecordArgs) -> String {
-    let mut out = String::new();
-    let mut section = "";
-    for &(sec, key, id) in KEYS {
-        if sec != section {
-            if !section.is_empty() {
-                out.push('\n');
-            }
-            let _ = writeln!(out, "[{sec}]");
-            section = sec;
-        }
-        let _ = match value_of(a, id) {
-            Some(v) => writeln!(out, "{key} = {v}"),
-            None => writeln!(out, "# {key} = (unset)"),
-        };
-    }
-    out
-}
-
-/// The TOML spelling of one setting; `None`: unset.
-fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
-    let text = |v: &str| toml::Value::String(v.to_owned()).to_string();
-    let path = |v: &Option<PathBuf>| v.as_ref().map(|p| text(&p.to_string_lossy()));
-    let float = |v: f64| toml::Value::Float(v).to_string();
-    // data_bits and stop_bits are numbers to a reader, text to clap.
-    let number_or_text = |v: &str| match v.trim().parse::<u8>() {
-        Ok(n) => n.to_string(),
-        Err(_) => text(v),
-    };
-    let choice = |v: Option<clap::builder::PossibleValue>| v.map(|v| text(v.get_name()));
-    let (p, c) = (&a.port, &a.calib);
-    Some(match id {
-        "port" => return path(&p.port),
-        "baud" => p.baud.to_string(),
-        "data_bits" => number_or_text(&p.data_bits),
-        "parity" => text(&p.parity),
-        "stop_bits" => number_or_text(&p.stop_bits),
-        "flow" => text(&p.flow),
-        "wait_device" => float(p.wait_device),
-        "unplugged_timeout" => float(p.unplugged_timeout),
-        "lock_dir" => return path(&p.lock_dir),
-        "format" => return choice(a.wire.format.to_possible_value()),
-        "columns" => text(&a.wire.columns),
-        "time_unit" => text(&a.wire.time_unit),
-        "imu_index" => a.wire.imu_index.to_string(),
-        "mavlink_message" => return a.wire.mavlink_message.as_deref().map(text),
-        "mavlink_rate" => return a.wire.mavlink_rate.map(float),
-        "t_wait" => float(a.t_wait),
-        "poses" => a.poses.to_string(),
-        "target_acc_ppm" => float(a.target_acc_ppm),
-        "target_gyr_ppm" => float(a.target_gyr_ppm),
-        "min_poses" => a.min_poses.to_string(),
-        "bell" => a.bell.to_string(),
-        "warmup" => float(a.warmup),
-        "auto_stop" => a.auto_stop.to_string(),
-        "recover" => return choice(a.recover.to_possible_value()),
-        "no_calibrate" => (!a.no_calibrate).to_string(),
-        "sessions_dir" => return path(&a.sessions_dir),
-        "acc_file" => return path(&a.acc_file),
-        "gyr_file" => return path(&a.gyr_file),
-        "overwrite" => a.overwrite.to_string(),
-        "write_retry_timeout" => float(a.write_retry_timeout),
-        "fallback_dir" => return path(&a.fallback_dir),
-        "suffix" => text(&a.suffix),
-        "plot" => return path(&a.plot),
-        "ini" => return path(&a.ini),
-        "ini_g_line" => a.ini_g_line.to_string(),
-        "g_mag" => float(c.g_mag),
-        "init_interval_duration" => float(c.init_interval_duration),
-        "gyr_dt" => float(c.gyr_dt),
-        "nominal_1g_norm" => return c.nominal_1g_norm.map(float),
-        "min_num_intervals" => c.min_num_intervals.to_string(),
-        "interval_n_samples" => return c.interval_n_samples.map(|v| v.to_string()),
-        "win_n_samples" => return c.win_n_samples.map(|v| v.to_string()),
-        "max_iter" => c.max_iter.to_string(),
-        "acc_use_means" => c.acc_use_means.to_string(),
-        "opt_gyr_b" => c.opt_gyr_b.to_string(),
-        "use_gyr_g" => c.use_gyr_g.to_string(),
-        "init_acc_bias" => return c.init_acc_bias.map(float),
-        "init_gyr_scale" => return c.init_gyr_scale.map(float),
-        "acc_bias_bound" => c.acc_bias_bound.to_string(),
-        "legacy_spans" => c.legacy_spans.to_string(),
-        "log_level" => text(&a.log_level),
-        // Not reachable through KEYS (the tests render every key).
-        _ => return None,
-    })
-}
-
 // ---- check-config -----------------------------------------------------------------------
 
 /// `check-config [FILE]`: resolve exactly as `record` would without options, print the file
@@ -700,6 +340,7 @@ pub fn check_config(a: &CheckConfigArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::app::args::RecoverPolicy;
     use std::io::Write;
 
     /// A file with every key set to a value other than the built-in default.
@@ -768,7 +409,7 @@ legacy_spans = true
 level = "debug"
 "#;
 
-    const SHIPPED: &str = include_str!("../../config/imu-dumper.toml");
+    const SHIPPED: &str = include_str!("../../../config/imu-dumper.toml");
 
     fn matches(argv: &[&str]) -> ArgMatches {
         let full = ["imu-dumper", "record"].iter().chain(argv);
