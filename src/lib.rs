@@ -18,11 +18,12 @@
 //! Files and devices:
 //! - [`io`]: file formats: the IMUCalibDumper acc/gyr files (plain or gzip: reading, pairing,
 //!   writing), IMU-TK parameter files and the event-driven ini, the calibration outputs, the
-//!   crash journal, durable session files, Kalibr YAML.
+//!   crash journal, durable session files (acc, gyr and, with readings, mag), Kalibr YAML.
 //! - [`plot`]: SVG output.
-//! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames, and
-//!   `auto`, which tells them apart from the first bytes), the sniffer behind `auto`, and the
-//!   diagnosis in words of bytes that decode to nothing.
+//! - [`wire`]: sans-I/O decoders of the serial wire formats (text lines, WitMotion frames,
+//!   MAVLink, and `auto`, which tells them apart from the first bytes), with the magnetometer
+//!   readings they carry, the sniffer behind `auto`, and the diagnosis in words of bytes that
+//!   decode to nothing.
 //! - [`serial`]: port settings and opening, the dedicated reader thread (reconnects), port
 //!   listing from sysfs, the per-device session lock (UUCP lock files in `/run/lock`).
 //!
@@ -32,6 +33,10 @@
 //! - [`recorder`]: the live recorder and its parts:
 //!   - [`recorder::pipeline`]: reader thread -> decoder -> journal -> files -> calibration
 //!     hand-off, and the stop order;
+//!   - [`recorder::journaling`]: the crash journal on the reader thread, its failures and
+//!     catch-up;
+//!   - [`recorder::store`]: the writes of a stop (acc, gyr and mag files, the journal) behind a
+//!     trait;
 //!   - [`recorder::saving`]: the stop's write when the storage fails: retries, the fallback
 //!     folder, the count of what was lost;
 //!   - [`recorder::timebase`]: sample timestamps from device clocks (unwrapped) or smoothed host
@@ -53,8 +58,8 @@
 //! is in `src/app/`, outside the library.
 //!
 //! Data flows one way: serial port -> reader thread -> decoder -> timestamps -> journal and
-//! recording -> acc/gyr files -> calibration -> parameter files; each stage owns its output and
-//! hands it on, and the calibration sees only a finished recording.
+//! recording -> acc/gyr (and mag) files -> calibration -> parameter files; each stage owns its
+//! output and hands it on, and the calibration sees only a finished recording.
 
 pub mod calib;
 pub mod daemon;

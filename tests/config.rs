@@ -205,3 +205,43 @@ fn an_unusable_option_is_a_usage_error_and_a_file_value_a_config_error() {
     assert!(r.stderr.contains("invalid parity `mark`"), "{}", r.stderr);
     assert!(r.stderr.contains("line 2"), "{}", r.stderr);
 }
+
+#[test]
+fn a_bad_magnetometer_file_names_the_file_the_key_and_the_line() {
+    let f =
+        config_file("[output]\nacc_file = \"a.txt\"\ngyr_file = \"g.txt\"\nmag_file = \"out/\"\n");
+    let p = path_str(f.path());
+    for r in [
+        imu_dumper(&["check-config", p], None),
+        imu_dumper(
+            &["record", "--port", "/dev/nonexistent-imu"],
+            Some(f.path()),
+        ),
+    ] {
+        assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
+        assert!(r.stderr.contains(p), "{}", r.stderr);
+        assert!(r.stderr.contains("line 4, column 12"), "{}", r.stderr);
+        assert!(
+            r.stderr.contains("`out/` names a folder, not a file"),
+            "{}",
+            r.stderr
+        );
+    }
+    // A valid one is rendered back; the same file as the gyroscope's is refused.
+    let ok = config_file("[output]\nmag_file = \"/data/compass.txt\"\n");
+    let r = imu_dumper(&["check-config", path_str(ok.path())], None);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stdout.contains("\nmag_file = \"/data/compass.txt\"\n"),
+        "{}",
+        r.stdout
+    );
+    let same = config_file("[output]\nacc_file = \"a\"\ngyr_file = \"g\"\nmag_file = \"g\"\n");
+    let r = imu_dumper(&["check-config", path_str(same.path())], None);
+    assert_eq!(r.code, Some(EXIT_CONFIG), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("output.mag_file (--mag-file)"),
+        "{}",
+        r.stderr
+    );
+}

@@ -321,7 +321,7 @@ fn bad_headers_are_errors_naming_the_file() {
         (
             "version",
             wrong_version,
-            "journal format version 9; this build reads version 1",
+            "journal format version 9; this build reads versions 1 and 2",
         ),
         (
             "flipped",

@@ -1085,7 +1085,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__record)
-            opts="-h --config --port --baud --data-bits --parity --stop-bits --flow --wait-device --unplugged-timeout --lock-dir --format --columns --time-unit --imu-index --mavlink-message --mavlink-rate --acc_file --acc-file --gyr_file --gyr-file --sessions-dir --overwrite --write-retry-timeout --fallback-dir --recover --no-calibrate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --plot --ini --ini-g-line --t_wait --t-wait --poses --target-acc-ppm --target-gyr-ppm --min-poses --bell --warmup --auto-stop --log-level --help"
+            opts="-h --config --port --baud --data-bits --parity --stop-bits --flow --wait-device --unplugged-timeout --lock-dir --format --columns --time-unit --imu-index --mavlink-message --mavlink-rate --acc_file --acc-file --gyr_file --gyr-file --mag_file --mag-file --sessions-dir --overwrite --write-retry-timeout --fallback-dir --recover --no-calibrate --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --plot --ini --ini-g-line --t_wait --t-wait --poses --target-acc-ppm --target-gyr-ppm --min-poses --bell --warmup --auto-stop --log-level --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1168,6 +1168,14 @@ _imu__dumper() {
                     return 0
                     ;;
                 --gyr_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag_file)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -1391,7 +1399,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__recover)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --mag_file --mag-file --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1410,6 +1418,14 @@ _imu__dumper() {
                     return 0
                     ;;
                 --gyr_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag_file)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -111,7 +111,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l error
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l format -d 'Wire format to send' -r -f -a "text\t'ASCII lines of numbers, as an Arduino/ESP32 sketch prints them'
 witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'
 mavlink\t'MAVLink v2 RAW_IMU messages of the raw counts and a heartbeat a second, from a simulated autopilot that answers rate requests'"
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` sends 0, `t` is the device time, `temp` the temperature in deg C)' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` sends 0, `t` is the device time, `temp` the temperature in deg C, `mx,my,mz` sends `_`: the simulated IMU has no magnetometer)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l time-unit -d 'Text format: unit of the `t` column' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand simulate" -l autopilot-answer -d '--format mavlink: how the simulated autopilot answers a rate request (MAV_CMD_SET_MESSAGE_INTERVAL) when streaming' -r -f -a "accept\t'MAV_RESULT_ACCEPTED, and the rate changes'
 refuse\t'MAV_RESULT_DENIED'
@@ -135,13 +135,14 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l format 
 text\t'ASCII lines of numbers (Arduino/ESP32 sketches)'
 witmotion\t'WitMotion / HiWonder 11-byte binary frames (raw int16 counts)'
 mavlink\t'MAVLink v1/v2 frames of a flight controller (PX4, ArduPilot): RAW_IMU, SCALED_IMU, SCALED_IMU2, SCALED_IMU3 or HIGHRES_IMU'"
-complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` ignores a column, `t` is the device time, `temp` a temperature in deg C)' -r
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l columns -d 'Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_` ignores a column, `t` is the device time, `temp` a temperature in deg C, `mx,my,mz` a magnetometer: `_` in all three, or the three left off at the end of a line, is a line without a reading)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l time-unit -d 'Text format: unit of the `t` column' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l imu-index -d 'MAVLink: the IMU to record: the `id` field of RAW_IMU and HIGHRES_IMU; for SCALED_IMU 0, for SCALED_IMU2 1, for SCALED_IMU3 2' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l mavlink-message -d 'MAVLink: the IMU message to record (RAW_IMU, SCALED_IMU or HIGHRES_IMU). Default: the first that arrives for the IMU (said, with the others that arrive too)' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l mavlink-rate -d 'MAVLink: ask the autopilot for the IMU message at this rate [Hz] (MAV_CMD_SET_MESSAGE_INTERVAL to the system of its HEARTBEAT); the rate received and its answer are reported, and its default interval is restored at the stop. Without it, the rate the autopilot sends is taken and said' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l acc-file -l acc_file -d 'Accelerometer output file (IMUCalibDumper format); parent folders are created. Without it (and --gyr-file), the session goes into a timestamped folder of --sessions-dir' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l gyr-file -l gyr_file -d 'Gyroscope output file' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l mag-file -l mag_file -d 'Magnetometer output file (IMUCalibDumper format, `t mx my mz` at the times of the samples the readings came with), written only when the stream carries readings (text columns mx,my,mz, WitMotion 0x54 frames, MAVLink xmag..zmag). Default: mag.txt beside the accelerometer file (in the session folder with --sessions-dir, where a relative path goes too)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l sessions-dir -d 'Write each session into a new timestamped folder here (acc.txt, gyr.txt, parameters, report, plot) and, after a successful calibration, point the `latest` link at it. Default: $STATE_DIRECTORY when systemd sets it' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l overwrite -d 'Replace existing acc/gyr files' -r
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l write-retry-timeout -d 'When the files cannot be written at the stop (a full disk, a read-only or failing file system, a lost permission), keep every sample in memory and retry for this long [s] before writing them into --fallback-dir (a second Ctrl-C does that at once)' -r
@@ -183,6 +184,7 @@ complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -l log-lev
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand record" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand recover" -l acc-file -l acc_file -d 'The accelerometer file of the interrupted recording (its journal is `<acc-file>.journal`)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand recover" -l gyr-file -l gyr_file -d 'The gyroscope file to write (default: the one the journal names)' -r -F
+complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand recover" -l mag-file -l mag_file -d 'The magnetometer file to write, when the journal holds readings (default: the one the journal names)' -r -F
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand recover" -s h -l help -d 'Print help'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand ports" -s h -l help -d 'Print help'
 complete -c imu-dumper -n "__fish_imu_dumper_using_subcommand demo" -l out-dir -d 'Where the recording and the calibration go' -r -F

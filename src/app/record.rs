@@ -15,7 +15,9 @@ use imu_dumper::io::journal;
 use imu_dumper::io::outputs::OutputPlan;
 use imu_dumper::recorder::poses::SessionConfig;
 use imu_dumper::recorder::target;
-use imu_dumper::recorder::{self, Progress, RecordOptions, RecordOutcome, SavePolicy};
+use imu_dumper::recorder::{
+    self, Progress, RecordOptions, RecordOutcome, SavePolicy, SessionPaths,
+};
 use imu_dumper::serial::lock::{default_lock_dir, PortLock};
 use imu_dumper::serial::reader::{ByteSource, SerialSource};
 use imu_dumper::serial::{ports::list_ports, PortSettings};
@@ -116,12 +118,25 @@ fn handle_journal(acc: &Path, gyr: &Path, policy: RecoverPolicy) -> Result<()> {
     }
     let r = journal::recover(&j, None).context("recovering the interrupted recording")?;
     tracing::info!(
-        "recovered {} samples of the interrupted recording into {} and {}",
+        "recovered {} samples of the interrupted recording into {} and {}{}",
         r.samples.len(),
         r.acc_path.display(),
-        r.gyr_path.display()
+        r.gyr_path.display(),
+        recovered_mag(&r)
     );
     Ok(())
+}
+
+/// `, 12 magnetometer readings into M` after a recovery that wrote them (else nothing).
+fn recovered_mag(r: &journal::Recovered) -> String {
+    match &r.mag_path {
+        Some(m) => format!(
+            ", {} magnetometer readings into {}",
+            r.mag.len(),
+            m.display()
+        ),
+        None => String::new(),
+    }
 }
 
 /// What the stop does when the files cannot be written (`--write-retry-timeout`,
@@ -148,6 +163,8 @@ enum Dest {
 struct Targets {
     acc: PathBuf,
     gyr: PathBuf,
+    /// Written only when magnetometer readings arrive.
+    mag: PathBuf,
     /// `(root, session folder)` in sessions mode.
     session: Option<(PathBuf, PathBuf)>,
 }
@@ -180,8 +197,9 @@ fn recover_sessions(root: &Path, policy: RecoverPolicy) {
         };
         match journal::recover(&j, None) {
             Ok(r) => tracing::info!(
-                "recovered {} samples of the interrupted session {} (calibrate it with `imu-dumper calibrate --acc-file {} --gyr-file {}`)",
+                "recovered {} samples{} of the interrupted session {} (calibrate it with `imu-dumper calibrate --acc-file {} --gyr-file {}`)",
                 r.samples.len(),
+                recovered_mag(&r),
                 dir.display(),
                 r.acc_path.display(),
                 r.gyr_path.display()
@@ -407,11 +425,15 @@ async fn record_session(
         );
     }
     let targets = match dest {
-        Dest::Files(acc, gyr) => Targets {
-            acc,
-            gyr,
-            session: None,
-        },
+        Dest::Files(acc, gyr) => {
+            let paths = SessionPaths::new(acc, gyr, a.mag_file.clone());
+            Targets {
+                acc: paths.acc,
+                gyr: paths.gyr,
+                mag: paths.mag,
+                session: None,
+            }
+        }
         Dest::Sessions(root) => {
             let now = SystemTime::now()
                 .duration_since(UNIX_EPOCH)
@@ -422,11 +444,16 @@ async fn record_session(
                 .await?
                 .with_context(|| format!("creating a session folder in {}", root.display()))?;
             tracing::info!("session folder {}", dir.display());
-            Targets {
+            let mut t = Targets {
                 acc: dir.join(sessions::ACC_FILE),
                 gyr: dir.join(sessions::GYR_FILE),
+                mag: dir.join(sessions::MAG_FILE),
                 session: Some((root, dir)),
+            };
+            if let Some(m) = in_session(&a.mag_file, &t) {
+                t.mag = m;
             }
+            t
         }
     };
     // Datasheet scales the format implies (WitMotion): the tracker's initial guesses.
@@ -444,6 +471,7 @@ async fn record_session(
     let opts = RecordOptions {
         acc_file: targets.acc.clone(),
         gyr_file: targets.gyr.clone(),
+        mag_file: targets.mag.clone(),
         format,
         stamper,
         calibrate: (!a.no_calibrate).then(|| a.calib.to_options()),
@@ -504,12 +532,14 @@ async fn record_session(
 
 pub fn recover(a: &RecoverArgs) -> Result<()> {
     let targets = a.gyr_file.as_deref().map(|g| (a.acc_file.as_path(), g));
-    let r = journal::recover(&a.acc_file, targets).context("recovering")?;
+    let r = journal::recover_with_mag(&a.acc_file, targets, a.mag_file.as_deref())
+        .context("recovering")?;
     println!(
-        "recovered {} samples into {} and {} ({} torn bytes dropped)",
+        "recovered {} samples into {} and {}{} ({} torn bytes dropped)",
         r.samples.len(),
         r.acc_path.display(),
         r.gyr_path.display(),
+        recovered_mag(&r),
         r.torn_bytes
     );
     Ok(())
@@ -571,6 +601,7 @@ pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
     let opts = RecordOptions {
         acc_file: acc.clone(),
         gyr_file: gyr.clone(),
+        mag_file: a.out_dir.join(sessions::MAG_FILE),
         format,
         stamper,
         calibrate: Some(CalibOptions::default()),

@@ -29,6 +29,8 @@ pub const LATEST: &str = "latest";
 /// File names inside a session folder.
 pub const ACC_FILE: &str = "acc.txt";
 pub const GYR_FILE: &str = "gyr.txt";
+/// The magnetometer's, written only when readings arrived.
+pub const MAG_FILE: &str = "mag.txt";
 
 /// Civil UTC date and time of a Unix time: (year, month, day, hour, minute, second).
 ///

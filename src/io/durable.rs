@@ -1,28 +1,30 @@
-//! Durable final files: the accelerometer and gyroscope files of a session, written so that a
-//! crash or power cut at any moment leaves either no file or a complete one, never a partial one.
+//! Durable final files: the accelerometer and gyroscope files of a session (and its
+//! magnetometer file when it has readings), written so that a crash or power cut at any moment
+//! leaves either no file or a complete one, never a partial one.
 //!
 //! # The order (fixed, every step checked)
 //!
 //! [`write_session_files`]:
 //!
-//! 1. Check before touching the disk: the two paths differ, every value is finite (the files
-//!    could not hold NaN or infinity), and, unless `overwrite`, neither file exists.
+//! 1. Check before touching the disk: the paths differ, every value is finite (the files
+//!    could not hold NaN or infinity), and, unless `overwrite`, no file exists.
 //! 2. Create the missing parent folders, and fsync the folder above each new one so the new
 //!    entries survive a power cut.
-//! 3. Both files at once (`rayon::join`), each: create a new temporary file
+//! 3. The files at once (`rayon::join`), each: create a new temporary file
 //!    `.<name>.<pid>.<n>.tmp` in the target's folder; format the lines ([`format_line`], the
 //!    IMUCalibDumper layout) in rounds of 16 parallel blocks of 4096 lines (about 3 MB per file
 //!    in memory at a time, not the whole file) and write each round in order; `sync_all`.
-//! 4. Move the accelerometer file into place, then the gyroscope file. Without `overwrite` this
+//! 4. Move the accelerometer file into place, then the gyroscope file, then the magnetometer
+//!    file ([`write_session_files_with_mag`]; none without readings). Without `overwrite` this
 //!    is a hard link, which fails instead of replacing a file that appeared meanwhile, followed by
 //!    removing the temporary name; on file systems without hard links (FAT, exFAT) it is an
 //!    existence check followed by a rename (a small race, logged once). With `overwrite` it is a
 //!    `rename`, which atomically replaces the old file.
-//! 5. fsync each target folder (once when both share it): only now are the names durable.
+//! 5. fsync each target folder (once when they share it): only now are the names durable.
 //!
 //! On any error the temporary files are removed, and a file this call already moved into place
 //! without `overwrite` is removed again, so a failure leaves the targets as they were (with
-//! `overwrite`, a failure between the two moves can leave a new acc file beside an old gyr file).
+//! `overwrite`, a failure between the moves can leave a new acc file beside an old gyr file).
 //! A crash can leave a temporary file behind; it is never read and may be deleted.
 //!
 //! # What a reader gets back
@@ -30,7 +32,10 @@
 //! Values are written so that they read back bit for bit; timestamps are rounded to the
 //! microsecond ([`written_timestamp`]). [`session_samples_as_written`] gives the
 //! [`Recording`] that [`read_recording`](super::dumper::read_recording) returns for these files,
-//! so an in-process calibration computes exactly what `calibrate` on the files computes.
+//! so an in-process calibration computes exactly what `calibrate` on the files computes;
+//! [`mag_as_written`] gives the [`MagRecording`] that reading the magnetometer file back gives.
+//! The magnetometer file has the same layout and timestamps as the others (`t mx my mz`, a
+//! reading at the time of the sample it came with).
 //!
 //! # Speed
 //!
@@ -48,7 +53,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::dumper::{format_line, written_timestamp};
-use crate::sample::{Recording, Sample};
+use crate::sample::{MagRecording, Recording, Sample};
 
 /// What was being done when the operating system refused; part of every I/O error message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,6 +116,17 @@ pub enum DurableError {
     )]
     NotFinite { index: usize, t_s: f64 },
 
+    /// The magnetometer file is also the accelerometer or the gyroscope file.
+    #[error("the magnetometer file {} is also the accelerometer or the gyroscope file", path.display())]
+    MagSamePath { path: PathBuf },
+
+    /// A magnetometer reading the file cannot hold.
+    #[error(
+        "magnetometer reading {index} (t = {t_s} s) has a NaN or infinite value, which the \
+         files cannot hold"
+    )]
+    MagNotFinite { index: usize, t_s: f64 },
+
     /// A written timestamp decreases, so a reader would reject the files (they are still
     /// written by [`write_session_files`]; only [`session_samples_as_written`] fails).
     #[error(
@@ -158,32 +174,47 @@ pub fn write_session_files(
     samples: &[Sample],
     overwrite: bool,
 ) -> Result<(), DurableError> {
+    write_session_files_with_mag(acc_path, gyr_path, samples, None, overwrite)
+}
+
+/// The magnetometer file of a session: where it goes and the readings it holds (on the time
+/// origin of the session's samples).
+#[derive(Debug, Clone, Copy)]
+pub struct MagFile<'a> {
+    pub path: &'a Path,
+    pub readings: &'a MagRecording,
+}
+
+/// [`write_session_files`], and the magnetometer file with it when `mag` has readings (in the
+/// same layout, `t mx my mz`), durably in the same steps: all three files are in place, or
+/// none that was not there before.
+pub fn write_session_files_with_mag(
+    acc_path: &Path,
+    gyr_path: &Path,
+    samples: &[Sample],
+    mag: Option<MagFile<'_>>,
+    overwrite: bool,
+) -> Result<(), DurableError> {
     let mode = if overwrite {
         Existing::Overwrite
     } else {
         Existing::Refuse
     };
-    write_session_files_with(acc_path, gyr_path, samples, mode).map(|_| ())
+    write_session_files_with(acc_path, gyr_path, samples, mag, mode).map(|_| ())
 }
 
 /// The bytes [`write_session_files`] writes for `samples`, both files together: what a full disk
 /// must have free for them (formatted in parallel blocks; about 0.1 s for 600,000 samples).
 pub fn session_file_bytes(samples: &[Sample]) -> u64 {
-    samples
-        .par_chunks(4096)
-        .map(|block| {
-            let mut buf = Vec::with_capacity(96);
-            let mut n = 0u64;
-            for s in block {
-                for triad in [Triad::Acc, Triad::Gyr] {
-                    buf.clear();
-                    format_line(&mut buf, s.t_s, triad.of(s));
-                    n += buf.len() as u64;
-                }
-            }
-            n
-        })
+    [Triad::Acc, Triad::Gyr]
+        .into_iter()
+        .map(|t| Lines::Triad(samples, t).bytes())
         .sum()
+}
+
+/// The bytes of the magnetometer file of `mag` (0 without readings: no file).
+pub fn mag_file_bytes(mag: &MagRecording) -> u64 {
+    Lines::Mag(mag).bytes()
 }
 
 /// Which triad a file holds.
@@ -203,6 +234,49 @@ impl Triad {
     }
 }
 
+/// The lines of one file: a triad of the samples, or the magnetometer readings.
+#[derive(Debug, Clone, Copy)]
+enum Lines<'a> {
+    Triad(&'a [Sample], Triad),
+    Mag(&'a MagRecording),
+}
+
+impl Lines<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Lines::Triad(s, _) => s.len(),
+            Lines::Mag(m) => m.len().min(m.mag_raw.len()),
+        }
+    }
+
+    /// Append line `i` (in bounds: `i < self.len()`).
+    #[inline]
+    fn push(&self, i: usize, buf: &mut Vec<u8>) {
+        match self {
+            Lines::Triad(s, t) => format_line(buf, s[i].t_s, t.of(&s[i])),
+            Lines::Mag(m) => format_line(buf, m.t_s[i], &m.mag_raw[i]),
+        }
+    }
+
+    /// The bytes of the whole file.
+    fn bytes(&self) -> u64 {
+        let n = self.len();
+        (0..n.div_ceil(BLOCK_LINES))
+            .into_par_iter()
+            .map(|k| {
+                let mut buf = Vec::with_capacity(96);
+                let mut total = 0u64;
+                for i in k * BLOCK_LINES..((k + 1) * BLOCK_LINES).min(n) {
+                    buf.clear();
+                    self.push(i, &mut buf);
+                    total += buf.len() as u64;
+                }
+                total
+            })
+            .sum()
+    }
+}
+
 /// A file ready to be moved into place.
 enum Staged {
     Temp {
@@ -213,59 +287,90 @@ enum Staged {
     AlreadyThere,
 }
 
-/// Per target: true when it was already in place with identical content.
+fn same_path(a: &Path, b: &Path) -> bool {
+    match (std::path::absolute(a), std::path::absolute(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+/// Per target (acc, gyr, mag): true when it was already in place with identical content (the
+/// third is false without a magnetometer file).
 pub(crate) fn write_session_files_with(
     acc_path: &Path,
     gyr_path: &Path,
     samples: &[Sample],
+    mag: Option<MagFile<'_>>,
     mode: Existing,
-) -> Result<[bool; 2], DurableError> {
-    let same = match (std::path::absolute(acc_path), std::path::absolute(gyr_path)) {
-        (Ok(a), Ok(g)) => a == g,
-        _ => acc_path == gyr_path,
-    };
-    if same {
+) -> Result<[bool; 3], DurableError> {
+    if same_path(acc_path, gyr_path) {
         return Err(DurableError::SamePath {
             path: acc_path.to_path_buf(),
         });
     }
+    // Without readings, no magnetometer file.
+    let mag = mag.filter(|m| !m.readings.is_empty());
+    if let Some(m) = mag.filter(|m| same_path(m.path, acc_path) || same_path(m.path, gyr_path)) {
+        return Err(DurableError::MagSamePath {
+            path: m.path.to_path_buf(),
+        });
+    }
     check_finite(samples)?;
+    if let Some(m) = mag {
+        check_mag_finite(m.readings)?;
+    }
+    let mut targets = vec![
+        (acc_path, Lines::Triad(samples, Triad::Acc)),
+        (gyr_path, Lines::Triad(samples, Triad::Gyr)),
+    ];
+    if let Some(m) = mag {
+        targets.push((m.path, Lines::Mag(m.readings)));
+    }
     if mode == Existing::Refuse {
-        for p in [acc_path, gyr_path] {
-            if exists(p) {
-                return Err(DurableError::Exists {
-                    path: p.to_path_buf(),
-                });
+        if let Some((p, _)) = targets.iter().find(|(p, _)| exists(p)) {
+            return Err(DurableError::Exists {
+                path: p.to_path_buf(),
+            });
+        }
+    }
+    let mut dirs: Vec<PathBuf> = Vec::with_capacity(3);
+    for (p, _) in &targets {
+        let d = parent_dir(p);
+        if !dirs.contains(&d) {
+            create_dir_all_durable(&d)?;
+            dirs.push(d);
+        }
+    }
+
+    let results: Vec<Result<Staged, DurableError>> = targets
+        .par_iter()
+        .map(|(p, lines)| stage(p, *lines, mode))
+        .collect();
+    let mut staged = Vec::with_capacity(results.len());
+    let mut failed = None;
+    for r in results {
+        match r {
+            Ok(s) => staged.push(s),
+            Err(e) => {
+                failed.get_or_insert(e);
             }
         }
     }
-    let acc_dir = parent_dir(acc_path);
-    let gyr_dir = parent_dir(gyr_path);
-    create_dir_all_durable(&acc_dir)?;
-    create_dir_all_durable(&gyr_dir)?;
-
-    let (a, g) = rayon::join(
-        || stage(acc_path, samples, Triad::Acc, mode),
-        || stage(gyr_path, samples, Triad::Gyr, mode),
-    );
-    let staged = match (a, g) {
-        (Ok(a), Ok(g)) => [a, g],
-        (Err(e), other) | (other, Err(e)) => {
-            if let Ok(s) = other {
-                discard(&s);
-            }
-            return Err(e);
+    if let Some(e) = failed {
+        for s in &staged {
+            discard(s);
         }
-    };
+        return Err(e);
+    }
 
-    let mut placed: Vec<&Path> = Vec::with_capacity(2);
+    let mut placed: Vec<&Path> = Vec::with_capacity(3);
     for (i, s) in staged.iter().enumerate() {
         if let Err(e) = place(s, mode) {
             for s in &staged[i..] {
                 discard(s);
             }
             if mode != Existing::Overwrite {
-                // Ours alone (linked without replacing anything): undo, so the pair stays whole.
+                // Ours alone (linked without replacing anything): undo, so the set stays whole.
                 for p in placed {
                     let _ = fs::remove_file(p);
                 }
@@ -277,14 +382,11 @@ pub(crate) fn write_session_files_with(
         }
     }
 
-    fsync_dir(&acc_dir)?;
-    if gyr_dir != acc_dir {
-        fsync_dir(&gyr_dir)?;
+    for d in &dirs {
+        fsync_dir(d)?;
     }
-    Ok([
-        matches!(staged[0], Staged::AlreadyThere),
-        matches!(staged[1], Staged::AlreadyThere),
-    ])
+    let there = |i: usize| matches!(staged.get(i), Some(Staged::AlreadyThere));
+    Ok([there(0), there(1), there(2)])
 }
 
 fn check_finite(samples: &[Sample]) -> Result<(), DurableError> {
@@ -302,6 +404,21 @@ fn check_finite(samples: &[Sample]) -> Result<(), DurableError> {
     }
 }
 
+fn check_mag_finite(mag: &MagRecording) -> Result<(), DurableError> {
+    let bad = mag
+        .t_s
+        .iter()
+        .zip(&mag.mag_raw)
+        .position(|(t, v)| !(t.is_finite() && v.iter().all(|x| x.is_finite())));
+    match bad {
+        Some(index) => Err(DurableError::MagNotFinite {
+            index,
+            t_s: mag.t_s[index],
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Lines per formatting task: ~200 kB buffers, few enough writes, enough tasks to balance.
 const BLOCK_LINES: usize = 4096;
 /// Blocks formatted in parallel before they are written in order: ~3 MB per file in memory at
@@ -310,41 +427,41 @@ const ROUND_BLOCKS: usize = 16;
 
 /// Format the file's lines in rounds of parallel blocks and hand each block, in order, to `f`.
 fn for_each_block(
-    samples: &[Sample],
-    triad: Triad,
+    lines: Lines<'_>,
     mut f: impl FnMut(&[u8]) -> Result<(), DurableError>,
 ) -> Result<(), DurableError> {
+    let n = lines.len();
     // A line is 40-90 bytes; one growth step at most for float-valued data.
-    let mut bufs: Vec<Vec<u8>> = (0..ROUND_BLOCKS.min(samples.len().div_ceil(BLOCK_LINES)))
+    let mut bufs: Vec<Vec<u8>> = (0..ROUND_BLOCKS.min(n.div_ceil(BLOCK_LINES)))
         .map(|_| Vec::with_capacity(BLOCK_LINES * 64))
         .collect();
-    for round in samples.chunks(BLOCK_LINES * ROUND_BLOCKS) {
-        bufs.par_iter_mut()
-            .zip(round.par_chunks(BLOCK_LINES))
-            .for_each(|(buf, chunk)| {
+    let round = BLOCK_LINES * ROUND_BLOCKS;
+    for start in (0..n).step_by(round) {
+        let end = (start + round).min(n);
+        let blocks = (end - start).div_ceil(BLOCK_LINES);
+        bufs[..blocks]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, buf)| {
                 buf.clear();
-                for s in chunk {
-                    format_line(buf, s.t_s, triad.of(s));
+                let lo = start + k * BLOCK_LINES;
+                for i in lo..(lo + BLOCK_LINES).min(end) {
+                    lines.push(i, buf);
                 }
             });
-        for b in &bufs[..round.len().div_ceil(BLOCK_LINES)] {
+        for b in &bufs[..blocks] {
             f(b)?;
         }
     }
     Ok(())
 }
 
-fn stage(
-    target: &Path,
-    samples: &[Sample],
-    triad: Triad,
-    mode: Existing,
-) -> Result<Staged, DurableError> {
+fn stage(target: &Path, lines: Lines<'_>, mode: Existing) -> Result<Staged, DurableError> {
     if mode == Existing::KeepIfIdentical && exists(target) {
-        return check_identical(target, samples, triad).map(|()| Staged::AlreadyThere);
+        return check_identical(target, lines).map(|()| Staged::AlreadyThere);
     }
     let (tmp, mut file) = create_temp(target)?;
-    let written = for_each_block(samples, triad, |b| {
+    let written = for_each_block(lines, |b| {
         file.write_all(b)
             .map_err(DurableError::io(Step::Write, &tmp))
     })
@@ -415,14 +532,14 @@ pub(crate) fn place_no_clobber(tmp: &Path, target: &Path) -> Result<(), DurableE
 
 /// `Ok` when the file at `path` holds exactly the bytes that would be written, else
 /// [`DurableError::Exists`] (found at the first difference, without formatting the rest).
-fn check_identical(path: &Path, samples: &[Sample], triad: Triad) -> Result<(), DurableError> {
+fn check_identical(path: &Path, lines: Lines<'_>) -> Result<(), DurableError> {
     let differs = || DurableError::Exists {
         path: path.to_path_buf(),
     };
     let f = File::open(path).map_err(DurableError::io(Step::Open, path))?;
     let mut f = io::BufReader::with_capacity(1 << 20, f);
     let mut have = Vec::new();
-    for_each_block(samples, triad, |b| {
+    for_each_block(lines, |b| {
         have.resize(b.len(), 0);
         match f.read_exact(&mut have) {
             Ok(()) if have == b => Ok(()),
@@ -548,6 +665,34 @@ pub fn session_samples_as_written(samples: &[Sample]) -> Result<Recording, Durab
     Ok(rec)
 }
 
+/// The magnetometer readings exactly as a reader of the file [`write_session_files_with_mag`]
+/// writes gets them back (what [`read_triad_file`](super::dumper::read_triad_file) of it
+/// returns), as [`session_samples_as_written`] does for the samples: timestamps rounded to the
+/// microsecond, values unchanged, a reading whose written timestamp equals the one before it
+/// dropped.
+pub fn mag_as_written(mag: &MagRecording) -> Result<MagRecording, DurableError> {
+    check_mag_finite(mag)?;
+    let mut out = MagRecording::default();
+    let mut prev: Option<f64> = None;
+    for (index, (t, v)) in mag.t_s.iter().zip(&mag.mag_raw).enumerate() {
+        let t_s = written_timestamp(*t);
+        match prev {
+            Some(p) if t_s == p => continue,
+            Some(p) if t_s < p => {
+                return Err(DurableError::Unsorted {
+                    index,
+                    prev_s: p,
+                    this_s: t_s,
+                })
+            }
+            _ => {}
+        }
+        prev = Some(t_s);
+        out.push(t_s, *v);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -631,6 +776,144 @@ mod tests {
         ));
     }
 
+    fn readings(n: usize) -> MagRecording {
+        let mut m = MagRecording::default();
+        for i in 0..n {
+            let k = i as f64;
+            m.push(0.04 * k + 1e-7, Vector3::new(k, -412.5, 1.0 / (k + 3.0)));
+        }
+        m
+    }
+
+    #[test]
+    fn the_magnetometer_file_is_written_with_the_others_and_reads_back_as_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, g, m) = (
+            dir.path().join("acc.txt"),
+            dir.path().join("gyr.txt"),
+            dir.path().join("sub/mag.txt"),
+        );
+        let s = samples(300);
+        let mag = readings(40);
+        let file = MagFile {
+            path: &m,
+            readings: &mag,
+        };
+        write_session_files_with_mag(&a, &g, &s, Some(file), false).unwrap();
+        let back = crate::io::dumper::read_triad_file(&m).unwrap();
+        let want = mag_as_written(&mag).unwrap();
+        assert_eq!(
+            (back.t_s.clone(), back.xyz.clone()),
+            (want.t_s, want.mag_raw)
+        );
+        assert_eq!(mag_file_bytes(&mag), fs::metadata(&m).unwrap().len());
+        let text = fs::read_to_string(&m).unwrap();
+        assert!(
+            text.starts_with("\t0.000000\t0e0\t-4.125e2\t3.33333333"),
+            "{text}"
+        );
+        assert_eq!(text.lines().count(), 40);
+        // Exists: refused before anything is written; the other two stay as they were.
+        let e = write_session_files_with_mag(&a, &g, &s, Some(file), false).unwrap_err();
+        assert!(matches!(e, DurableError::Exists { .. }), "{e}");
+        fs::remove_file(&a).unwrap();
+        fs::remove_file(&g).unwrap();
+        let e = write_session_files_with_mag(&a, &g, &s, Some(file), false).unwrap_err();
+        assert!(
+            matches!(&e, DurableError::Exists { path } if *path == m),
+            "{e}"
+        );
+        assert!(!a.exists() && !g.exists());
+        // Recovery's mode: a magnetometer file already in place is kept.
+        let kept =
+            write_session_files_with(&a, &g, &s, Some(file), Existing::KeepIfIdentical).unwrap();
+        assert_eq!(kept, [false, false, true]);
+    }
+
+    /// The magnetometer file's layout is the accelerometer's and the gyroscope's: tab, the
+    /// time with 6 decimals, the three values in the shortest exact spelling, one reading a
+    /// line (tests/golden/mag.txt, `UPDATE_GOLDEN=1` rewrites it).
+    #[test]
+    fn the_magnetometer_file_matches_the_golden_layout() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, g, m) = (
+            dir.path().join("acc.txt"),
+            dir.path().join("gyr.txt"),
+            dir.path().join("mag.txt"),
+        );
+        // Raw counts of a WitMotion frame, mgauss, gauss, a time that needs rounding.
+        let t = [0.0, 0.04, 0.079999, 1.5, 3600.0000004];
+        let s: Vec<Sample> = t
+            .iter()
+            .map(|&t_s| Sample {
+                t_s,
+                acc_raw: Vector3::new(1.0, 2.0, 3.0),
+                gyr_raw: Vector3::new(4.0, 5.0, 6.0),
+            })
+            .collect();
+        let mut mag = MagRecording::default();
+        for (&t_s, v) in t.iter().zip([
+            [-1203.0, 845.0, 32767.0],
+            [-32768.0, 0.0, -0.0],
+            [412.5, -180.25, 1e3],
+            [0.21875, -0.43359375, 0.1 + 0.2],
+            [1e-300, 6.5535e4, 123456.789],
+        ]) {
+            mag.push(t_s, Vector3::from(v));
+        }
+        let file = MagFile {
+            path: &m,
+            readings: &mag,
+        };
+        write_session_files_with_mag(&a, &g, &s, Some(file), false).unwrap();
+        let text = fs::read_to_string(&m).unwrap();
+        crate::io::golden::assert_golden("mag.txt", &text);
+        // The same timestamps as the samples the readings came with.
+        let acc = fs::read_to_string(&a).unwrap();
+        let stamp = |l: &str| l.split('\t').nth(1).map(str::to_owned);
+        let mag_t: Vec<_> = text.lines().map(stamp).collect();
+        let acc_t: Vec<_> = acc.lines().map(stamp).collect();
+        assert_eq!(mag_t, acc_t);
+    }
+
+    #[test]
+    fn no_readings_no_magnetometer_file_and_its_own_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, g, m) = (
+            dir.path().join("acc"),
+            dir.path().join("gyr"),
+            dir.path().join("mag"),
+        );
+        let s = samples(10);
+        let empty = MagRecording::default();
+        let none = MagFile {
+            path: &m,
+            readings: &empty,
+        };
+        write_session_files_with_mag(&a, &g, &s, Some(none), false).unwrap();
+        assert!(!m.exists());
+        let mag = readings(3);
+        let same = MagFile {
+            path: &g,
+            readings: &mag,
+        };
+        let e = write_session_files_with_mag(&a, &g, &s, Some(same), true).unwrap_err();
+        assert!(matches!(e, DurableError::MagSamePath { .. }), "{e}");
+        let mut bad = readings(3);
+        bad.mag_raw[1].y = f64::INFINITY;
+        let file = MagFile {
+            path: &m,
+            readings: &bad,
+        };
+        let e = write_session_files_with_mag(&a, &g, &s, Some(file), true).unwrap_err();
+        assert!(
+            matches!(e, DurableError::MagNotFinite { index: 1, .. }),
+            "{e}"
+        );
+        assert!(mag_as_written(&bad).is_err());
+        assert!(!m.exists());
+    }
+
     #[test]
     fn keep_if_identical_finishes_an_interrupted_write_and_refuses_anything_else() {
         let dir = tempfile::tempdir().unwrap();
@@ -638,18 +921,18 @@ mod tests {
         let s = samples(100);
         // As if a crash came between the two moves: acc in place, gyr missing.
         write_session_files(&a, &dir.path().join("other"), &s, false).unwrap();
-        let kept = write_session_files_with(&a, &g, &s, Existing::KeepIfIdentical).unwrap();
-        assert_eq!(kept, [true, false]);
-        let kept = write_session_files_with(&a, &g, &s, Existing::KeepIfIdentical).unwrap();
-        assert_eq!(kept, [true, true]);
+        let kept = write_session_files_with(&a, &g, &s, None, Existing::KeepIfIdentical).unwrap();
+        assert_eq!(kept, [true, false, false]);
+        let kept = write_session_files_with(&a, &g, &s, None, Existing::KeepIfIdentical).unwrap();
+        assert_eq!(kept, [true, true, false]);
 
-        let e = write_session_files_with(&a, &g, &s[..99], Existing::KeepIfIdentical);
+        let e = write_session_files_with(&a, &g, &s[..99], None, Existing::KeepIfIdentical);
         assert!(matches!(e, Err(DurableError::Exists { path }) if path == a));
 
         // A gyr file that differs: refused, and the acc file staged meanwhile is discarded.
         fs::remove_file(&a).unwrap();
         fs::write(&g, b"different\n").unwrap();
-        let e = write_session_files_with(&a, &g, &s, Existing::KeepIfIdentical);
+        let e = write_session_files_with(&a, &g, &s, None, Existing::KeepIfIdentical);
         assert!(matches!(e, Err(DurableError::Exists { path }) if path == g));
         let mut left: Vec<_> = fs::read_dir(dir.path())
             .unwrap()

@@ -8,15 +8,18 @@
 //!   side, so a slow terminal never makes the kernel's tty buffer overflow.
 //! - The async side only watches: it gets copies of the samples over an unbounded channel for
 //!   the progress display, and the stop request.
-//! - A journal write that fails never stops the recording: crash protection is off (said on the
-//!   status line, in `STATUS=` and in the log, again every minute) while every sample stays in
-//!   memory, and the journal is retried with back-off, catching up from that copy in bounded
-//!   steps (so the reader thread is never held up for long) once the storage works again.
+//! - A magnetometer reading takes the timestamp of the sample it came with (the same clock) and
+//!   goes everywhere that sample goes: the journal, after the sample's record; memory
+//!   ([`Recorded::mag`]); the magnetometer file at the stop, beside the other two.
+//! - A journal write that fails never stops the recording ([`super::journaling`]): crash
+//!   protection is off while every sample stays in memory, and the journal catches up from
+//!   that copy once the storage works again.
 //! - Stop order: stop the reader, join it, stamp what is still waiting, then catch the journal
-//!   up, write both files (temporary, sync, rename, folder sync), remove the journal. A storage
+//!   up, write the files (temporary, sync, rename, folder sync), remove the journal. A storage
 //!   fault there keeps the samples and retries, then writes them to the fallback folder
 //!   ([`super::saving`]). A second stop request after the files cancels the calibration.
-//! - The calibration runs on a blocking thread, on the values exactly as written to the files.
+//! - The calibration runs on a blocking thread, on the values exactly as written to the files;
+//!   the magnetometer readings as written ([`RecordOutcome::mag`]) are on the same time origin.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,16 +28,21 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc;
 
+use nalgebra::Vector3;
+
 use crate::calib::{self, CalibError, CalibOptions, Outcome};
 use crate::daemon::notify::Beats;
 use crate::io::durable::{self, DurableError};
 use crate::io::journal::{JournalError, JournalWriter};
 use crate::io::outputs::{self, OutputError, OutputPlan};
+use crate::recorder::journaling::Journaling;
 use crate::recorder::link::{Link, LinkNotice};
-use crate::recorder::saving::{self, DiskStore, SaveError, SavePolicy, WriteTrouble};
+use crate::recorder::progress::Progress;
+use crate::recorder::saving::{self, SaveError, SavePolicy};
+use crate::recorder::store::{DiskStore, Recorded, SessionPaths};
 use crate::recorder::timebase::{Stamped, Stamper};
 use crate::recorder::wirecheck::{WireCheck, WireNotice};
-use crate::sample::{Recording, Sample};
+use crate::sample::{MagRecording, Recording};
 use crate::serial::reader::{spawn_reader_writing, ByteSource, Outbox, ReaderEvent, ReaderExit};
 use crate::shutdown::Shutdown;
 use crate::wire::{self, DecodeStats, Diagnosis, WireFormat};
@@ -43,6 +51,8 @@ use crate::wire::{self, DecodeStats, Diagnosis, WireFormat};
 pub struct RecordOptions {
     pub acc_file: PathBuf,
     pub gyr_file: PathBuf,
+    /// Where magnetometer readings go, should the stream carry any (no file without them).
+    pub mag_file: PathBuf,
     pub format: WireFormat,
     /// The clock that stamps samples (device time or smoothed host time). With
     /// [`WireFormat::Auto`], [`Stamper::for_format`] of the format chosen replaces it when the
@@ -54,7 +64,7 @@ pub struct RecordOptions {
     pub outputs: Option<OutputPlan>,
     /// Free-form provenance (device, format, date, tool version) for the journal and report.
     pub provenance: serde_json::Value,
-    /// Replace existing acc/gyr files (a new recording to the same names).
+    /// Replace existing acc/gyr/mag files (a new recording to the same names).
     pub overwrite: bool,
     /// End the recording (written and calibrated as at a stop) when the device stays unplugged
     /// this long; `None`: wait for it forever.
@@ -67,46 +77,16 @@ pub struct RecordOptions {
     pub mavlink_rate_hz: Option<f64>,
 }
 
-/// What the progress side is told.
-#[derive(Debug, Clone)]
-pub enum Progress {
-    /// The first valid sample was decoded (sent once, before its `Samples`).
-    FirstSample,
-    Samples(Vec<Sample>),
-    Disconnected(String),
-    Reconnected,
-    Ended(ReaderExit),
-    /// The device stayed unplugged longer than the timeout: the recording ends.
-    GaveUp(Duration),
-    /// The stop began: the reader is being stopped and the files written.
-    Stopping,
-    /// The files are durable; the calibration runs.
-    Calibrating,
-    /// The journal cannot be written: crash protection is off, the recording goes on in memory.
-    /// Sent when it starts and again every minute while it lasts. `reason` is the system's
-    /// word for it ("No space left on device (os error 28)"), `detail` the whole chain.
-    JournalDown {
-        reason: String,
-        detail: String,
-    },
-    /// The journal works again: it holds every sample, crash protection is back.
-    JournalRestored {
-        caught_up: u64,
-    },
-    /// The stop cannot write the files yet: what is wrong, and when it tries again.
-    WriteTrouble(WriteTrouble),
-    /// About the wire settings: the format `--format auto` chose, bytes that decode to nothing
-    /// (with the diagnosis), samples arriving after that.
-    Wire(WireNotice),
-    /// The recorder's clock turned (every 100 ms, samples or not): a display can draw what its
-    /// pacing held back.
-    Tick,
-}
-
 /// How a recording ended.
 #[derive(Debug)]
 pub struct RecordOutcome {
     pub samples: usize,
+    /// The magnetometer readings exactly as written to [`RecordOutcome::mag_file`], on the time
+    /// origin of the recording the calibration got (the files' t = 0); `None` when none
+    /// arrived. For the magnetometer's calibration.
+    pub mag: Option<MagRecording>,
+    /// The magnetometer file written, when readings arrived.
+    pub mag_file: Option<PathBuf>,
     pub decode: DecodeStats,
     pub temperature_range_c: Option<(f64, f64)>,
     pub reader_exit: Option<ReaderExit>,
@@ -144,54 +124,13 @@ impl From<SaveError> for RecordError {
     }
 }
 
-/// `e` and its sources, `: `-separated, as `{:#}` prints an anyhow chain.
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cause = c.source();
-    }
-    s
-}
-
-/// The innermost source of `e`: usually the operating system's reason.
-fn root_cause(e: &dyn std::error::Error) -> String {
-    let mut last: &dyn std::error::Error = e;
-    while let Some(c) = last.source() {
-        last = c;
-    }
-    last.to_string()
-}
-
-/// First wait before the journal is tried again after a failed write.
-const JOURNAL_RETRY_FIRST: Duration = Duration::from_secs(1);
-/// Longest wait between two tries of the journal.
-const JOURNAL_RETRY_MAX: Duration = Duration::from_secs(10);
-/// A journal that stays down is reported again after this long.
-const JOURNAL_WARN_EVERY: Duration = Duration::from_secs(60);
-/// Records a catch-up writes while holding the pipeline (4 MB): the reader thread waits for the
-/// lock meanwhile, so it must stay short; at 16 MB/s of storage, about a quarter second.
-const CATCH_UP_PER_TRY: usize = 65_536;
-
-/// A journal that failed: since when, why, and when to try again.
-struct JournalDown {
-    since: Instant,
-    error: String,
-    next_try: Instant,
-    delay: Duration,
-    warned: Instant,
-}
-
 /// State owned by the reader thread's sink; the async side takes it after the thread ended.
 struct Pipeline {
     decoder: Box<dyn wire::Decoder>,
     stamper: Stamper,
-    journal: Option<JournalWriter>,
-    /// Set while the journal cannot be written; samples are then appended only by catch-ups.
-    journal_down: Option<JournalDown>,
-    samples: Vec<Sample>,
+    journal: Journaling,
+    /// Every sample and magnetometer reading so far.
+    recorded: Recorded,
     temp: Option<(f64, f64)>,
     decoded: Vec<wire::WireSample>,
     stamped: Vec<Stamped>,
@@ -243,105 +182,10 @@ impl Pipeline {
         self.link_said(out, notices);
     }
 
-    /// Sample time does not advance without samples: sync what is buffered when the stream
-    /// stalls or the device goes away, so a crash then loses nothing.
+    /// Sync the journal now (a stalled stream, a lost device: sample time stands still).
     fn sync_journal(&mut self) {
-        if self.journal_down.is_none() {
-            if let Some(Err(e)) = self.journal.as_mut().map(JournalWriter::sync_now) {
-                self.journal_failed(e);
-            }
-        }
+        self.journal.sync(&self.recorded, &self.tx);
         self.synced_since_stall = true;
-    }
-
-    /// A journal write failed: keep the writer (it forgets what did not reach the file), go on
-    /// in memory, and say so now and every [`JOURNAL_WARN_EVERY`] while it lasts.
-    fn journal_failed(&mut self, e: JournalError) {
-        let now = Instant::now();
-        let held = self.journal.as_mut().map_or(0, |j| {
-            j.drop_unwritten();
-            j.stats().written_records
-        });
-        let error = error_chain(&e);
-        let reason = root_cause(&e);
-        match self.journal_down.as_mut() {
-            None => {
-                tracing::warn!(
-                    "journal: {error}: crash protection is off until it can be written again \
-                     (retrying); every sample is kept in memory and written at the stop"
-                );
-                let _ = self.tx.send(Progress::JournalDown {
-                    reason,
-                    detail: error.clone(),
-                });
-                self.journal_down = Some(JournalDown {
-                    since: now,
-                    error,
-                    next_try: now + JOURNAL_RETRY_FIRST,
-                    delay: JOURNAL_RETRY_FIRST,
-                    warned: now,
-                });
-            }
-            Some(d) => {
-                d.delay = (d.delay * 2).min(JOURNAL_RETRY_MAX);
-                d.next_try = now + d.delay;
-                d.error = error;
-                if now.duration_since(d.warned) >= JOURNAL_WARN_EVERY {
-                    d.warned = now;
-                    let behind = (self.samples.len() as u64).saturating_sub(held);
-                    tracing::warn!(
-                        "journal still failing after {:.0} s ({}): crash protection is off; \
-                         {behind} samples are only in memory",
-                        now.duration_since(d.since).as_secs_f64(),
-                        d.error
-                    );
-                    let _ = self.tx.send(Progress::JournalDown {
-                        reason,
-                        detail: d.error.clone(),
-                    });
-                }
-            }
-        }
-    }
-
-    /// Whether a retry of the failed journal is due (and, if so, none is due again until this
-    /// one ran).
-    fn journal_retry_due(&mut self) -> bool {
-        match self.journal_down.as_mut() {
-            Some(d) if Instant::now() >= d.next_try => {
-                d.next_try = Instant::now() + Duration::from_secs(3600);
-                true
-            }
-            _ => false,
-        }
-    }
-
-    /// One bounded step of catching the journal up from the samples in memory.
-    fn retry_journal(&mut self) {
-        let Some(j) = self.journal.as_mut() else {
-            return;
-        };
-        let before = j.stats().written_records;
-        match j.catch_up(&self.samples, CATCH_UP_PER_TRY) {
-            Ok(true) => {
-                let caught_up = j.stats().written_records.saturating_sub(before);
-                if let Some(d) = self.journal_down.take() {
-                    tracing::info!(
-                        "journal: written again after {:.0} s; it holds every sample, crash \
-                         protection is back",
-                        d.since.elapsed().as_secs_f64()
-                    );
-                }
-                let _ = self.tx.send(Progress::JournalRestored { caught_up });
-            }
-            // More to write: the next tick goes on.
-            Ok(false) => {
-                if let Some(d) = self.journal_down.as_mut() {
-                    d.next_try = Instant::now();
-                }
-            }
-            Err(e) => self.journal_failed(e),
-        }
     }
 
     fn take_stamped(&mut self) {
@@ -359,20 +203,14 @@ impl Pipeline {
                     None => (t, t),
                 });
             }
-            // While the journal is down, catch-ups append from `samples` instead.
-            if self.journal_down.is_none() {
-                let r = self
-                    .journal
-                    .as_mut()
-                    .map(|j| j.append(&s).and_then(|()| j.sync_if_due(s.t_s).map(|_| ())));
-                if let Some(Err(e)) = r {
-                    self.samples.push(s);
-                    batch.push(s);
-                    self.journal_failed(e);
-                    continue;
-                }
+            // The reading takes its sample's time: the same clock, the same origin.
+            let mag = st.sample.mag.map(Vector3::from);
+            self.recorded.samples.push(s);
+            if let Some(m) = mag {
+                self.recorded.mag.push(s.t_s, m);
             }
-            self.samples.push(s);
+            self.journal
+                .append(&s, mag.as_ref(), &self.recorded, &self.tx);
             batch.push(s);
         }
         self.stamped = stamped;
@@ -446,22 +284,27 @@ pub async fn record(
     mut on_progress: impl FnMut(&Progress),
 ) -> Result<RecordOutcome, RecordError> {
     if !opts.overwrite {
-        for f in [&opts.acc_file, &opts.gyr_file] {
+        // The magnetometer file too: found only at the stop, it would refuse the whole write.
+        for f in [&opts.acc_file, &opts.gyr_file, &opts.mag_file] {
             if f.exists() {
                 return Err(RecordError::Exists(f.clone()));
             }
         }
     }
     let provenance = opts.provenance.to_string();
-    let journal = JournalWriter::create(&opts.acc_file, &opts.gyr_file, &provenance)?;
+    let journal = JournalWriter::create_with_mag(
+        &opts.acc_file,
+        &opts.gyr_file,
+        Some(&opts.mag_file),
+        &provenance,
+    )?;
     let (tx, mut rx) = mpsc::unbounded_channel();
     let outbox = Outbox::default();
     let pipeline = Arc::new(Mutex::new(Pipeline {
         decoder: wire::decoder(&opts.format),
         stamper: opts.stamper.clone(),
-        journal: Some(journal),
-        journal_down: None,
-        samples: Vec::new(),
+        journal: Journaling::new(journal),
+        recorded: Recorded::default(),
         temp: None,
         decoded: Vec::new(),
         stamped: Vec::new(),
@@ -547,7 +390,7 @@ pub async fn record(
                 if sync {
                     p.synced_since_stall = true;
                 }
-                let retry = p.journal_retry_due();
+                let retry = p.journal.retry_due();
                 if sync || retry {
                     // An fsync may take milliseconds, a catch-up more: off the async workers.
                     drop(p);
@@ -555,7 +398,8 @@ pub async fn record(
                     tokio::task::spawn_blocking(move || {
                         let mut p = pl.lock().unwrap_or_else(PoisonError::into_inner);
                         if retry {
-                            p.retry_journal();
+                            let p = &mut *p;
+                            p.journal.retry(&p.recorded, &p.tx);
                         }
                         if sync {
                             p.sync_journal();
@@ -591,16 +435,15 @@ pub async fn record(
     while let Ok(m) = rx.try_recv() {
         on_progress(&m);
     }
-    let (samples, journal, journal_working, decode, temp, disconnects) = {
+    let (recorded, (journal, journal_working), decode, temp, disconnects) = {
         let mut p = pipeline.lock().unwrap_or_else(PoisonError::into_inner);
         let mut stamped = std::mem::take(&mut p.stamped);
         p.stamper.flush(&mut stamped);
         p.stamped = stamped;
         p.take_stamped();
         (
-            std::mem::take(&mut p.samples),
+            std::mem::take(&mut p.recorded),
             p.journal.take(),
-            p.journal_down.is_none(),
             p.decoder.stats().clone(),
             p.temp,
             p.disconnects,
@@ -609,7 +452,7 @@ pub async fn record(
     while let Ok(m) = rx.try_recv() {
         on_progress(&m);
     }
-    if samples.is_empty() {
+    if recorded.samples.is_empty() {
         if let Some(j) = journal {
             // Nothing to keep: an empty journal is not a recording.
             let _ = j.finish_and_remove();
@@ -622,26 +465,48 @@ pub async fn record(
             diagnosis: Box::new(diagnosis),
         });
     }
-    let store = DiskStore::new(
-        opts.acc_file.clone(),
-        opts.gyr_file.clone(),
-        opts.overwrite,
-        journal,
-        journal_working,
-    );
-    let samples = saving::save(store, samples, &opts.save, &shutdown, stop_requests, |t| {
-        on_progress(&Progress::WriteTrouble(t.clone()))
-    })
-    .await?;
-    tracing::info!(
-        "recorded {} samples to {} and {}",
-        samples.len(),
-        opts.acc_file.display(),
-        opts.gyr_file.display()
-    );
+    let paths = SessionPaths {
+        acc: opts.acc_file.clone(),
+        gyr: opts.gyr_file.clone(),
+        mag: opts.mag_file.clone(),
+    };
+    let store = DiskStore::new(paths, opts.overwrite, journal, journal_working);
+    let Recorded { samples, mag } =
+        saving::save(store, recorded, &opts.save, &shutdown, stop_requests, |t| {
+            on_progress(&Progress::WriteTrouble(t.clone()))
+        })
+        .await?;
+    let mag_file = (!mag.is_empty()).then(|| opts.mag_file.clone());
+    match &mag_file {
+        Some(m) => tracing::info!(
+            "recorded {} samples to {} and {}, {} magnetometer readings to {}",
+            samples.len(),
+            opts.acc_file.display(),
+            opts.gyr_file.display(),
+            mag.len(),
+            m.display()
+        ),
+        None => tracing::info!(
+            "recorded {} samples to {} and {}",
+            samples.len(),
+            opts.acc_file.display(),
+            opts.gyr_file.display()
+        ),
+    }
+    // As written, like the samples the calibration gets (the file holds them so).
+    let mag = match mag_file {
+        Some(_) => Some(
+            tokio::task::spawn_blocking(move || durable::mag_as_written(&mag))
+                .await
+                .map_err(|e| RecordError::Reader(e.to_string()))??,
+        ),
+        None => None,
+    };
 
     let mut outcome = RecordOutcome {
         samples: samples.len(),
+        mag,
+        mag_file,
         decode,
         temperature_range_c: temp,
         reader_exit,

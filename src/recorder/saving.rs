@@ -3,8 +3,9 @@
 //!
 //! # The rule
 //!
-//! 1. Write the two files where they were asked for ([`Store::write_intended`]: the journal is
-//!    caught up first, best effort, then the files are written durably and the journal removed).
+//! 1. Write the files where they were asked for (acc, gyr, and mag when readings arrived;
+//!    [`Store::write_intended`]: the journal is caught up first, best effort, then the files
+//!    are written durably and the journal removed).
 //! 2. On a storage fault (a full disk, a quota, a read-only or failing file system, a lost
 //!    permission, a removed folder) keep every sample in memory, say what is wrong, where and how
 //!    much room the files need ([`crate::io::space::explain`]), and try again with back-off
@@ -12,14 +13,17 @@
 //!    usually get freed. A success ends the session as a clean stop does.
 //! 3. A further stop request while waiting, or the timeout running out, writes the recording into
 //!    a new folder under [`SavePolicy::fallback_dir`] ([`SaveError::Fallback`], exit code 73).
-//! 4. If even that fails, [`SaveError::Lost`] (exit code 74) says how many samples are lost and
-//!    how many the journal still holds for `imu-dumper recover`.
+//! 4. If even that fails, [`SaveError::Lost`] (exit code 74) says how many samples (and
+//!    magnetometer readings) are lost and how many the journal still holds for
+//!    `imu-dumper recover`.
 //!
 //! Problems that no retry can fix (a target that exists, the same path twice, a value the files
 //! cannot hold) fail at once ([`SaveError::Refused`]).
 //!
-//! The writes sit behind [`Store`] so that tests inject every error kind; the waiting runs on the
-//! async side (sleeps, the stop request), the writes on blocking threads.
+//! The writes sit behind [`Store`] ([`super::store`]) so that tests inject every error kind; the
+//! waiting runs on the async side (sleeps, the stop request), the writes on blocking threads.
+//! The magnetometer file is one of the files throughout: written with the others, counted in
+//! the room needed, named where the recording went, counted in what was lost.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -29,9 +33,8 @@ use tokio::time::Instant;
 
 use crate::daemon::sessions;
 use crate::io::durable::{self, DurableError};
-use crate::io::journal::JournalWriter;
 use crate::io::space;
-use crate::sample::Sample;
+use crate::recorder::store::{FallbackFiles, Recorded, Store};
 use crate::shutdown::Shutdown;
 
 /// Longest wait between two tries.
@@ -103,15 +106,19 @@ impl std::fmt::Display for FallbackReason {
 pub enum SaveError {
     /// Every sample is in the fallback folder instead.
     #[error(
-        "all {samples} samples were written to {} and {} instead of {} and {} ({reason}; {problem}); \
-         calibrate them with `imu-dumper calibrate --acc-file {} --gyr-file {}`{journal_note}",
-        acc.display(), gyr.display(), intended_acc.display(), intended_gyr.display(),
-        acc.display(), gyr.display()
+        "all {samples} samples were written to {} and {}{} instead of {} and {} ({reason}; \
+         {problem}); calibrate them with `imu-dumper calibrate --acc-file {} --gyr-file {}`\
+         {journal_note}",
+        acc.display(), gyr.display(), mag_note(mag.as_deref(), *mag_readings),
+        intended_acc.display(), intended_gyr.display(), acc.display(), gyr.display()
     )]
     Fallback {
         samples: usize,
         acc: PathBuf,
         gyr: PathBuf,
+        /// The magnetometer file, when readings arrived.
+        mag: Option<PathBuf>,
+        mag_readings: usize,
         intended_acc: PathBuf,
         intended_gyr: PathBuf,
         reason: FallbackReason,
@@ -122,13 +129,15 @@ pub enum SaveError {
     },
     /// Neither the intended place nor the fallback could be written: samples are lost.
     #[error(
-        "{lost} of {samples} samples are lost: they could not be written to {} ({problem}) nor \
-         into the fallback {} ({fallback_problem}); {kept}",
-        intended_acc.display(), fallback_dir.display()
+        "{lost} of {samples} samples{} are lost: they could not be written to {} ({problem}) \
+         nor into the fallback {} ({fallback_problem}); {kept}",
+        lost_mag_note(*mag_lost, *mag_readings), intended_acc.display(), fallback_dir.display()
     )]
     Lost {
         samples: usize,
         lost: usize,
+        mag_readings: usize,
+        mag_lost: usize,
         intended_acc: PathBuf,
         problem: String,
         fallback_dir: PathBuf,
@@ -146,125 +155,22 @@ pub enum SaveError {
     Task(String),
 }
 
-/// The writes of a stop. [`DiskStore`] is the real one; tests inject failures.
-pub trait Store: Send + 'static {
-    /// Write the files at the place asked for; the journal goes once they are durable.
-    fn write_intended(&mut self, samples: &[Sample]) -> Result<(), DurableError>;
-    /// Write them into the folder `dir` (made by the caller); returns both paths.
-    fn write_fallback(
-        &mut self,
-        samples: &[Sample],
-        dir: &Path,
-    ) -> Result<(PathBuf, PathBuf), DurableError>;
-    /// The journal and the samples it would keep if the process ended now.
-    fn journal_holds(&self) -> Option<(PathBuf, u64)>;
-    /// After a fallback: remove the journal (every sample is in the fallback files); a note on
-    /// what became of it when that failed.
-    fn drop_journal(&mut self) -> Option<String>;
-    /// The place asked for.
-    fn intended(&self) -> (PathBuf, PathBuf);
-}
-
-/// The files on disk and the journal of the recording.
-pub struct DiskStore {
-    acc: PathBuf,
-    gyr: PathBuf,
-    overwrite: bool,
-    journal: Option<JournalWriter>,
-    /// Catch the journal up before writing the files: only when it was working. A journal that
-    /// failed (usually for lack of room) would take the room the files need, and the files are
-    /// what the stop is for; it keeps what it holds meanwhile.
-    catch_up: bool,
-}
-
-impl DiskStore {
-    pub fn new(
-        acc: PathBuf,
-        gyr: PathBuf,
-        overwrite: bool,
-        journal: Option<JournalWriter>,
-        journal_working: bool,
-    ) -> Self {
-        Self {
-            acc,
-            gyr,
-            overwrite,
-            journal,
-            catch_up: journal_working,
+/// ` and 12 magnetometer readings to M` (empty without readings).
+fn mag_note(mag: Option<&Path>, readings: usize) -> String {
+    match mag {
+        Some(m) if readings > 0 => {
+            format!(" (and {readings} magnetometer readings to {})", m.display())
         }
+        _ => String::new(),
     }
 }
 
-impl Store for DiskStore {
-    fn write_intended(&mut self, samples: &[Sample]) -> Result<(), DurableError> {
-        if let Some(j) = self.journal.as_mut().filter(|_| self.catch_up) {
-            // With every sample in the journal a crash now loses nothing; if this fails, the
-            // files still come first.
-            if let Err(e) = j.catch_up(samples, usize::MAX) {
-                tracing::debug!("journal not caught up before writing the files: {e}");
-                self.catch_up = false;
-            }
-            if j.stats().records != samples.len() as u64 {
-                tracing::debug!(
-                    journal = %j.path().display(),
-                    holds = j.stats().written_records,
-                    samples = samples.len(),
-                    "writing the files while the journal is behind"
-                );
-            }
-        }
-        durable::write_session_files(&self.acc, &self.gyr, samples, self.overwrite)?;
-        if let Some(j) = self.journal.take() {
-            let path = j.path().to_path_buf();
-            // The files are durable: a journal that cannot be removed is only in the way.
-            if let Err(e) = j.finish_and_remove() {
-                tracing::warn!(
-                    "the recording is written, but its journal {} could not be removed ({e}): \
-                     delete it, or `imu-dumper recover` will refuse to touch the written files",
-                    path.display()
-                );
-            }
-        }
-        Ok(())
-    }
-
-    fn write_fallback(
-        &mut self,
-        samples: &[Sample],
-        dir: &Path,
-    ) -> Result<(PathBuf, PathBuf), DurableError> {
-        let name = |p: &Path, default: &str| {
-            dir.join(
-                p.file_name()
-                    .map_or_else(|| default.into(), |n| n.to_owned()),
-            )
-        };
-        let (acc, gyr) = (name(&self.acc, "acc.txt"), name(&self.gyr, "gyr.txt"));
-        durable::write_session_files(&acc, &gyr, samples, false)?;
-        Ok((acc, gyr))
-    }
-
-    fn journal_holds(&self) -> Option<(PathBuf, u64)> {
-        self.journal
-            .as_ref()
-            .map(|j| (j.path().to_path_buf(), j.stats().written_records))
-    }
-
-    fn drop_journal(&mut self) -> Option<String> {
-        let j = self.journal.take()?;
-        let path = j.path().to_path_buf();
-        match j.finish_and_remove() {
-            Ok(()) => None,
-            Err(e) => Some(format!(
-                "; the journal {} could not be removed ({e}): delete it, the fallback files hold \
-                 every sample",
-                path.display()
-            )),
-        }
-    }
-
-    fn intended(&self) -> (PathBuf, PathBuf) {
-        (self.acc.clone(), self.gyr.clone())
+/// ` (and 3 of 12 magnetometer readings)` (empty without readings).
+fn lost_mag_note(lost: usize, readings: usize) -> String {
+    if readings == 0 {
+        String::new()
+    } else {
+        format!(" (and {lost} of {readings} magnetometer readings)")
     }
 }
 
@@ -281,38 +187,41 @@ fn problem_of(e: &DurableError, needed: Option<u64>) -> Option<String> {
     }
 }
 
-/// Save `samples` through `store` by [the rule](self). `stop_requests` is the number of stop
+/// Save `rec` through `store` by [the rule](self). `stop_requests` is the number of stop
 /// requests already made when the stop began: one more while waiting means "write it to the
 /// fallback now". `on_trouble` sees every failed try (the status line, `STATUS=`).
 ///
-/// Returns the samples (for the calibration) when they are where they were asked to go.
+/// Returns the recording (for the calibration) when it is where it was asked to go.
 pub async fn save<S: Store>(
     store: S,
-    samples: Vec<Sample>,
+    rec: Recorded,
     policy: &SavePolicy,
     shutdown: &Shutdown,
     stop_requests: u32,
     mut on_trouble: impl FnMut(&WriteTrouble),
-) -> Result<Vec<Sample>, SaveError> {
+) -> Result<Recorded, SaveError> {
     let start = Instant::now();
     let mut backoff = FIRST_BACKOFF;
     let mut needed: Option<u64> = None;
     let mut logged: Option<(String, Instant)> = None;
-    let (mut store, mut samples) = (store, samples);
+    let mut store = store;
+    let mut rec = rec;
     let (problem, reason) = loop {
         let need = needed;
-        let (s, v, res) = blocking(store, samples, move |store, samples| {
-            let r = store.write_intended(samples);
+        let (s, v, res) = blocking(store, rec, move |store, rec| {
+            let r = store.write_intended(rec);
             // How much room the files need, once, for the messages that follow.
             let n = match (&r, need) {
-                (Err(DurableError::Io { .. }), None) => Some(durable::session_file_bytes(samples)),
+                (Err(DurableError::Io { .. }), None) => Some(
+                    durable::session_file_bytes(&rec.samples) + durable::mag_file_bytes(&rec.mag),
+                ),
                 _ => need,
             };
             (r, n)
         })
         .await?;
         store = s;
-        samples = v;
+        rec = v;
         let (res, n) = res;
         needed = n;
         let err = match res {
@@ -323,7 +232,7 @@ pub async fn save<S: Store>(
                         start.elapsed().as_secs_f64()
                     );
                 }
-                return Ok(samples);
+                return Ok(rec);
             }
             Err(e) => e,
         };
@@ -357,17 +266,17 @@ pub async fn save<S: Store>(
         }
         backoff = (backoff * 2).min(MAX_BACKOFF);
     };
-    fallback(store, samples, policy, problem, reason).await
+    fallback(store, rec, policy, problem, reason).await
 }
 
 /// Write everything into a new folder under the fallback; report where every sample went.
 async fn fallback<S: Store>(
     store: S,
-    samples: Vec<Sample>,
+    rec: Recorded,
     policy: &SavePolicy,
     problem: String,
     reason: FallbackReason,
-) -> Result<Vec<Sample>, SaveError> {
+) -> Result<Recorded, SaveError> {
     let root = policy.fallback_dir.clone();
     let unix_s = SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -376,19 +285,23 @@ async fn fallback<S: Store>(
         "{reason}: writing the recording into the fallback folder {}",
         root.display()
     );
-    let (store, samples, res) = blocking(store, samples, move |store, samples| {
-        let written = sessions::create_session(&root, unix_s)
-            .and_then(|dir| store.write_fallback(samples, &dir));
+    let (store, rec, res) = blocking(store, rec, move |store, rec| {
+        let written =
+            sessions::create_session(&root, unix_s).and_then(|dir| store.write_fallback(rec, &dir));
         let note = written.is_ok().then(|| store.drop_journal()).flatten();
         (written, note)
     })
     .await?;
-    let (intended_acc, intended_gyr) = store.intended();
+    let intended = store.intended();
+    let (intended_acc, intended_gyr) = (intended.acc, intended.gyr);
+    let mag_readings = rec.mag.len();
     match res {
-        (Ok((acc, gyr)), note) => Err(SaveError::Fallback {
-            samples: samples.len(),
+        (Ok(FallbackFiles { acc, gyr, mag }), note) => Err(SaveError::Fallback {
+            samples: rec.samples.len(),
             acc,
             gyr,
+            mag,
+            mag_readings,
             intended_acc,
             intended_gyr,
             reason,
@@ -398,23 +311,32 @@ async fn fallback<S: Store>(
         (Err(e), _) => {
             let fallback_problem = problem_of(&e, None).unwrap_or_else(|| e.to_string());
             let held = store.journal_holds();
-            let in_journal = held
+            let count = |n: u64, of: usize| usize::try_from(n).unwrap_or(usize::MAX).min(of);
+            let n = rec.samples.len();
+            let in_journal = held.as_ref().map_or(0, |h| count(h.samples, n));
+            let mag_in_journal = held
                 .as_ref()
-                .map_or(0, |(_, n)| usize::try_from(*n).unwrap_or(usize::MAX))
-                .min(samples.len());
+                .map_or(0, |h| count(h.mag_readings, mag_readings));
             let kept = match held {
-                Some((path, _)) if in_journal > 0 => format!(
-                    "the journal {} holds the first {in_journal}: `imu-dumper recover --acc-file {}` \
-                     writes them once the storage works",
-                    path.display(),
+                Some(h) if in_journal > 0 => format!(
+                    "the journal {} holds the first {in_journal}{}: `imu-dumper recover --acc-file \
+                     {}` writes them once the storage works",
+                    h.path.display(),
+                    if mag_readings > 0 {
+                        format!(" (and {mag_in_journal} magnetometer readings)")
+                    } else {
+                        String::new()
+                    },
                     intended_acc.display()
                 ),
                 _ => "no journal holds any of them".to_string(),
             };
-            let lost = samples.len() - in_journal;
+            let lost = n - in_journal;
             Err(SaveError::Lost {
-                samples: samples.len(),
+                samples: n,
                 lost,
+                mag_readings,
+                mag_lost: mag_readings - mag_in_journal,
                 intended_acc,
                 problem,
                 fallback_dir: policy.fallback_dir.clone(),
@@ -425,15 +347,15 @@ async fn fallback<S: Store>(
     }
 }
 
-/// Run `f` on a blocking thread with the store and the samples, and hand both back.
+/// Run `f` on a blocking thread with the store and the recording, and hand both back.
 async fn blocking<S: Store, T: Send + 'static>(
     mut store: S,
-    samples: Vec<Sample>,
-    f: impl FnOnce(&mut S, &[Sample]) -> T + Send + 'static,
-) -> Result<(S, Vec<Sample>, T), SaveError> {
+    rec: Recorded,
+    f: impl FnOnce(&mut S, &Recorded) -> T + Send + 'static,
+) -> Result<(S, Recorded, T), SaveError> {
     tokio::task::spawn_blocking(move || {
-        let out = f(&mut store, &samples);
-        (store, samples, out)
+        let out = f(&mut store, &rec);
+        (store, rec, out)
     })
     .await
     .map_err(|e| SaveError::Task(e.to_string()))
@@ -442,6 +364,8 @@ async fn blocking<S: Store, T: Send + 'static>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::recorder::store::{JournalHolds, SessionPaths};
+    use crate::sample::{MagRecording, Sample};
     use nalgebra::Vector3;
     use std::collections::VecDeque;
     use std::io;
@@ -451,7 +375,7 @@ mod tests {
     struct Scripted {
         intended: VecDeque<DurableError>,
         fallback_fails: bool,
-        journal: Option<(PathBuf, u64)>,
+        journal: Option<JournalHolds>,
         log: Arc<Mutex<Vec<String>>>,
     }
 
@@ -461,7 +385,11 @@ mod tests {
             let s = Self {
                 intended: errors.into(),
                 fallback_fails: false,
-                journal: Some((PathBuf::from("/data/acc.txt.journal"), 2)),
+                journal: Some(JournalHolds {
+                    path: PathBuf::from("/data/acc.txt.journal"),
+                    samples: 2,
+                    mag_readings: 1,
+                }),
                 log: Arc::clone(&log),
             };
             (s, log)
@@ -469,11 +397,12 @@ mod tests {
     }
 
     impl Store for Scripted {
-        fn write_intended(&mut self, samples: &[Sample]) -> Result<(), DurableError> {
-            self.log
-                .lock()
-                .unwrap()
-                .push(format!("intended {}", samples.len()));
+        fn write_intended(&mut self, rec: &Recorded) -> Result<(), DurableError> {
+            self.log.lock().unwrap().push(format!(
+                "intended {} {}",
+                rec.samples.len(),
+                rec.mag.len()
+            ));
             match self.intended.pop_front() {
                 Some(e) => Err(e),
                 None => Ok(()),
@@ -481,19 +410,24 @@ mod tests {
         }
         fn write_fallback(
             &mut self,
-            samples: &[Sample],
+            rec: &Recorded,
             dir: &Path,
-        ) -> Result<(PathBuf, PathBuf), DurableError> {
-            self.log
-                .lock()
-                .unwrap()
-                .push(format!("fallback {}", samples.len()));
+        ) -> Result<FallbackFiles, DurableError> {
+            self.log.lock().unwrap().push(format!(
+                "fallback {} {}",
+                rec.samples.len(),
+                rec.mag.len()
+            ));
             if self.fallback_fails {
                 return Err(io_error(5, dir));
             }
-            Ok((dir.join("acc.txt"), dir.join("gyr.txt")))
+            Ok(FallbackFiles {
+                acc: dir.join("acc.txt"),
+                gyr: dir.join("gyr.txt"),
+                mag: (!rec.mag.is_empty()).then(|| dir.join("mag.txt")),
+            })
         }
-        fn journal_holds(&self) -> Option<(PathBuf, u64)> {
+        fn journal_holds(&self) -> Option<JournalHolds> {
             self.journal.clone()
         }
         fn drop_journal(&mut self) -> Option<String> {
@@ -501,11 +435,12 @@ mod tests {
             self.journal = None;
             None
         }
-        fn intended(&self) -> (PathBuf, PathBuf) {
-            (
-                PathBuf::from("/data/acc.txt"),
-                PathBuf::from("/data/gyr.txt"),
-            )
+        fn intended(&self) -> SessionPaths {
+            SessionPaths {
+                acc: PathBuf::from("/data/acc.txt"),
+                gyr: PathBuf::from("/data/gyr.txt"),
+                mag: PathBuf::from("/data/mag.txt"),
+            }
         }
     }
 
@@ -517,14 +452,20 @@ mod tests {
         }
     }
 
-    fn samples(n: usize) -> Vec<Sample> {
-        (0..n)
+    /// `n` samples, and a magnetometer reading with every other one.
+    fn samples(n: usize) -> Recorded {
+        let samples: Vec<Sample> = (0..n)
             .map(|i| Sample {
                 t_s: i as f64 * 0.01,
                 acc_raw: Vector3::new(1.0, 2.0, 3.0),
                 gyr_raw: Vector3::new(4.0, 5.0, 6.0),
             })
-            .collect()
+            .collect();
+        let mut mag = MagRecording::default();
+        for s in samples.iter().step_by(2) {
+            mag.push(s.t_s, Vector3::new(7.0, 8.0, 9.0));
+        }
+        Recorded { samples, mag }
     }
 
     fn policy(timeout_s: u64, fallback: &Path) -> SavePolicy {
@@ -540,7 +481,7 @@ mod tests {
         policy: &SavePolicy,
         shutdown: &Shutdown,
         stop_on_first_trouble: bool,
-    ) -> (Result<Vec<Sample>, SaveError>, Vec<WriteTrouble>, Duration) {
+    ) -> (Result<Recorded, SaveError>, Vec<WriteTrouble>, Duration) {
         let start = Instant::now();
         let mut seen = Vec::new();
         let s = shutdown.clone();
@@ -562,7 +503,8 @@ mod tests {
         let shutdown = Shutdown::new();
         shutdown.trigger();
         let (r, seen, _) = run(store, &policy(600, d), &shutdown, false).await;
-        assert_eq!(r.expect("written").len(), 5);
+        let rec = r.expect("written");
+        assert_eq!((rec.samples.len(), rec.mag.len()), (5, 3));
         let waits: Vec<f64> = seen.iter().map(|t| t.retry_in.as_secs_f64()).collect();
         assert_eq!(waits, [0.5, 1.0, 2.0]);
         assert!(
@@ -646,7 +588,7 @@ mod tests {
         );
         let log = log.lock().unwrap();
         assert_eq!(log.last().map(String::as_str), Some("drop journal"));
-        assert!(log.contains(&"fallback 5".to_string()));
+        assert!(log.contains(&"fallback 5 3".to_string()));
     }
 
     #[tokio::test(start_paused = true)]
@@ -671,6 +613,10 @@ mod tests {
         assert!(took < Duration::from_secs(1), "{took:?}");
         let msg = r.unwrap_err().to_string();
         assert!(msg.starts_with("all 5 samples were written to "), "{msg}");
+        assert!(
+            msg.contains("/gyr.txt (and 3 magnetometer readings to ") && msg.contains("/mag.txt)"),
+            "{msg}"
+        );
         assert!(msg.contains("imu-dumper calibrate --acc-file "), "{msg}");
     }
 
@@ -685,12 +631,18 @@ mod tests {
         let Err(e @ SaveError::Lost { lost, samples, .. }) = r else {
             panic!("expected lost samples: {r:?}");
         };
-        // The journal holds the first two of five.
+        // The journal holds the first two of five, and one of three readings.
         assert_eq!((lost, samples), (3, 5));
         let msg = e.to_string();
-        assert!(msg.starts_with("3 of 5 samples are lost"), "{msg}");
         assert!(
-            msg.contains("holds the first 2: `imu-dumper recover --acc-file /data/acc.txt`"),
+            msg.starts_with("3 of 5 samples (and 2 of 3 magnetometer readings) are lost"),
+            "{msg}"
+        );
+        assert!(
+            msg.contains(
+                "holds the first 2 (and 1 magnetometer readings): `imu-dumper recover --acc-file \
+                 /data/acc.txt`"
+            ),
             "{msg}"
         );
     }

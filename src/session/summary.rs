@@ -8,15 +8,21 @@ use crate::calib::{self, live};
 use crate::recorder::target::{self, Targets};
 use crate::recorder::RecordOutcome;
 
-/// `recording: N samples in ACC and GYR (...)`, with the frames of another MAVLink dialect
-/// when there were any.
+/// `recording: N samples in ACC and GYR (...)`, with `, K magnetometer readings in MAG` when
+/// readings arrived, and the frames of another MAVLink dialect when there were any.
 pub fn recording_line(outcome: &RecordOutcome, acc: &Path, gyr: &Path) -> String {
     let other = match outcome.decode.other_frames {
         0 => String::new(),
         n => format!(", {n} frames of messages another MAVLink dialect defines"),
     };
+    let mag = match (&outcome.mag_file, &outcome.mag) {
+        (Some(path), Some(m)) => {
+            format!(", {} magnetometer readings in {}", m.len(), path.display())
+        }
+        _ => String::new(),
+    };
     format!(
-        "recording: {} samples in {} and {} ({} checksum errors, {} skipped lines, {} disconnects{other})",
+        "recording: {} samples in {} and {}{mag} ({} checksum errors, {} skipped lines, {} disconnects{other})",
         outcome.samples,
         acc.display(),
         gyr.display(),

@@ -20,7 +20,9 @@ pub struct WireArgs {
     #[arg(long, value_enum, default_value_t = FormatArg::Auto)]
     pub format: FormatArg,
     /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
-    /// ignores a column, `t` is the device time, `temp` a temperature in deg C).
+    /// ignores a column, `t` is the device time, `temp` a temperature in deg C, `mx,my,mz` a
+    /// magnetometer: `_` in all three, or the three left off at the end of a line, is a line
+    /// without a reading).
     #[arg(long, default_value = "t,ax,ay,az,gx,gy,gz")]
     pub columns: String,
     /// Text format: unit of the `t` column.
@@ -62,7 +64,8 @@ pub struct SimWireArgs {
     #[arg(long, value_enum, default_value_t = SendFormatArg::Text)]
     pub format: SendFormatArg,
     /// Text format: column order, e.g. `t,ax,ay,az,gx,gy,gz` or `ax,ay,az,gx,gy,gz,_` (`_`
-    /// sends 0, `t` is the device time, `temp` the temperature in deg C).
+    /// sends 0, `t` is the device time, `temp` the temperature in deg C, `mx,my,mz` sends `_`:
+    /// the simulated IMU has no magnetometer).
     #[arg(long, default_value = "t,ax,ay,az,gx,gy,gz")]
     pub columns: String,
     /// Text format: unit of the `t` column.
@@ -145,6 +148,13 @@ pub struct RecordArgs {
     /// Gyroscope output file.
     #[arg(long = "gyr-file", visible_alias = "gyr_file", requires = "acc_file")]
     pub gyr_file: Option<PathBuf>,
+    /// Magnetometer output file (IMUCalibDumper format, `t mx my mz` at the times of the
+    /// samples the readings came with), written only when the stream carries readings (text
+    /// columns mx,my,mz, WitMotion 0x54 frames, MAVLink xmag..zmag). Default: mag.txt beside
+    /// the accelerometer file (in the session folder with --sessions-dir, where a relative path
+    /// goes too).
+    #[arg(long = "mag-file", visible_alias = "mag_file", value_name = "PATH")]
+    pub mag_file: Option<PathBuf>,
     /// Write each session into a new timestamped folder here (acc.txt, gyr.txt, parameters,
     /// report, plot) and, after a successful calibration, point the `latest` link at it.
     /// Default: $STATE_DIRECTORY when systemd sets it.
@@ -225,6 +235,10 @@ pub struct RecoverArgs {
     /// The gyroscope file to write (default: the one the journal names).
     #[arg(long = "gyr-file", visible_alias = "gyr_file")]
     pub gyr_file: Option<PathBuf>,
+    /// The magnetometer file to write, when the journal holds readings (default: the one the
+    /// journal names).
+    #[arg(long = "mag-file", visible_alias = "mag_file", value_name = "PATH")]
+    pub mag_file: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -11,7 +11,8 @@
 //!   command line wins even when it equals the built-in default (`--baud 115200`).
 //! - Where the recording goes is one choice (`acc_file` + `gyr_file`, or a session folder in
 //!   `sessions_dir`): if the command line names any of the three, the file's three are all
-//!   ignored, so the file's pair can never silently override `--sessions-dir`.
+//!   ignored, so the file's pair can never silently override `--sessions-dir`; the file's
+//!   `mag_file` goes with them (it was meant beside the file's pair).
 //! - Every option of `record` has exactly one key (`schema::KEYS`), except `--config` itself and
 //!   imu_tk2's accepted-but-unused `alpha` and `use_acc_G`; unknown keys are errors. Tests hold
 //!   the key table, the schema, the merge, the rendering and the shipped file to each other.
@@ -19,11 +20,12 @@
 //! - Values are checked by the same parsers that use them later, and the merged settings are
 //!   validated before `record` touches the port: a setting can only fail before the recording,
 //!   never after it.
-//! - Paths are kept as written: relative ones are relative to the working directory; `plot` and
-//!   `ini` are relative to the session folder in sessions mode (resolved by `record`).
+//! - Paths are kept as written: relative ones are relative to the working directory; `plot`,
+//!   `ini` and `mag_file` are relative to the session folder in sessions mode (resolved by
+//!   `record`).
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::{Context, Result};
@@ -42,7 +44,7 @@ mod schema;
 pub use render::render;
 #[cfg(test)]
 use schema::KEYS;
-use schema::{ConfigFile, LogFilter};
+use schema::{ConfigFile, FilePath, LogFilter};
 
 /// The file `record` and `check-config` read when neither `--config` nor `IMU_DUMPER_CONFIG`
 /// names one (and it exists).
@@ -164,6 +166,7 @@ fn merge(a: &mut RecordArgs, f: ConfigFile, m: &ArgMatches) {
             "sessions_dir" => a.sessions_dir, o.sessions_dir;
             "acc_file" => a.acc_file, o.acc_file;
             "gyr_file" => a.gyr_file, o.gyr_file;
+            "mag_file" => a.mag_file, o.mag_file.map(|p| PathBuf::from(String::from(p)));
         }
     }
 }
@@ -247,6 +250,21 @@ fn validate(a: &RecordArgs) -> Result<(), String> {
     }
     if a.poses == 0 {
         return Err("session.poses (--poses) must be at least 1, got 0".to_owned());
+    }
+    if let Some(mag) = &a.mag_file {
+        let key = "output.mag_file (--mag-file)";
+        mag.to_str()
+            .map_or(Ok(FilePath), str::parse::<FilePath>)
+            .map_err(|e| format!("{key}: {e}"))?;
+        if [&a.acc_file, &a.gyr_file]
+            .into_iter()
+            .any(|f| f.as_ref() == Some(mag))
+        {
+            return Err(format!(
+                "{key} must be another file than output.acc_file and output.gyr_file, got {}",
+                mag.display()
+            ));
+        }
     }
     if a.acc_file.is_some() != a.gyr_file.is_some() {
         return Err(
@@ -380,6 +398,7 @@ calibrate = false
 sessions_dir = "sessions"
 acc_file = "a.txt"
 gyr_file = "g.txt"
+mag_file = "m.txt"
 overwrite = true
 write_retry_timeout = 30.0
 fallback_dir = "/var/tmp/fb"
@@ -535,6 +554,7 @@ level = "debug"
             "sessions_dir",
             "acc_file",
             "gyr_file",
+            "mag_file",
             "plot",
             "ini",
             "nominal_1g_norm",
@@ -655,6 +675,59 @@ level = "debug"
         assert_eq!(a.sessions_dir, None);
         let a = resolve(text, &[]).expect("valid");
         assert_eq!(a.gyr_file.as_deref(), Some(Path::new("g")));
+    }
+
+    #[test]
+    fn the_magnetometer_file_goes_with_the_destination_and_is_checked() {
+        let text = "[output]\nacc_file = \"a\"\ngyr_file = \"g\"\nmag_file = \"m\"\n";
+        let a = resolve(text, &[]).expect("valid");
+        assert_eq!(a.mag_file.as_deref(), Some(Path::new("m")));
+        // The file's is meant beside the file's pair: another destination drops it.
+        for argv in [
+            &["--sessions-dir", "/tmp/x"][..],
+            &["--acc-file", "A", "--gyr-file", "G"],
+        ] {
+            assert_eq!(
+                resolve(text, argv).expect("valid").mag_file,
+                None,
+                "{argv:?}"
+            );
+        }
+        let a = resolve(text, &["--mag-file", "M"]).expect("valid");
+        assert_eq!(a.mag_file.as_deref(), Some(Path::new("M")));
+        for (bad, words) in [
+            ("mag_file = \"\"", "an empty path"),
+            ("mag_file = \"data/\"", "`data/` names a folder, not a file"),
+            ("mag_file = \"..\"", "`..` names a folder"),
+            ("mag_file = true", "a string"),
+        ] {
+            let msg = format!(
+                "{:#}",
+                resolve(&format!("[output]\n{bad}\n"), &[]).expect_err(bad)
+            );
+            assert!(
+                msg.contains("line 2") && msg.contains(words),
+                "{bad}: {msg}"
+            );
+        }
+        let msg = format!(
+            "{:#}",
+            resolve(
+                "[output]\nacc_file = \"a\"\ngyr_file = \"g\"\nmag_file = \"g\"\n",
+                &[]
+            )
+            .expect_err("same file")
+        );
+        assert!(
+            msg.contains("output.mag_file (--mag-file) must be another file"),
+            "{msg}"
+        );
+        // On the command line (clap itself refuses an empty one).
+        let e = resolve("", &["--mag-file", "out/"]).expect_err("a folder");
+        assert!(
+            format!("{e:#}").contains("--mag-file): `out/` names a folder"),
+            "{e:#}"
+        );
     }
 
     #[test]

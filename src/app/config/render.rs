@@ -71,6 +71,7 @@ fn value_of(a: &RecordArgs, id: &str) -> Option<String> {
         "sessions_dir" => return path(&a.sessions_dir),
         "acc_file" => return path(&a.acc_file),
         "gyr_file" => return path(&a.gyr_file),
+        "mag_file" => return path(&a.mag_file),
         "overwrite" => a.overwrite.to_string(),
         "write_retry_timeout" => float(a.write_retry_timeout),
         "fallback_dir" => return path(&a.fallback_dir),

@@ -50,6 +50,7 @@ pub const KEYS: &[(&str, &str, &str)] = &[
     ("output", "sessions_dir", "sessions_dir"),
     ("output", "acc_file", "acc_file"),
     ("output", "gyr_file", "gyr_file"),
+    ("output", "mag_file", "mag_file"),
     ("output", "overwrite", "overwrite"),
     ("output", "write_retry_timeout", "write_retry_timeout"),
     ("output", "fallback_dir", "fallback_dir"),
@@ -142,6 +143,7 @@ pub(super) struct OutputKeys {
     pub(super) sessions_dir: Option<PathBuf>,
     pub(super) acc_file: Option<PathBuf>,
     pub(super) gyr_file: Option<PathBuf>,
+    pub(super) mag_file: Option<Checked<FilePath>>,
     pub(super) overwrite: Option<bool>,
     pub(super) write_retry_timeout: Option<f64>,
     pub(super) fallback_dir: Option<PathBuf>,
@@ -262,6 +264,24 @@ impl FromStr for ColumnSpec {
     type Err = imu_dumper::wire::WireConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         TextConfig::parse(s, TimeUnit::Us).map(|_| ColumnSpec)
+    }
+}
+
+/// A path that names a file: not empty, and not a folder's (`data/`, `..`). Checked on load, so
+/// that the error names the line, rather than when the file is written at the stop.
+pub(super) struct FilePath;
+
+impl FromStr for FilePath {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.is_empty() {
+            return Err("an empty path: name a file".to_owned());
+        }
+        let names_file = !s.ends_with('/') && std::path::Path::new(s).file_name().is_some();
+        if !names_file {
+            return Err(format!("`{s}` names a folder, not a file"));
+        }
+        Ok(FilePath)
     }
 }
 

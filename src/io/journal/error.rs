@@ -47,6 +47,22 @@ pub enum JournalError {
     )]
     NotFinite { index: u64, t_s: f64 },
 
+    /// A magnetometer reading the files could not hold; refused at `append_mag`.
+    #[error(
+        "magnetometer reading {index} (t = {t_s} s) has a NaN or infinite value, which the \
+         files cannot hold"
+    )]
+    MagNotFinite { index: u64, t_s: f64 },
+
+    /// A magnetometer reading for a journal created without a magnetometer file: recovery
+    /// would have nowhere to put it.
+    #[error(
+        "{}: the journal was created without a magnetometer file, so it cannot hold a \
+         magnetometer reading",
+        path.display()
+    )]
+    NoMagFile { path: PathBuf },
+
     /// The provenance text is unreasonably long.
     #[error("the provenance is {len} bytes; at most {MAX_PROVENANCE_BYTES} are allowed")]
     ProvenanceTooLong { len: usize },

@@ -35,9 +35,11 @@
 //!   number are right, so a torn or garbled tail is dropped and reported, never returned as a
 //!   sample.
 //!
-//! - [`recover`] turns a journal back into the two files, byte for byte what a clean stop would
-//!   have written, never overwriting a file, and refuses the journal of a running recorder
-//!   ([`JournalError::InUse`]).
+//! - [`recover`] turns a journal back into the two files (and the magnetometer file when it
+//!   holds readings), byte for byte what a clean stop would have written, never overwriting a
+//!   file, and refuses the journal of a running recorder ([`JournalError::InUse`]).
+//! - Magnetometer readings get the same guarantees: they are records of the same journal
+//!   ([`JournalWriter::append_mag`]), synced with the samples.
 //!
 //! [`write_session_files`]: crate::io::durable::write_session_files
 
@@ -50,10 +52,10 @@ mod writer;
 pub use error::JournalError;
 pub use read::{decode_journal, read_journal, Damage, JournalContents};
 pub use record::{
-    crc32, encode_header, encode_record, DamageKind, JournalHeader, FORMAT_VERSION, MAGIC,
-    MAX_PROVENANCE_BYTES, RECORD_BYTES,
+    crc32, encode_header, encode_mag_record, encode_record, DamageKind, JournalHeader, Record,
+    FORMAT_VERSION, FORMAT_VERSION_1, MAGIC, MAX_PROVENANCE_BYTES, RECORD_BYTES,
 };
-pub use recovery::{recover, JournalFate, Recovered};
+pub use recovery::{recover, recover_with_mag, JournalFate, Recovered};
 pub use writer::{
     find_journal, journal_path, JournalStats, JournalWriter, FLUSH_RECORDS, SYNC_INTERVAL_S,
 };

@@ -10,21 +10,24 @@
 //!
 //! [`recover`]: super::recover
 //!
-//! Invariant: a sample is returned only from a record that decodes (CRC and sequence number
-//! right) and that follows only such records.
+//! Invariant: a sample (or a magnetometer reading) is returned only from a record that decodes
+//! (CRC and sequence number right) and that follows only such records.
 
 use std::fs;
 use std::path::Path;
 
 use super::error::{io_err, JournalError};
-use super::record::{decode_header, decode_record, DamageKind, JournalHeader, RECORD_BYTES};
+use super::record::{
+    decode_header, decode_record, DamageKind, JournalHeader, Record, RECORD_BYTES,
+};
 use crate::io::durable::Step;
-use crate::sample::Sample;
+use crate::sample::{MagRecording, Sample};
 
 /// Where a journal's records stop being trustworthy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Damage {
-    /// Index of the first record not returned (= the number of samples returned).
+    /// Index of the first record not returned (= the number of records returned: samples and
+    /// magnetometer readings).
     pub record: u64,
     /// Its byte offset in the file.
     pub offset: u64,
@@ -40,6 +43,9 @@ pub struct JournalContents {
     pub header: JournalHeader,
     /// The samples of all records before the first damaged one, in order.
     pub samples: Vec<Sample>,
+    /// The magnetometer readings among those records, in order (empty in a version 1 journal
+    /// and for a recording without a magnetometer).
+    pub mag: MagRecording,
     /// Bytes after the last returned record (0 for an intact journal).
     pub torn_bytes: u64,
     /// `None` when every byte after the header belongs to an intact record.
@@ -54,18 +60,22 @@ pub fn decode_journal(bytes: &[u8], path: &Path) -> Result<JournalContents, Jour
         reason,
     })?;
     let body = &bytes[header_len..];
+    let version = header.format_version;
     let mut samples = Vec::with_capacity(body.len() / RECORD_BYTES);
+    let mut mag = MagRecording::default();
+    let mut records = 0usize;
     let mut damage = None;
     for (i, r) in body.chunks(RECORD_BYTES).enumerate() {
         let seq = i as u64;
-        match decode_record(seq, r) {
-            Ok(s) => samples.push(s),
+        match decode_record(version, seq, r) {
+            Ok(Record::Imu(s)) => samples.push(s),
+            Ok(Record::Mag { t_s, mag_raw }) => mag.push(t_s, mag_raw),
             Err(kind) => {
                 let after = body.get((i + 1) * RECORD_BYTES..).unwrap_or(&[]);
                 let intact_records_after = after
                     .chunks_exact(RECORD_BYTES)
                     .enumerate()
-                    .filter(|(k, r)| decode_record(seq + 1 + *k as u64, r).is_ok())
+                    .filter(|(k, r)| decode_record(version, seq + 1 + *k as u64, r).is_ok())
                     .count() as u64;
                 damage = Some(Damage {
                     record: seq,
@@ -76,11 +86,13 @@ pub fn decode_journal(bytes: &[u8], path: &Path) -> Result<JournalContents, Jour
                 break;
             }
         }
+        records += 1;
     }
-    let torn_bytes = (body.len() - samples.len() * RECORD_BYTES) as u64;
+    let torn_bytes = (body.len() - records * RECORD_BYTES) as u64;
     Ok(JournalContents {
         header,
         samples,
+        mag,
         torn_bytes,
         damage,
     })
@@ -95,7 +107,7 @@ pub fn read_journal(path: &Path) -> Result<JournalContents, JournalError> {
 #[cfg(test)]
 mod tests {
     use super::super::record::tests::{header, sample};
-    use super::super::record::{encode_header, encode_record, MAGIC};
+    use super::super::record::{encode_header, encode_mag_record, encode_record, MAGIC};
     use super::*;
     use proptest::prelude::*;
 
@@ -119,7 +131,7 @@ mod tests {
             prop_assert_eq!(&c.samples[..keep], &good[..]);
             prop_assert_eq!(
                 c.torn_bytes as usize,
-                bytes.len() - encode_header(&h).len() - c.samples.len() * RECORD_BYTES
+                bytes.len() - encode_header(&h).len() - (c.samples.len() + c.mag.len()) * RECORD_BYTES
             );
         }
 
@@ -155,6 +167,29 @@ mod tests {
                 assert_eq!(d.kind, DamageKind::Incomplete);
                 assert_eq!(d.intact_records_after, 0);
             }
+        }
+        // Magnetometer readings among the samples: each cut keeps a prefix of both.
+        let mut bytes = h.clone();
+        let mut seq = 0u64;
+        for i in 0..6usize {
+            let s = sample(i);
+            bytes.extend_from_slice(&encode_record(seq, &s));
+            seq += 1;
+            if i % 2 == 0 {
+                bytes.extend_from_slice(&encode_mag_record(seq, s.t_s, &s.acc_raw));
+                seq += 1;
+            }
+        }
+        let whole = decode_journal(&bytes, Path::new("j")).unwrap();
+        assert_eq!((whole.samples.len(), whole.mag.len()), (6, 3));
+        assert_eq!(whole.mag.t_s, [sample(0).t_s, sample(2).t_s, sample(4).t_s]);
+        assert_eq!(whole.mag.mag_raw[1], sample(2).acc_raw);
+        for cut in h.len()..=bytes.len() {
+            let c = decode_journal(&bytes[..cut], Path::new("j")).unwrap();
+            let records = (cut - h.len()) / RECORD_BYTES;
+            assert_eq!(c.samples.len() + c.mag.len(), records, "cut {cut}");
+            assert_eq!(c.samples[..], whole.samples[..c.samples.len()]);
+            assert_eq!(c.mag.t_s[..], whole.mag.t_s[..c.mag.len()]);
         }
         // Cut inside the header: strict.
         for cut in 0..h.len() {

@@ -5,7 +5,7 @@
 //! torn or garbled record is never taken for a sample; a header decodes only when every field
 //! is in bounds and its CRC-32 matches; encoding and decoding round-trip bit for bit (tested).
 //!
-//! # Format (version 1, little-endian)
+//! # Format (version 2, little-endian; version 1 is read too)
 //!
 //! Header, created complete (written to a temporary file, synced, then linked into place, so a
 //! journal never exists with a partial header):
@@ -20,20 +20,26 @@
 //! | 24 | 8 | start wall time, i64 nanoseconds since the Unix epoch (UTC) |
 //! | 32 | 4 + n | accelerometer target path: u32 length, then the bytes (absolute) |
 //! |  | 4 + n | gyroscope target path, the same way |
+//! |  | 4 + n | magnetometer target path, the same way; length 0: none (version 2 only) |
 //! |  | 4 + n | provenance: u32 length, then UTF-8 (free-form; JSON by convention) |
 //! |  |  | zero padding up to `H - 4` |
 //! | H - 4 | 4 | CRC-32 of bytes `0 .. H - 4` |
 //!
 //! Then records of 64 bytes each, record `i` at `H + 64 i` (records never straddle a 4 KiB
-//! page, so a torn page write damages whole records):
+//! page, so a torn page write damages whole records). A record is an IMU sample or, in
+//! version 2, a magnetometer reading (at the time of the sample it came with, written after
+//! that sample's record):
 //!
-//! | offset | bytes | field |
-//! | --- | --- | --- |
-//! | 0 | 8 | `t_s`, f64 bits |
-//! | 8 | 24 | accelerometer x, y, z, f64 bits |
-//! | 32 | 24 | gyroscope x, y, z, f64 bits |
-//! | 56 | 4 | sequence number: `i` modulo 2^32, u32 |
-//! | 60 | 4 | CRC-32 of bytes 0 .. 60 |
+//! | offset | bytes | IMU sample | magnetometer reading |
+//! | --- | --- | --- | --- |
+//! | 0 | 8 | `t_s`, f64 bits | `t_s`, f64 bits |
+//! | 8 | 24 | accelerometer x, y, z, f64 bits | magnetometer x, y, z, f64 bits |
+//! | 32 | 24 | gyroscope x, y, z, f64 bits | zero |
+//! | 56 | 4 | sequence word: `i` modulo 2^31 (version 1: modulo 2^32), u32 | `i` modulo 2^31, plus 2^31 |
+//! | 60 | 4 | CRC-32 of bytes 0 .. 60 | the same |
+//!
+//! The sequence number counts every record, of either kind, so a record out of place is caught
+//! whatever its kind; the kind bit is under the CRC like everything else.
 //!
 //! CRC-32 is the IEEE polynomial (as zlib, PNG and Ethernet; `crc32("123456789") = 0xCBF43926`).
 
@@ -45,8 +51,10 @@ use crate::sample::Sample;
 
 /// The first 8 bytes of every journal.
 pub const MAGIC: [u8; 8] = *b"IMUDJRNL";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes (it reads [`FORMAT_VERSION_1`] too).
+pub const FORMAT_VERSION: u32 = 2;
+/// The first version: IMU samples only, no magnetometer path in the header.
+pub const FORMAT_VERSION_1: u32 = 1;
 /// Bytes per record.
 pub const RECORD_BYTES: usize = 64;
 /// Upper bound on the provenance text.
@@ -58,6 +66,8 @@ const FIXED_HEADER: usize = 32;
 const RECORD_PAYLOAD: usize = RECORD_BYTES - 4;
 /// Header lengths above this are treated as garbage rather than allocated.
 const MAX_HEADER_BYTES: usize = 64 << 20;
+/// The sequence word's bit that marks a magnetometer record (version 2).
+const MAG_KIND: u32 = 1 << 31;
 
 /// What a journal's header says.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,10 +77,22 @@ pub struct JournalHeader {
     pub acc_path: PathBuf,
     /// Where the recorder was going to write the gyroscope file (absolute).
     pub gyr_path: PathBuf,
+    /// Where the recorder was going to write the magnetometer file, should readings arrive
+    /// (absolute); `None` for a recording without one, and in version 1.
+    pub mag_path: Option<PathBuf>,
     /// When the journal was created, nanoseconds since the Unix epoch (UTC).
     pub start_unix_ns: i64,
     /// Free-form text from the recorder (device, wire format, options; JSON by convention).
     pub provenance: String,
+}
+
+/// One record of a journal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Record {
+    /// An IMU sample.
+    Imu(Sample),
+    /// A magnetometer reading, at the time of the sample it came with.
+    Mag { t_s: f64, mag_raw: Vector3<f64> },
 }
 
 /// What is wrong with the first record that was not returned.
@@ -80,7 +102,8 @@ pub enum DamageKind {
     Incomplete,
     /// The record's CRC-32 does not match.
     Checksum,
-    /// The CRC matches but the sequence number is not the record's index.
+    /// The CRC matches but the sequence number is not the record's index (both modulo the
+    /// version's range).
     Sequence { found: u32, expected: u32 },
 }
 
@@ -146,9 +169,27 @@ pub fn crc32(data: &[u8]) -> u32 {
 // ---------------------------------------------------------------------------------------------
 // Encoding (sans-I/O)
 
-/// One record, as written.
-pub fn encode_record(seq: u64, s: &Sample) -> [u8; RECORD_BYTES] {
+/// A record of `vals` with the sequence word `word`, CRC included.
+fn encode_words(vals: [f64; 7], word: u32) -> [u8; RECORD_BYTES] {
     let mut r = [0u8; RECORD_BYTES];
+    for (dst, v) in r.chunks_exact_mut(8).zip(vals) {
+        dst.copy_from_slice(&v.to_bits().to_le_bytes());
+    }
+    r[56..60].copy_from_slice(&word.to_le_bytes());
+    let crc = crc32(&r[..RECORD_PAYLOAD]);
+    r[60..64].copy_from_slice(&crc.to_le_bytes());
+    r
+}
+
+/// The sequence number `seq` as a version 2 record stores it: modulo 2^31 (the top bit is the
+/// kind).
+fn seq_word(seq: u64) -> u32 {
+    // Truncation intended: the index modulo 2^31.
+    (seq as u32) & !MAG_KIND
+}
+
+/// One IMU sample's record, at position `seq` among all records, as written.
+pub fn encode_record(seq: u64, s: &Sample) -> [u8; RECORD_BYTES] {
     let vals = [
         s.t_s,
         s.acc_raw.x,
@@ -158,18 +199,17 @@ pub fn encode_record(seq: u64, s: &Sample) -> [u8; RECORD_BYTES] {
         s.gyr_raw.y,
         s.gyr_raw.z,
     ];
-    for (dst, v) in r.chunks_exact_mut(8).zip(vals) {
-        dst.copy_from_slice(&v.to_bits().to_le_bytes());
-    }
-    // Truncation intended: the sequence number is the index modulo 2^32.
-    r[56..60].copy_from_slice(&(seq as u32).to_le_bytes());
-    let crc = crc32(&r[..RECORD_PAYLOAD]);
-    r[60..64].copy_from_slice(&crc.to_le_bytes());
-    r
+    encode_words(vals, seq_word(seq))
 }
 
-/// Decode record `seq`, or say what is wrong with it.
-pub(super) fn decode_record(seq: u64, r: &[u8]) -> Result<Sample, DamageKind> {
+/// One magnetometer reading's record (version 2), at position `seq` among all records.
+pub fn encode_mag_record(seq: u64, t_s: f64, mag_raw: &Vector3<f64>) -> [u8; RECORD_BYTES] {
+    let vals = [t_s, mag_raw.x, mag_raw.y, mag_raw.z, 0.0, 0.0, 0.0];
+    encode_words(vals, seq_word(seq) | MAG_KIND)
+}
+
+/// Decode record `seq` of a journal of format `version`, or say what is wrong with it.
+pub(super) fn decode_record(version: u32, seq: u64, r: &[u8]) -> Result<Record, DamageKind> {
     let Ok(r) = <&[u8; RECORD_BYTES]>::try_from(r) else {
         return Err(DamageKind::Incomplete);
     };
@@ -177,8 +217,13 @@ pub(super) fn decode_record(seq: u64, r: &[u8]) -> Result<Sample, DamageKind> {
     if crc32(&r[..RECORD_PAYLOAD]) != stored {
         return Err(DamageKind::Checksum);
     }
-    let found = u32::from_le_bytes([r[56], r[57], r[58], r[59]]);
-    let expected = seq as u32;
+    let word = u32::from_le_bytes([r[56], r[57], r[58], r[59]]);
+    let (found, expected, mag) = if version == FORMAT_VERSION_1 {
+        // Truncation intended: version 1 numbers records modulo 2^32.
+        (word, seq as u32, false)
+    } else {
+        (word & !MAG_KIND, seq_word(seq), word & MAG_KIND != 0)
+    };
     if found != expected {
         return Err(DamageKind::Sequence { found, expected });
     }
@@ -187,10 +232,17 @@ pub(super) fn decode_record(seq: u64, r: &[u8]) -> Result<Sample, DamageKind> {
         b.copy_from_slice(&r[8 * k..8 * k + 8]);
         f64::from_bits(u64::from_le_bytes(b))
     };
-    Ok(Sample {
-        t_s: f(0),
-        acc_raw: Vector3::new(f(1), f(2), f(3)),
-        gyr_raw: Vector3::new(f(4), f(5), f(6)),
+    Ok(if mag {
+        Record::Mag {
+            t_s: f(0),
+            mag_raw: Vector3::new(f(1), f(2), f(3)),
+        }
+    } else {
+        Record::Imu(Sample {
+            t_s: f(0),
+            acc_raw: Vector3::new(f(1), f(2), f(3)),
+            gyr_raw: Vector3::new(f(4), f(5), f(6)),
+        })
     })
 }
 
@@ -216,12 +268,19 @@ fn path_from_bytes(b: &[u8]) -> Option<PathBuf> {
     std::str::from_utf8(b).ok().map(PathBuf::from)
 }
 
-/// The header bytes of a journal (its length is a multiple of [`RECORD_BYTES`]).
+/// The header bytes of a journal (its length is a multiple of [`RECORD_BYTES`]), in the layout
+/// of `h.format_version` (a version 1 header has no magnetometer path).
 pub fn encode_header(h: &JournalHeader) -> Vec<u8> {
     let acc = path_bytes(&h.acc_path);
     let gyr = path_bytes(&h.gyr_path);
+    let mag = h.mag_path.as_deref().map(path_bytes).unwrap_or_default();
     let prov = h.provenance.as_bytes();
-    let body = FIXED_HEADER + 12 + acc.len() + gyr.len() + prov.len() + 4;
+    let mut fields: Vec<&[u8]> = vec![&acc, &gyr];
+    if h.format_version != FORMAT_VERSION_1 {
+        fields.push(&mag);
+    }
+    fields.push(prov);
+    let body = FIXED_HEADER + fields.iter().map(|f| 4 + f.len()).sum::<usize>() + 4;
     let total = body.div_ceil(RECORD_BYTES) * RECORD_BYTES;
 
     let mut b = Vec::with_capacity(total);
@@ -231,7 +290,7 @@ pub fn encode_header(h: &JournalHeader) -> Vec<u8> {
     b.extend_from_slice(&(RECORD_BYTES as u32).to_le_bytes());
     b.extend_from_slice(&0u32.to_le_bytes());
     b.extend_from_slice(&h.start_unix_ns.to_le_bytes());
-    for field in [&acc[..], &gyr[..], prov] {
+    for field in fields {
         b.extend_from_slice(&(field.len() as u32).to_le_bytes());
         b.extend_from_slice(field);
     }
@@ -263,9 +322,10 @@ pub(super) fn decode_header(bytes: &[u8]) -> Result<(JournalHeader, usize), Stri
         ));
     }
     let version = u32_at(8).unwrap_or(0);
-    if version != FORMAT_VERSION {
+    if version != FORMAT_VERSION && version != FORMAT_VERSION_1 {
         return Err(format!(
-            "journal format version {version}; this build reads version {FORMAT_VERSION}"
+            "journal format version {version}; this build reads versions {FORMAT_VERSION_1} \
+             and {FORMAT_VERSION}"
         ));
     }
     let header_len = u32_at(12).unwrap_or(0) as usize;
@@ -319,6 +379,16 @@ pub(super) fn decode_header(bytes: &[u8]) -> Result<(JournalHeader, usize), Stri
     let gyr = field("gyroscope path")?;
     let gyr_path = path_from_bytes(gyr)
         .ok_or_else(|| "journal header: gyroscope path is not UTF-8".to_owned())?;
+    let mag_path = match version {
+        FORMAT_VERSION_1 => None,
+        _ => match field("magnetometer path")? {
+            [] => None,
+            m => Some(
+                path_from_bytes(m)
+                    .ok_or_else(|| "journal header: magnetometer path is not UTF-8".to_owned())?,
+            ),
+        },
+    };
     let provenance = std::str::from_utf8(field("provenance")?)
         .map_err(|e| format!("journal header: the provenance is not UTF-8 ({e})"))?
         .to_owned();
@@ -327,6 +397,7 @@ pub(super) fn decode_header(bytes: &[u8]) -> Result<(JournalHeader, usize), Stri
             format_version: version,
             acc_path,
             gyr_path,
+            mag_path,
             start_unix_ns,
             provenance,
         },
@@ -378,6 +449,7 @@ pub(super) mod tests {
             format_version: FORMAT_VERSION,
             acc_path: PathBuf::from("/data/run 1/acc.txt"),
             gyr_path: PathBuf::from("/data/run 1/gyr.txt"),
+            mag_path: Some(PathBuf::from("/data/run 1/mag.txt")),
             start_unix_ns: 1_767_225_600_123_456_789,
             provenance: r#"{"device":"/dev/ttyUSB0","format":"witmotion","µ":1}"#.to_owned(),
         }
@@ -401,6 +473,25 @@ pub(super) mod tests {
         let (back, len) = decode_header(&b).unwrap();
         assert_eq!(back, h);
         assert_eq!(len, b.len());
+        // Without a magnetometer, and in version 1 (which has no place for one).
+        for (version, mag) in [(FORMAT_VERSION, None), (FORMAT_VERSION_1, None)] {
+            let h = JournalHeader {
+                format_version: version,
+                mag_path: mag,
+                ..header()
+            };
+            let (back, _) = decode_header(&encode_header(&h)).unwrap();
+            assert_eq!(back, h);
+        }
+        let v1 = encode_header(&JournalHeader {
+            format_version: FORMAT_VERSION_1,
+            ..header()
+        });
+        assert_eq!(
+            decode_header(&v1).unwrap().0.mag_path,
+            None,
+            "not written in version 1"
+        );
     }
 
     #[test]
@@ -408,7 +499,9 @@ pub(super) mod tests {
         for i in [0usize, 1, 77, (1 << 32) + 5] {
             let s = sample(i);
             let r = encode_record(i as u64, &s);
-            let back = decode_record(i as u64, &r).unwrap();
+            let Ok(Record::Imu(back)) = decode_record(FORMAT_VERSION, i as u64, &r) else {
+                panic!("record {i}");
+            };
             assert_eq!(back.t_s.to_bits(), s.t_s.to_bits());
             for (a, b) in back
                 .acc_raw
@@ -423,21 +516,59 @@ pub(super) mod tests {
 
     #[test]
     fn every_single_byte_error_in_a_record_is_caught() {
-        let r = encode_record(3, &sample(3));
-        for pos in 0..RECORD_BYTES {
-            for bit in 0..8 {
-                let mut bad = r;
-                bad[pos] ^= 1 << bit;
-                assert!(decode_record(3, &bad).is_err(), "byte {pos} bit {bit}");
+        let mag = encode_mag_record(3, 0.5, &Vector3::new(1.0, -2.0, 3.0));
+        for r in [encode_record(3, &sample(3)), mag] {
+            for pos in 0..RECORD_BYTES {
+                for bit in 0..8 {
+                    let mut bad = r;
+                    bad[pos] ^= 1 << bit;
+                    assert!(
+                        decode_record(FORMAT_VERSION, 3, &bad).is_err(),
+                        "byte {pos} bit {bit}"
+                    );
+                }
             }
+            // A valid record at the wrong place (swapped or duplicated writes).
+            assert_eq!(
+                decode_record(FORMAT_VERSION, 4, &r).unwrap_err(),
+                DamageKind::Sequence {
+                    found: 3,
+                    expected: 4
+                }
+            );
         }
-        // A valid record at the wrong place (swapped or duplicated writes).
-        assert_eq!(
-            decode_record(4, &r).unwrap_err(),
-            DamageKind::Sequence {
-                found: 3,
-                expected: 4
+    }
+
+    #[test]
+    fn magnetometer_records_round_trip_and_share_the_sequence() {
+        let m = Vector3::new(-0.0, 412.5, f64::MIN_POSITIVE);
+        for seq in [0u64, 7, (1 << 31) - 1, 1 << 31, (1 << 32) + 9] {
+            let r = encode_mag_record(seq, 12.25, &m);
+            match decode_record(FORMAT_VERSION, seq, &r) {
+                Ok(Record::Mag { t_s, mag_raw }) => {
+                    assert_eq!(t_s, 12.25);
+                    for (a, b) in mag_raw.iter().zip(m.iter()) {
+                        assert_eq!(a.to_bits(), b.to_bits());
+                    }
+                }
+                other => panic!("seq {seq}: {other:?}"),
             }
-        );
+            let imu = encode_record(seq, &sample(1));
+            assert!(matches!(
+                decode_record(FORMAT_VERSION, seq, &imu),
+                Ok(Record::Imu(_))
+            ));
+        }
+        // A version 1 journal knows no kind: its sequence word is the whole index.
+        let r = encode_record(5, &sample(5));
+        assert!(matches!(
+            decode_record(FORMAT_VERSION_1, 5, &r),
+            Ok(Record::Imu(_))
+        ));
+        let mag = encode_mag_record(5, 0.0, &m);
+        assert!(matches!(
+            decode_record(FORMAT_VERSION_1, 5, &mag),
+            Err(DamageKind::Sequence { .. })
+        ));
     }
 }

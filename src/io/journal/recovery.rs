@@ -1,7 +1,8 @@
-//! Recovery: turning the journal of an unfinished recording back into its two files.
+//! Recovery: turning the journal of an unfinished recording back into its files.
 //!
-//! [`recover`] turns a journal back into the two files, byte for byte what a clean stop would
-//! have written (it calls [`write_session_files`] with the journal's samples), never
+//! [`recover`] turns a journal back into the two files (three with magnetometer readings: the
+//! magnetometer file the journal's header names), byte for byte what a clean stop would have
+//! written (it calls [`write_session_files_with_mag`] with the journal's records), never
 //! overwriting a file, then removes the journal. A target that already holds exactly those
 //! bytes (a clean stop killed between its two file moves) counts as done, so such a recording
 //! is not stuck. The writer holds an exclusive lock on its journal for as long as it lives (the
@@ -12,7 +13,7 @@
 //! holds, and removes the journal only once the files are durable; a journal with intact
 //! records after its damage is kept as `<journal>.damaged` rather than removed.
 //!
-//! [`write_session_files`]: crate::io::durable::write_session_files
+//! [`write_session_files_with_mag`]: crate::io::durable::write_session_files_with_mag
 
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
@@ -22,9 +23,9 @@ use super::read::{read_journal, Damage};
 use super::record::JournalHeader;
 use super::writer::{find_journal, journal_path, lock};
 use crate::io::durable::{
-    self, fsync_dir, parent_dir, write_session_files_with, DurableError, Existing, Step,
+    self, fsync_dir, parent_dir, write_session_files_with, DurableError, Existing, MagFile, Step,
 };
-use crate::sample::Sample;
+use crate::sample::{MagRecording, Sample};
 
 /// What happened to the journal after [`recover`].
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -51,11 +52,19 @@ pub struct Recovered {
     /// Per target (acc, gyr): it was already there with exactly these bytes (a commit that was
     /// interrupted after moving it into place), so it was left alone.
     pub already_in_place: [bool; 2],
+    /// The magnetometer file written (or found in place), when the journal held readings.
+    pub mag_path: Option<PathBuf>,
+    /// The recovered magnetometer readings, as in the journal (for an in-process use, pass
+    /// them through [`mag_as_written`](crate::io::durable::mag_as_written)).
+    pub mag: MagRecording,
+    /// The magnetometer file was already there with exactly these bytes.
+    pub mag_already_in_place: bool,
     pub journal: JournalFate,
 }
 
-/// Turn the journal of an unfinished recording back into its two files, byte for byte what a
-/// clean stop with the same samples would have written, then remove the journal.
+/// Turn the journal of an unfinished recording back into its files, byte for byte what a
+/// clean stop with the same samples (and magnetometer readings) would have written, then
+/// remove the journal.
 ///
 /// `journal_or_acc_path` is the journal itself or the accelerometer file it belongs to.
 /// `targets` (acc, gyr) default to the paths in the journal's header.
@@ -66,6 +75,16 @@ pub struct Recovered {
 pub fn recover(
     journal_or_acc_path: &Path,
     targets: Option<(&Path, &Path)>,
+) -> Result<Recovered, JournalError> {
+    recover_with_mag(journal_or_acc_path, targets, None)
+}
+
+/// [`recover`], with the magnetometer readings going to `mag_target` instead of the file the
+/// journal's header names.
+pub fn recover_with_mag(
+    journal_or_acc_path: &Path,
+    targets: Option<(&Path, &Path)>,
+    mag_target: Option<&Path>,
 ) -> Result<Recovered, JournalError> {
     let journal = resolve_journal(journal_or_acc_path)?;
     // Held until the end, so a recorder cannot start on it and a second recovery cannot race.
@@ -90,10 +109,29 @@ pub fn recover(
             "journal damaged: recovering the samples before the damage"
         );
     }
-    let already_in_place = write_session_files_with(
+    let mag_path = match (mag_target, &contents.header.mag_path) {
+        _ if contents.mag.is_empty() => None,
+        (Some(m), _) => Some(m.to_path_buf()),
+        (None, Some(m)) => Some(m.clone()),
+        (None, None) => {
+            // Only a journal written by hand gets here: the writer refuses readings then.
+            tracing::warn!(
+                journal = %journal.display(),
+                readings = contents.mag.len(),
+                "magnetometer readings but no magnetometer file named: not recovered"
+            );
+            None
+        }
+    };
+    let mag_file = mag_path.as_deref().map(|path| MagFile {
+        path,
+        readings: &contents.mag,
+    });
+    let [acc_kept, gyr_kept, mag_kept] = write_session_files_with(
         &acc_path,
         &gyr_path,
         &contents.samples,
+        mag_file,
         Existing::KeepIfIdentical,
     )?;
 
@@ -118,7 +156,10 @@ pub fn recover(
         samples: contents.samples,
         torn_bytes: contents.torn_bytes,
         damage: contents.damage,
-        already_in_place,
+        already_in_place: [acc_kept, gyr_kept],
+        mag_path,
+        mag: contents.mag,
+        mag_already_in_place: mag_kept,
         journal: fate,
     })
 }

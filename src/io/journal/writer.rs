@@ -1,5 +1,5 @@
-//! Where a journal lives and the recorder's side of it, [`JournalWriter`]: create, append,
-//! sync, commit.
+//! Where a journal lives and the recorder's side of it, [`JournalWriter`]: create, append
+//! samples and magnetometer readings, sync, commit.
 //!
 //! # Where
 //!
@@ -13,6 +13,9 @@
 //!   then linked into place.
 //! - The file holds the header and whole records only: a failed write is cut back to the last
 //!   whole record and its records stay buffered for the next write.
+//! - Records are numbered in the order they are appended, samples and magnetometer readings in
+//!   one sequence; a magnetometer reading is appended after the sample it came with (a
+//!   catch-up may write it later), so the two kinds are counted apart ([`JournalStats`]).
 //! - The writer holds an exclusive lock on its journal for as long as it lives (the kernel drops
 //!   it with the process, kill -9 included).
 
@@ -22,13 +25,16 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use super::error::{io_err, JournalError};
+use nalgebra::Vector3;
+
 use super::record::{
-    encode_header, encode_record, JournalHeader, FORMAT_VERSION, MAX_PROVENANCE_BYTES, RECORD_BYTES,
+    encode_header, encode_mag_record, encode_record, JournalHeader, FORMAT_VERSION,
+    MAX_PROVENANCE_BYTES, RECORD_BYTES,
 };
 use crate::io::durable::{
     self, create_dir_all_durable, fsync_dir, parent_dir, write_session_files, DurableError, Step,
 };
-use crate::sample::Sample;
+use crate::sample::{MagRecording, Sample};
 
 /// Records the writer buffers before handing them to the kernel (16 KiB).
 pub const FLUSH_RECORDS: usize = 256;
@@ -60,6 +66,10 @@ pub struct JournalStats {
     pub synced_records: u64,
     /// fdatasync calls made.
     pub syncs: u64,
+    /// Magnetometer readings appended.
+    pub mag_records: u64,
+    /// Magnetometer readings handed to the kernel.
+    pub written_mag_records: u64,
 }
 
 /// The recorder's side of the journal: create it when recording starts, [`append`] every
@@ -81,8 +91,12 @@ pub struct JournalWriter {
     /// The targets as the caller gave them (for [`JournalWriter::commit`]).
     acc_path: PathBuf,
     gyr_path: PathBuf,
+    /// Whether the header names a magnetometer file (readings may be appended).
+    has_mag_file: bool,
     /// Encoded records not yet handed to the kernel.
     buf: Vec<u8>,
+    /// Of them, magnetometer readings.
+    buf_mag: u64,
     /// Bytes of the file known to be written (header plus whole records); writes start here.
     file_len: u64,
     /// Hand `buf` to the kernel once it holds this many bytes (raised after a failed write, so
@@ -101,10 +115,23 @@ impl JournalWriter {
     /// the wall time now and `provenance`. The journal is durable (synced, folder synced) when
     /// this returns.
     ///
-    /// Fails with [`JournalError::Exists`] when a journal is already there.
+    /// Fails with [`JournalError::Exists`] when a journal is already there. A journal made
+    /// here holds no magnetometer reading ([`JournalWriter::create_with_mag`] does).
     pub fn create(
         acc_path: &Path,
         gyr_path: &Path,
+        provenance: &str,
+    ) -> Result<Self, JournalError> {
+        Self::create_with_mag(acc_path, gyr_path, None, provenance)
+    }
+
+    /// [`JournalWriter::create`], with the header also naming the magnetometer file
+    /// (`mag_path`, made absolute) that recovery writes when readings were appended
+    /// ([`JournalWriter::append_mag`]).
+    pub fn create_with_mag(
+        acc_path: &Path,
+        gyr_path: &Path,
+        mag_path: Option<&Path>,
         provenance: &str,
     ) -> Result<Self, JournalError> {
         if provenance.len() > MAX_PROVENANCE_BYTES {
@@ -122,6 +149,9 @@ impl JournalWriter {
             format_version: FORMAT_VERSION,
             acc_path: std::path::absolute(acc_path).map_err(io_err(Step::Open, acc_path))?,
             gyr_path: std::path::absolute(gyr_path).map_err(io_err(Step::Open, gyr_path))?,
+            mag_path: mag_path
+                .map(|m| std::path::absolute(m).map_err(io_err(Step::Open, m)))
+                .transpose()?,
             start_unix_ns: unix_now_ns(),
             provenance: provenance.to_owned(),
         };
@@ -147,7 +177,9 @@ impl JournalWriter {
             path,
             acc_path: acc_path.to_path_buf(),
             gyr_path: gyr_path.to_path_buf(),
+            has_mag_file: mag_path.is_some(),
             buf: Vec::with_capacity(FLUSH_RECORDS * RECORD_BYTES),
+            buf_mag: 0,
             file_len: bytes.len() as u64,
             flush_at: FLUSH_RECORDS * RECORD_BYTES,
             oldest_unsynced_s: None,
@@ -181,9 +213,43 @@ impl JournalWriter {
             });
         }
         self.buf
-            .extend_from_slice(&encode_record(self.stats.records, s));
+            .extend_from_slice(&encode_record(self.next_seq(), s));
         self.stats.records += 1;
-        self.oldest_unsynced_s.get_or_insert(s.t_s);
+        self.appended(s.t_s)
+    }
+
+    /// Append one magnetometer reading at `t_s` (the time of the sample it came with, which
+    /// should be appended first), buffered like the samples.
+    ///
+    /// Refused for a journal created without a magnetometer file ([`JournalError::NoMagFile`])
+    /// and for a NaN or infinite value ([`JournalError::MagNotFinite`]).
+    pub fn append_mag(&mut self, t_s: f64, mag_raw: &Vector3<f64>) -> Result<(), JournalError> {
+        if !self.has_mag_file {
+            return Err(JournalError::NoMagFile {
+                path: self.path.clone(),
+            });
+        }
+        if !(t_s.is_finite() && mag_raw.iter().all(|v| v.is_finite())) {
+            return Err(JournalError::MagNotFinite {
+                index: self.stats.mag_records,
+                t_s,
+            });
+        }
+        self.buf
+            .extend_from_slice(&encode_mag_record(self.next_seq(), t_s, mag_raw));
+        self.stats.mag_records += 1;
+        self.buf_mag += 1;
+        self.appended(t_s)
+    }
+
+    /// The position of the next record: every record appended so far, of either kind.
+    fn next_seq(&self) -> u64 {
+        self.stats.records + self.stats.mag_records
+    }
+
+    /// After a record went into the buffer: note its time, hand the buffer over when full.
+    fn appended(&mut self, t_s: f64) -> Result<(), JournalError> {
+        self.oldest_unsynced_s.get_or_insert(t_s);
         if self.buf.len() >= self.flush_at {
             self.flush()?;
         }
@@ -237,8 +303,11 @@ impl JournalWriter {
         match res {
             Ok(()) => {
                 self.file_len += self.buf.len() as u64;
-                self.stats.written_records += (self.buf.len() / RECORD_BYTES) as u64;
+                let records = (self.buf.len() / RECORD_BYTES) as u64;
+                self.stats.written_records += records - self.buf_mag;
+                self.stats.written_mag_records += self.buf_mag;
                 self.buf.clear();
+                self.buf_mag = 0;
                 self.flush_at = FLUSH_RECORDS * RECORD_BYTES;
                 Ok(())
             }
@@ -256,29 +325,53 @@ impl JournalWriter {
     /// works again, instead of the buffer growing with the whole session.
     pub fn drop_unwritten(&mut self) {
         self.buf.clear();
+        self.buf_mag = 0;
         self.stats.records = self.stats.written_records;
+        self.stats.mag_records = self.stats.written_mag_records;
         self.flush_at = FLUSH_RECORDS * RECORD_BYTES;
     }
 
     /// Append `samples[records..]` (the part of the recorder's copy the journal does not hold
-    /// yet), at most `max` of them, then sync once everything is in. Returns whether the journal
-    /// now holds all of `samples`. `samples` must start with what was appended so far.
+    /// yet), at most `max` of them, and the magnetometer readings the journal lacks up to the
+    /// last of those samples (a reading has its sample's time), then sync once everything is
+    /// in. Returns whether the journal now holds all of `samples` and `mag`. Both must start
+    /// with what was appended so far.
     ///
     /// On error the unwritten part is dropped again ([`JournalWriter::drop_unwritten`]), so a
     /// later call starts from what the file really holds.
-    pub fn catch_up(&mut self, samples: &[Sample], max: usize) -> Result<bool, JournalError> {
+    pub fn catch_up(
+        &mut self,
+        samples: &[Sample],
+        mag: &MagRecording,
+        max: usize,
+    ) -> Result<bool, JournalError> {
         let from = usize::try_from(self.stats.records).unwrap_or(usize::MAX);
         let to = from.saturating_add(max).min(samples.len());
+        let mag_from = usize::try_from(self.stats.mag_records).unwrap_or(usize::MAX);
+        let mag_to = if to == samples.len() {
+            mag.len()
+        } else {
+            match to.checked_sub(1).and_then(|i| samples.get(i)) {
+                Some(last) => mag.t_s.partition_point(|t| *t <= last.t_s),
+                None => 0,
+            }
+        }
+        .max(mag_from.min(mag.len()));
+        let done = to == samples.len() && mag_to == mag.len();
         let res = (|| {
             for s in samples.get(from..to).unwrap_or(&[]) {
                 self.append(s)?;
             }
-            if to == samples.len() {
+            let readings = mag.t_s.iter().zip(&mag.mag_raw);
+            for (t, m) in readings.take(mag_to).skip(mag_from) {
+                self.append_mag(*t, m)?;
+            }
+            if done {
                 self.sync_now()?;
             } else {
                 self.flush()?;
             }
-            Ok(to == samples.len())
+            Ok(done)
         })();
         if res.is_err() {
             self.drop_unwritten();
@@ -299,7 +392,9 @@ impl JournalWriter {
     /// the next step fail), write the final files durably from `samples` (the recorder's own
     /// copy, which must be what was appended), then remove the journal.
     ///
-    /// On error the journal stays, complete, for [`recover`](super::recover).
+    /// On error the journal stays, complete, for [`recover`](super::recover). For a recording
+    /// without magnetometer readings: the recorder writes those with
+    /// [`write_session_files_with_mag`](crate::io::durable::write_session_files_with_mag).
     pub fn commit(mut self, samples: &[Sample], overwrite: bool) -> Result<(), JournalError> {
         self.sync_now()?;
         if samples.len() as u64 != self.stats.records {
@@ -363,29 +458,72 @@ mod tests {
             .collect()
     }
 
+    /// A reading with every tenth sample, at its time.
+    fn readings(all: &[Sample]) -> MagRecording {
+        let mut m = MagRecording::default();
+        for s in all.iter().step_by(10) {
+            m.push(s.t_s, Vector3::new(s.t_s, -1.0, 2.0));
+        }
+        m
+    }
+
     #[test]
     fn a_journal_that_lost_its_buffer_catches_up_from_the_samples_in_memory() {
         let dir = tempfile::tempdir().unwrap();
         let (acc, gyr) = (dir.path().join("acc.txt"), dir.path().join("gyr.txt"));
         let all = samples(1000);
-        let mut j = JournalWriter::create(&acc, &gyr, "{}").unwrap();
-        for s in &all[..600] {
+        let mag = readings(&all);
+        let mag_path = dir.path().join("mag.txt");
+        let mut j = JournalWriter::create_with_mag(&acc, &gyr, Some(&mag_path), "{}").unwrap();
+        for (i, s) in all[..600].iter().enumerate() {
             j.append(s).unwrap();
+            if i % 10 == 0 {
+                j.append_mag(mag.t_s[i / 10], &mag.mag_raw[i / 10]).unwrap();
+            }
         }
         // As after a failed write: what did not reach the file is forgotten, not buffered.
         let written = j.stats().written_records;
         assert!(written > 0 && written < 600, "{written}");
         j.drop_unwritten();
         assert_eq!(j.stats().records, written);
+        assert_eq!(j.stats().mag_records, j.stats().written_mag_records);
         // Bounded steps, then the rest; only a complete journal is synced.
-        assert!(!j.catch_up(&all, 100).unwrap());
+        assert!(!j.catch_up(&all, &mag, 100).unwrap());
         assert_eq!(j.stats().records, written + 100);
-        assert!(j.catch_up(&all, usize::MAX).unwrap());
+        // The readings up to the last sample caught up, none beyond.
+        let upto = usize::try_from(written + 100).unwrap();
+        assert_eq!(j.stats().mag_records as usize, (upto - 1) / 10 + 1);
+        assert!(j.catch_up(&all, &mag, usize::MAX).unwrap());
         assert_eq!(j.stats().synced_records, 1000);
-        assert!(j.catch_up(&all, usize::MAX).unwrap(), "nothing left to do");
+        assert!(
+            j.catch_up(&all, &mag, usize::MAX).unwrap(),
+            "nothing left to do"
+        );
         let back = read_journal(j.path()).unwrap();
         assert_eq!(back.samples, all, "every sample once, in order");
+        assert_eq!(back.mag, mag, "every reading once, in order");
+        assert_eq!(back.header.mag_path.as_deref(), Some(mag_path.as_path()));
         assert!(back.damage.is_none());
+    }
+
+    #[test]
+    fn magnetometer_readings_need_a_file_and_finite_values() {
+        let dir = tempfile::tempdir().unwrap();
+        let (acc, gyr) = (dir.path().join("acc.txt"), dir.path().join("gyr.txt"));
+        let mut j = JournalWriter::create(&acc, &gyr, "").unwrap();
+        let e = j.append_mag(0.0, &Vector3::new(1.0, 2.0, 3.0)).unwrap_err();
+        assert!(matches!(e, JournalError::NoMagFile { .. }), "{e}");
+        j.finish_and_remove().unwrap();
+        let mag = dir.path().join("mag.txt");
+        let mut j = JournalWriter::create_with_mag(&acc, &gyr, Some(&mag), "").unwrap();
+        let e = j
+            .append_mag(0.0, &Vector3::new(1.0, f64::NAN, 3.0))
+            .unwrap_err();
+        assert!(
+            matches!(e, JournalError::MagNotFinite { index: 0, .. }),
+            "{e}"
+        );
+        assert_eq!(j.stats().mag_records, 0);
     }
 
     #[test]
