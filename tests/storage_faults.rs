@@ -15,7 +15,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use imu_dumper::io::journal::read_journal;
-use imu_dumper::sim::stream::Stream;
+use imu_dumper::sample::MagRecording;
+use imu_dumper::sim::stream::{self, Damage, Stream, StreamFormat};
+use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::SerialPort;
 
 mod common;
@@ -342,4 +344,101 @@ fn when_the_fallback_fails_too_the_lost_samples_are_counted() {
         "{err}"
     );
     assert!(err.contains(&format!("holds the first {kept}")), "{err}");
+}
+
+const NINE_AXIS: &str = "t,ax,ay,az,gx,gy,gz,mx,my,mz";
+
+/// The simulated session as 9-axis text lines: a magnetometer reading on every fourth line.
+fn nine_axis_stream() -> Stream {
+    let sim = calibration_session(21);
+    let mut m = MagRecording::default();
+    for (k, &t) in sim.recording.t_s.iter().enumerate().step_by(4) {
+        let k = k as f64;
+        m.push(t, nalgebra::Vector3::new(k % 613.0, -250.5, 1e3 - k % 97.0));
+    }
+    let cfg = TextConfig::parse(NINE_AXIS, TimeUnit::Us).expect("columns");
+    stream::encode(
+        &sim.recording,
+        &StreamFormat::Text(cfg),
+        &Damage::default(),
+        0.05,
+        7.5,
+        25.0,
+        Some(&m),
+    )
+}
+
+#[test]
+fn the_fallback_holds_the_magnetometer_file_too_and_the_lost_count_names_it() {
+    let Some(fs_) = Tmpfs::mount(8 * 1024) else {
+        return;
+    };
+    let s = nine_axis_stream();
+    let nine = ["--no-calibrate", "--columns", NINE_AXIS];
+    // A clean stop's magnetometer file.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut r = Recorder::start(
+        &dir.path().join("acc.txt"),
+        &dir.path().join("gyr.txt"),
+        &nine,
+    );
+    r.feed(&s);
+    r.wait_for("receiving samples");
+    signal(&r.child, "-INT");
+    assert_eq!(r.exit_code(), Some(0), "{}", r.stderr());
+    let want_mag = fs::read(dir.path().join("mag.txt")).expect("mag");
+    assert_eq!(lines(&want_mag), s.mag_valid.len());
+
+    // A full disk, then a second signal: all three files in the fallback folder.
+    let filler = fs_.fill_leaving(1024);
+    let fallback = tempfile::tempdir().expect("fallback");
+    let fb = fallback.path().display().to_string();
+    let (acc, gyr) = (fs_.mnt.join("s/acc.txt"), fs_.mnt.join("s/gyr.txt"));
+    let mut args = nine.to_vec();
+    args.extend(["--fallback-dir", &fb]);
+    let mut r = Recorder::start(&acc, &gyr, &args);
+    r.feed(&s);
+    r.wait_for("crash protection is off");
+    signal(&r.child, "-INT");
+    r.wait_for("cannot write the recording");
+    signal(&r.child, "-INT");
+    assert_eq!(r.exit_code(), Some(73), "{}", r.stderr());
+    let sessions: Vec<PathBuf> = fs::read_dir(fallback.path())
+        .expect("fallback folder")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    assert_eq!(sessions.len(), 1, "{sessions:?}");
+    let got_mag = fs::read(sessions[0].join("mag.txt")).expect("fallback mag");
+    assert!(
+        got_mag == want_mag,
+        "fallback mag.txt differs from a clean stop's"
+    );
+    let said = format!(
+        "(and {} magnetometer readings to {})",
+        s.mag_valid.len(),
+        sessions[0].join("mag.txt").display()
+    );
+    assert!(r.stderr().contains(&said), "{}", r.stderr());
+    fs::remove_file(&filler).expect("free the space");
+    let _ = fs::remove_dir_all(fs_.mnt.join("s"));
+
+    // Nowhere to write: what is lost counts the readings too.
+    fs_.fill_leaving(1024);
+    let blocker = tempfile::NamedTempFile::new().expect("file");
+    let fb = blocker.path().join("fallback").display().to_string();
+    let mut args = nine.to_vec();
+    args.extend(["--fallback-dir", &fb, "--write-retry-timeout", "2"]);
+    let mut r = Recorder::start(&acc, &gyr, &args);
+    r.feed(&s);
+    r.wait_for("crash protection is off");
+    signal(&r.child, "-INT");
+    assert_eq!(r.exit_code(), Some(74), "{}", r.stderr());
+    let kept = read_journal(&fs_.mnt.join("s/acc.txt.journal")).expect("the journal stays");
+    let lost_mag = s.mag_valid.len() - kept.mag.len();
+    assert!(kept.mag.len() > 100 && lost_mag > 0, "{}", kept.mag.len());
+    let said = format!(
+        "(and {lost_mag} of {} magnetometer readings) are lost",
+        s.mag_valid.len()
+    );
+    assert!(r.stderr().contains(&said), "{}", r.stderr());
 }
