@@ -664,7 +664,8 @@ mod tests {
     /// halves.
     type MagRun = (Vec<u8>, Option<[i16; 3]>, Pair, bool);
 
-    /// Pairs with an optional `0x54` frame before each (and garbage without 0x55 between):
+    /// Pairs with an optional `0x54` frame before each or between its halves (and garbage
+    /// without 0x55 between them):
     /// (stream, samples expected).
     fn with_mag_frames(runs: &[MagRun]) -> (Vec<u8>, Vec<WireSample>) {
         let mut input = Vec::new();
