@@ -21,6 +21,7 @@
 pub mod args;
 pub mod calibrate;
 pub mod config;
+pub mod demo;
 pub mod errors;
 pub mod evaluate;
 pub mod heading;
@@ -54,7 +55,7 @@ pub fn run(cli: Cli, shutdown: Shutdown) -> Result<()> {
         Command::Record(a) => record::record(&a, shutdown),
         Command::Recover(a) => record::recover(&a),
         Command::Ports => record::ports(),
-        Command::Demo(a) => record::demo(&a, shutdown),
+        Command::Demo(a) => demo::demo(&a, shutdown),
         Command::Watch(a) => watch::watch(&a, shutdown),
         Command::Status(a) => watch::status(&a),
         Command::Evaluate(a) => evaluate::evaluate(&a),

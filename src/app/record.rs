@@ -6,39 +6,30 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
-use serialport::SerialPort;
 
-use imu_dumper::calib::{CalibError, CalibOptions};
+use imu_dumper::calib::CalibError;
 use imu_dumper::daemon::notify::{self, Beats, Service};
 use imu_dumper::daemon::sessions;
 use imu_dumper::io::journal;
-use imu_dumper::io::outputs::OutputPlan;
+use imu_dumper::io::outputs::{self, OutputPlan};
 use imu_dumper::recorder::poses::SessionConfig;
 use imu_dumper::recorder::target;
 use imu_dumper::recorder::{
     self, Progress, RecordOptions, RecordOutcome, SavePolicy, SessionPaths,
 };
 use imu_dumper::serial::lock::{default_lock_dir, PortLock};
-use imu_dumper::serial::reader::{ByteSource, SerialSource};
+use imu_dumper::serial::reader::ByteSource;
 use imu_dumper::serial::{ports::list_ports, PortSettings};
 use imu_dumper::session::guide::Guide;
-use imu_dumper::session::log::log_progress;
-use imu_dumper::session::port::{
-    blocking, lock_failed, open_when_present, release_lock, relock_async,
-};
+use imu_dumper::session::port::{blocking, open_when_present, release_lock, relock_async};
 use imu_dumper::session::socket::{self, End};
 use imu_dumper::session::tracker::{with_nominal, Tracker};
 use imu_dumper::session::{summary, Outlets};
 use imu_dumper::shutdown::Shutdown;
-use imu_dumper::sim::stream::{self, Damage};
-use imu_dumper::sim::{simulated_session, SegmentKind, SimChoice};
 
-use super::args::{
-    DemoArgs, FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy, SimWireArgs, WireArgs,
-};
+use super::args::{FormatArg, PortArgs, RecordArgs, RecoverArgs, RecoverPolicy};
 use super::errors::{exit_code, CalibFailed};
-use super::stream::pace;
-use super::wire::{stream_format, wire_format};
+use super::wire::wire_format;
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
@@ -62,7 +53,7 @@ fn port_settings(p: &PortArgs) -> Result<PortSettings> {
 }
 
 /// Now as `YYYY-MM-DDTHH:MM:SSZ`.
-fn utc_now() -> String {
+pub(super) fn utc_now() -> String {
     let secs = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_secs() as i64)
@@ -220,7 +211,7 @@ fn in_session(p: &Option<PathBuf>, t: &Targets) -> Option<PathBuf> {
     })
 }
 
-fn record_with(
+pub(super) fn record_with(
     source: impl ByteSource + 'static,
     opts: RecordOptions,
     shutdown: Shutdown,
@@ -274,7 +265,7 @@ pub fn record(a: &RecordArgs, shutdown: Shutdown) -> Result<()> {
 }
 
 /// How a session ended, for its watchers: what it said, and its exit status and error.
-fn end_of(summary: Vec<String>, r: Result<(), &anyhow::Error>) -> End {
+pub(super) fn end_of(summary: Vec<String>, r: Result<(), &anyhow::Error>) -> End {
     match r {
         Ok(()) => End {
             summary,
@@ -290,7 +281,7 @@ fn end_of(summary: Vec<String>, r: Result<(), &anyhow::Error>) -> End {
 }
 
 /// The session's watch socket, when one can be opened (a session without one still records).
-fn publish(port: &Path, name: Option<&str>) -> Option<socket::Publisher> {
+pub(super) fn publish(port: &Path, name: Option<&str>) -> Option<socket::Publisher> {
     let started = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
@@ -308,7 +299,12 @@ fn publish(port: &Path, name: Option<&str>) -> Option<socket::Publisher> {
 
 /// The summary after a recording: samples, decode counts, the calibration (or why not),
 /// printed and kept in `said`.
-fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path, said: &mut Vec<String>) -> Result<()> {
+pub(super) fn report(
+    outcome: &RecordOutcome,
+    acc: &Path,
+    gyr: &Path,
+    said: &mut Vec<String>,
+) -> Result<()> {
     let line = summary::recording_line(outcome, acc, gyr);
     println!("{line}");
     said.push(line);
@@ -323,6 +319,7 @@ fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path, said: &mut Vec<String
                 println!("{l}");
                 said.push(l);
             }
+            report_mag(outcome, said);
             Ok(())
         }
         // A cancel (a second stop signal) stays a cancel: exit 130, not "not possible".
@@ -343,8 +340,39 @@ fn report(outcome: &RecordOutcome, acc: &Path, gyr: &Path, said: &mut Vec<String
     }
 }
 
+/// The magnetometer's calibration, when the session had readings: its warnings and lines, or
+/// why it could not be made (the acc/gyr result stands; the readings stay in their file for
+/// `calibrate --mag-file` later).
+fn report_mag(outcome: &RecordOutcome, said: &mut Vec<String>) {
+    match &outcome.mag_calibration {
+        None => {}
+        Some(Ok(m)) => {
+            for w in summary::warning_lines_of(&m.warnings) {
+                tracing::warn!("{w}");
+                said.push(format!("warning: {w}"));
+            }
+            for l in summary::mag_lines(m, None) {
+                println!("{l}");
+                said.push(l);
+            }
+        }
+        Some(Err(e)) => {
+            let file = outcome.mag_file.as_ref().map_or(String::new(), |p| {
+                format!(" (the readings are kept in {})", p.display())
+            });
+            let line = format!("the magnetometer could not be calibrated: {e}{file}");
+            tracing::warn!("{line}");
+            said.push(format!("warning: {line}"));
+        }
+    }
+}
+
 /// The final calibration against the targets: logged, and kept in `said`.
-fn warn_targets(outcome: &RecordOutcome, goal: &target::Targets, said: &mut Vec<String>) {
+pub(super) fn warn_targets(
+    outcome: &RecordOutcome,
+    goal: &target::Targets,
+    said: &mut Vec<String>,
+) {
     if let Some((info, warn)) = summary::target_lines(outcome, goal) {
         tracing::info!("{info}");
         said.push(info);
@@ -465,6 +493,7 @@ async fn record_session(
         FormatArg::Auto => format!("auto: text ({}), witmotion or mavlink", a.wire.columns),
     };
     let mut plan = OutputPlan::beside(&targets.acc, &targets.gyr, &a.suffix, None);
+    plan.mag_params = Some(outputs::with_suffix(&targets.mag, &a.suffix));
     plan.plot = in_session(&a.plot, &targets);
     plan.ini = in_session(&a.ini, &targets);
     plan.ini_g_line = a.ini_g_line;
@@ -552,144 +581,6 @@ pub fn ports() -> Result<()> {
     }
     for p in ports {
         println!("{p}");
-    }
-    Ok(())
-}
-
-pub fn demo(a: &DemoArgs, shutdown: Shutdown) -> Result<()> {
-    let rate = 200.0;
-    let out = simulated_session(&SimChoice::calibration(rate, a.seed))
-        .context("setting up the simulation")?;
-    let fmt = stream_format(&SimWireArgs {
-        format: a.format,
-        columns: "t,ax,ay,az,gx,gy,gz".into(),
-        time_unit: "us".into(),
-    })?;
-    // The recorder is told nothing of it: it recognises the format as `record` does by default.
-    let wire = WireArgs {
-        format: FormatArg::Auto,
-        columns: "t,ax,ay,az,gx,gy,gz".into(),
-        time_unit: "us".into(),
-        imu_index: 0,
-        mavlink_message: None,
-        mavlink_rate: None,
-    };
-    let s = stream::encode(
-        &out.recording,
-        &fmt,
-        &Damage::default(),
-        0.01,
-        12.345,
-        25.0,
-        None,
-    );
-    let (mut master, slave) = serialport::TTYPort::pair().context("creating a pseudo-terminal")?;
-    let slave_path = PathBuf::from(slave.name().unwrap_or_default());
-    std::fs::create_dir_all(&a.out_dir)
-        .with_context(|| format!("creating {}", a.out_dir.display()))?;
-    let acc = a.out_dir.join("acc.txt");
-    let gyr = a.out_dir.join("gyr.txt");
-    let duration = out.recording.duration_s();
-    println!(
-        "demo: simulated IMU on {} ({} samples, {:.0} s of session replayed at {}x)",
-        slave_path.display(),
-        out.recording.len(),
-        duration,
-        a.speed
-    );
-    let (format, stamper) = wire_format(&wire)?;
-    let opts = RecordOptions {
-        acc_file: acc.clone(),
-        gyr_file: gyr.clone(),
-        mag_file: a.out_dir.join(sessions::MAG_FILE),
-        format,
-        stamper,
-        calibrate: Some(CalibOptions::default()),
-        outputs: Some(OutputPlan::beside(&acc, &gyr, "params", None)),
-        unplugged_timeout: None,
-        beats: Beats::default(),
-        provenance: serde_json::json!({"device": slave_path.display().to_string(), "simulated": true, "seed": a.seed, "date_utc": utc_now(), "tool_version": env!("CARGO_PKG_VERSION")}),
-        overwrite: true,
-        mavlink_rate_hz: None,
-        save: SavePolicy {
-            retry_timeout: Duration::from_secs(600),
-            fallback_dir: std::env::temp_dir().join("imu-dumper-fallback"),
-        },
-    };
-    // One recorder per device, as for `record` (held to the end of the demo).
-    let lock_dir = a.lock_dir.clone().unwrap_or_else(default_lock_dir);
-    let lock = PortLock::acquire(&slave_path, &lock_dir).map_err(lock_failed)?;
-    let source = SerialSource::open(PortSettings::new(&slave_path))?;
-    let speed = a.speed;
-    let writer_stop = shutdown.clone();
-    let trigger = shutdown.clone();
-    let writer = std::thread::spawn(move || {
-        let r = pace(&mut master, &s, speed, &|| writer_stop.count() > 0);
-        // At the end of the stream, let the recorder drain what is in flight, then stop it as
-        // Ctrl-C would (a stop request already stops it: no pause then). Both ends of the
-        // pseudo-terminal stay open until the recorder has stopped (they are dropped after the
-        // join): closing them first would look like a pulled cable.
-        if writer_stop.count() == 0 {
-            std::thread::sleep(Duration::from_millis(700));
-            trigger.trigger();
-        }
-        (r, master, slave)
-    });
-    // On a terminal, the display `record` shows (with the live calibration); else log lines.
-    let mut said = Vec::new();
-    let (outcome, outlets) = if std::io::stdout().is_terminal() {
-        let goal = target::Targets {
-            max_poses: out
-                .trajectory
-                .segments()
-                .iter()
-                .filter(|s| s.kind == SegmentKind::Hold)
-                .count(),
-            ..target::Targets::default()
-        };
-        let scfg = SessionConfig {
-            target_poses: goal.max_poses,
-            ..SessionConfig::from_calib_options(&CalibOptions::default())
-        };
-        let guide = Guide::new(goal, Some(CalibOptions::default()));
-        // Published as "demo": `imu-dumper watch demo` follows it from another terminal.
-        let watch = publish(&slave_path, Some("demo"));
-        let mut outlets = Outlets::new(Service::from_env(), watch, false);
-        let mut tracker = Tracker::new(scfg, guide, shutdown.clone(), &mut outlets);
-        let o = record_with(source, opts, shutdown, |p| tracker.on(p))?;
-        drop(tracker);
-        outlets.finish_display();
-        warn_targets(&o, &goal, &mut said);
-        (o, Some(outlets))
-    } else {
-        (record_with(source, opts, shutdown, log_progress())?, None)
-    };
-    let (streamed, master, slave) = writer
-        .join()
-        .map_err(|_| anyhow::anyhow!("the simulated IMU thread failed"))?;
-    drop((master, slave));
-    streamed.context("streaming the simulated session")?;
-    release_lock(Some(lock));
-    let reported = report(&outcome, &acc, &gyr, &mut said);
-    if let Some(outlets) = outlets {
-        outlets.end("demo done", end_of(said, reported.as_ref().map(|_| ())));
-    }
-    reported?;
-    if let Some(Ok(o)) = &outcome.calibration {
-        let est = o.calibration;
-        let truth = out.truth;
-        println!("\nrecovered vs simulated truth:");
-        for (name, e, t) in [("acc", est.acc, truth.acc), ("gyr", est.gyr, truth.gyr)] {
-            println!(
-                "  {name} scale  {:>12.6e} {:>12.6e} {:>12.6e}\n  {name} truth  {:>12.6e} {:>12.6e} {:>12.6e}",
-                e.scale.x, e.scale.y, e.scale.z, t.scale.x, t.scale.y, t.scale.z
-            );
-            let errs = imu_dumper::eval::triad_errors(&e, &t);
-            println!(
-                "  {name} error: scale {:.0} {:.0} {:.0} ppm, misalignment up to {:.4} deg",
-                errs.scale_ppm[0], errs.scale_ppm[1], errs.scale_ppm[2], errs.max_misalignment_deg
-            );
-        }
     }
     Ok(())
 }

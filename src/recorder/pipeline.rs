@@ -30,6 +30,7 @@ use tokio::sync::mpsc;
 
 use nalgebra::Vector3;
 
+use crate::calib::mag::{MagError, MagOutcome};
 use crate::calib::{self, CalibError, CalibOptions, Outcome};
 use crate::daemon::notify::Beats;
 use crate::io::durable::{self, DurableError};
@@ -93,6 +94,8 @@ pub struct RecordOutcome {
     pub disconnects: u64,
     /// The calibration, when one was asked for.
     pub calibration: Option<Result<Outcome, CalibError>>,
+    /// The magnetometer's, when readings arrived and the calibration succeeded.
+    pub mag_calibration: Option<Result<MagOutcome, MagError>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -512,6 +515,7 @@ pub async fn record(
         reader_exit,
         disconnects,
         calibration: None,
+        mag_calibration: None,
     };
     if let Some(mut copts) = opts.calibrate {
         on_progress(&Progress::Calibrating);
@@ -534,22 +538,35 @@ pub async fn record(
             obj.insert("samples".into(), serde_json::json!(samples.len()));
             obj.insert("disconnects".into(), serde_json::json!(disconnects));
         }
-        let result = tokio::task::spawn_blocking(
-            move || -> Result<Result<Outcome, CalibError>, RecordError> {
+        let mag = outcome.mag.clone().filter(|m| !m.is_empty());
+        let (result, mag_result) =
+            tokio::task::spawn_blocking(move || -> Result<_, RecordError> {
                 // The values exactly as written: `calibrate` on the files gives the same result.
                 let rec: Recording = durable::session_samples_as_written(&samples)?;
                 let mut res = calib::calibrate(&rec, &copts);
-                if let (Ok(o), Some(plan)) = (&mut res, &plan) {
+                let mut mag_res = None;
+                if let Ok(o) = &mut res {
                     o.report.provenance = Some(provenance);
-                    let files = outputs::render(plan, o, &rec, copts.g_mag, &title)?;
-                    outputs::write_all_atomic(&files)?;
+                    mag_res = mag.map(|m| {
+                        let mopts = calib::mag::MagOptions {
+                            field_ut: None,
+                            cancel: copts.cancel.clone(),
+                        };
+                        calib::mag::calibrate(&rec, o, &m, &mopts)
+                    });
+                    if let Some(plan) = &plan {
+                        let m = mag_res.as_ref().and_then(|r| r.as_ref().ok());
+                        let files =
+                            outputs::render_with_mag(plan, o, m, &rec, copts.g_mag, &title)?;
+                        outputs::write_all_atomic(&files)?;
+                    }
                 }
-                Ok(res)
-            },
-        )
-        .await
-        .map_err(|e| RecordError::Reader(e.to_string()))??;
+                Ok((res, mag_res))
+            })
+            .await
+            .map_err(|e| RecordError::Reader(e.to_string()))??;
         outcome.calibration = Some(result);
+        outcome.mag_calibration = mag_result;
     }
     Ok(outcome)
 }
