@@ -133,13 +133,25 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__apply)
-            opts="-h --params --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --out --help"
+            opts="-h --params --mag_file --mag-file --mag-field-ut --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --out --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
             case "${prev}" in
                 --params)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-field-ut)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -195,7 +207,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__calibrate)
-            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --topic --stamp --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
+            opts="-h --acc_file --acc-file --gyr_file --gyr-file --imu_file --imu-file --columns --time-unit --rate --bag --topic --stamp --mag_file --mag-file --mag-field-ut --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --suffix --out-dir --ini --ini-g-line --plot --intrinsics-yaml --verbose --timing --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -247,6 +259,18 @@ _imu__dumper() {
                     ;;
                 --stamp)
                     COMPREPLY=($(compgen -W "header receive" -- "${cur}"))
+                    return 0
+                    ;;
+                --mag-file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag_file)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-field-ut)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --g-mag)
@@ -479,7 +503,7 @@ _imu__dumper() {
             return 0
             ;;
         imu__subcmd__dumper__subcmd__evaluate)
-            opts="-h --params --calib --calib-imu --calib-bag --option-sets --test --test-imu --test-bag --columns --time-unit --rate --topic --stamp --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
+            opts="-h --params --calib --calib-imu --calib-bag --option-sets --test --test-imu --test-bag --mag-params --test-mag --columns --time-unit --rate --topic --stamp --g_mag --g-mag --init_interval_duration --init-interval-duration --gyr_dt --gyr-dt --nominal_1g_norm --nominal-1g-norm --alpha --min_num_intervals --min-num-intervals --interval_n_samples --interval-n-samples --win_n_samples --win-n-samples --max_iter --max-iter --acc_use_means --acc-use-means --opt_gyr_b --opt-gyr-b --use_acc_G --use-acc-G --use_gyr_G --use-gyr-G --init_acc_bias --init-acc-bias --init_gyr_scale --init-gyr-scale --acc_bias_bound --acc-bias-bound --legacy_spans --legacy-spans --beta --g --discard --still --baseline-acc-counts-per-g --baseline-gyr-full-scale-dps --baseline-acc-offset --json --csv --plots --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -514,6 +538,14 @@ _imu__dumper() {
                     return 0
                     ;;
                 --test-bag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mag-params)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --test-mag)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
