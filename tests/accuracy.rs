@@ -154,3 +154,34 @@ fn a_drifting_gyroscope_bias_is_followed_and_its_sigma_covers_the_rest() {
         }
     }
 }
+
+#[test]
+fn the_magnetometer_meets_its_targets_with_and_without_poses_near_iron() {
+    use imu_dumper::eval::mag_accuracy::{mag_cases, run_mag_case};
+    // The targets, judged against the true parameters on the same readings (the
+    // accuracy bench gives the figures over 20 seeds: at most 0.14 deg of heading and 0.03 deg
+    // of rotation).
+    let runs: Vec<_> = mag_cases()
+        .into_iter()
+        .flat_map(|c| (1..=3).map(move |s| (c.clone(), s)))
+        .collect();
+    let results: Vec<_> = runs.par_iter().map(|(c, s)| run_mag_case(c, *s)).collect();
+    for r in &results {
+        assert!(r.error.is_none(), "{}/{}: {:?}", r.case, r.seed, r.error);
+        let heading_limit = if r.disturbed > 0 { 0.7 } else { 0.5 };
+        assert!(r.heading_vs_truth_deg <= heading_limit, "{r:?}");
+        assert!(r.rotation_error_deg <= 0.2, "{r:?}");
+        assert!(
+            (r.norm_spread_percent - r.norm_spread_truth_percent).abs() <= 0.3,
+            "{r:?}"
+        );
+        // Every pose near iron found, and no other left out.
+        assert_eq!(
+            (r.left_out_disturbed, r.left_out),
+            (r.disturbed, r.disturbed),
+            "{r:?}"
+        );
+        // Uncalibrated, the heading is off by tens of degrees.
+        assert!(r.heading_uncalibrated_rms_deg > 10.0, "{r:?}");
+    }
+}
