@@ -646,8 +646,16 @@ pub fn session_samples_as_written(samples: &[Sample]) -> Result<Recording, Durab
         .map(|s| written_timestamp(s.t_s))
         .collect();
     let mut rec = Recording::with_capacity(samples.len());
+    as_read_back(&t, |i, t_s| rec.push(Sample { t_s, ..samples[i] }))?;
+    Ok(rec)
+}
+
+/// What a reader keeps of written timestamps `t`, in order: `keep(i, t[i])` for each one,
+/// except one equal to the one before it (dropped); a timestamp smaller than the one before
+/// it is an error.
+fn as_read_back(t: &[f64], mut keep: impl FnMut(usize, f64)) -> Result<(), DurableError> {
     let mut prev: Option<f64> = None;
-    for (index, (s, &t_s)) in samples.iter().zip(&t).enumerate() {
+    for (index, &t_s) in t.iter().enumerate() {
         match prev {
             Some(p) if t_s == p => continue,
             Some(p) if t_s < p => {
@@ -660,9 +668,9 @@ pub fn session_samples_as_written(samples: &[Sample]) -> Result<Recording, Durab
             _ => {}
         }
         prev = Some(t_s);
-        rec.push(Sample { t_s, ..*s });
+        keep(index, t_s);
     }
-    Ok(rec)
+    Ok(())
 }
 
 /// The magnetometer readings exactly as a reader of the file [`write_session_files_with_mag`]
@@ -672,24 +680,9 @@ pub fn session_samples_as_written(samples: &[Sample]) -> Result<Recording, Durab
 /// dropped.
 pub fn mag_as_written(mag: &MagRecording) -> Result<MagRecording, DurableError> {
     check_mag_finite(mag)?;
+    let t: Vec<f64> = mag.t_s.iter().map(|t| written_timestamp(*t)).collect();
     let mut out = MagRecording::default();
-    let mut prev: Option<f64> = None;
-    for (index, (t, v)) in mag.t_s.iter().zip(&mag.mag_raw).enumerate() {
-        let t_s = written_timestamp(*t);
-        match prev {
-            Some(p) if t_s == p => continue,
-            Some(p) if t_s < p => {
-                return Err(DurableError::Unsorted {
-                    index,
-                    prev_s: p,
-                    this_s: t_s,
-                })
-            }
-            _ => {}
-        }
-        prev = Some(t_s);
-        out.push(t_s, *v);
-    }
+    as_read_back(&t, |i, t_s| out.push(t_s, mag.mag_raw[i]))?;
     Ok(out)
 }
 
