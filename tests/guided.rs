@@ -1,7 +1,8 @@
 //! The guided session through the real binary: the live calibration's accuracy on the terminal
 //! and in the log, the stop once the accuracy targets are met, and the end at the most poses
-//! with the missed target named. The IMU is a simulated session streamed into a
-//! pseudo-terminal; the display's terminal is a second one.
+//! with the missed target named; a magnetometer's live line and its field directions on the map.
+//! The IMU is a simulated session streamed into a pseudo-terminal; the display's terminal is a
+//! second one.
 
 use std::fs;
 use std::path::Path;
@@ -10,6 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use imu_dumper::sim::stream::{self, Damage, StreamFormat};
+use imu_dumper::wire::text::{TextConfig, TimeUnit};
 use serialport::SerialPort;
 
 mod common;
@@ -38,7 +41,11 @@ fn spawn_record(port: &str, dir: &Path, extra: &[&str], stdout: Stdio) -> Child 
 /// Stream simulated session `seed` at 25x into `record` with `extra` until it exits.
 fn session(seed: u64, extra: &[&str], stdout: Stdio, dir: &Path) -> Output {
     let sim = calibration_session(seed);
-    let s = text_stream(&sim, 2.0);
+    stream_session(text_stream(&sim, 2.0), extra, stdout, dir)
+}
+
+/// Stream `s` at 25x into `record` with `extra` until it exits.
+fn stream_session(s: stream::Stream, extra: &[&str], stdout: Stdio, dir: &Path) -> Output {
     let (mut master, slave) = pty();
     let name = slave.name().expect("slave name");
     let child = spawn_record(&name, dir, extra, stdout);
@@ -214,4 +221,93 @@ fn the_terminal_shows_the_live_accuracy_next_to_the_targets() {
     assert!(screen.contains("accuracy targets met at pose "), "{screen}");
     // On a terminal, the figures are not repeated as log lines.
     assert!(!stderr.contains("live calibration: pose"), "{stderr}");
+}
+
+/// The faces' counts of a map line (`field: +X [3] -X [ ] ...`), `*` read as 10.
+fn face_counts(line: &str) -> Vec<usize> {
+    line.split('[')
+        .skip(1)
+        .map(|f| match f.chars().next() {
+            Some(c @ '1'..='9') => (c as u8 - b'0') as usize,
+            Some('*') => 10,
+            _ => 0,
+        })
+        .collect()
+}
+
+#[test]
+fn a_magnetometer_adds_its_live_line_and_the_fields_directions_to_the_map() {
+    const NINE_AXIS: &str = "t,ax,ay,az,gx,gy,gz,mx,my,mz";
+    let sim = calibration_session(34);
+    let mag = &sim
+        .mag
+        .as_ref()
+        .expect("a simulated magnetometer")
+        .recording;
+    let cfg = TextConfig::parse(NINE_AXIS, TimeUnit::Us).expect("columns");
+    let s = stream::encode(
+        &sim.recording,
+        &StreamFormat::Text(cfg),
+        &Damage::default(),
+        0.05,
+        2.0,
+        25.0,
+        Some(mag),
+    );
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (term_master, term_slave) = pty();
+    let screen = read_terminal(term_master);
+    let out = stream_session(
+        s,
+        &["--columns", NINE_AXIS, "--auto-stop", "--poses", "24"],
+        stdout_on(&term_slave),
+        dir.path(),
+    );
+    drop(term_slave);
+    let (_, stderr) = succeeded(&out);
+    let screen = screen.join().expect("terminal reader");
+    // Before its fewest poses the magnetometer's line says what it waits for.
+    let need = imu_dumper::calib::mag::MIN_POSES;
+    assert!(screen.contains("mag: not yet ("), "{screen}");
+    assert!(screen.contains(&format!(" of {need} poses)")), "{screen}");
+    let mag_line = screen
+        .rfind("mag rotation ±")
+        .map(|i| screen[i..].lines().next().unwrap_or(""))
+        .unwrap_or_else(|| panic!("no magnetometer line:\n{screen}"));
+    assert!(
+        mag_line.contains(" deg, field coverage 0.") && mag_line.contains("(uniform 0.333), "),
+        "{mag_line}"
+    );
+    // The map's field line, below its up line; the newest counts every pose the fit used
+    // (the session's poses turn the field through several faces).
+    let field = screen
+        .rfind("field: +X [")
+        .map(|i| screen[i..].lines().next().unwrap_or(""))
+        .unwrap_or_else(|| panic!("no field line:\n{screen}"));
+    let counts = face_counts(field);
+    assert_eq!(counts.len(), 6, "{field}");
+    let used: usize = mag_line
+        .split(", ")
+        .last()
+        .and_then(|p| p.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("poses in {mag_line}"));
+    assert!(used >= need, "{mag_line}");
+    // Each used pose counts once (`*`, ten or more, read as ten).
+    let sum: usize = counts.iter().sum();
+    if counts.contains(&10) {
+        assert!(sum <= used, "{field} vs {mag_line}");
+    } else {
+        assert_eq!(sum, used, "{field} vs {mag_line}");
+    }
+    assert!(counts.iter().filter(|c| **c > 0).count() >= 3, "{field}");
+    let up = screen[..screen.rfind("field: +X [").unwrap_or(0)]
+        .rfind("up: +X [")
+        .expect("the up line above it");
+    assert!(screen[up..]
+        .lines()
+        .nth(1)
+        .is_some_and(|l| l.starts_with("field:")));
+    // The stop's calibration wrote the magnetometer's parameters beside the others.
+    assert!(dir.path().join("mag.txt.params").exists(), "{stderr}");
 }

@@ -148,6 +148,7 @@ fn calibrate_mag(
     }
     let opts = calib::mag::MagOptions {
         field_ut: a.field_ut,
+        live: false,
         cancel,
     };
     calib::mag::calibrate(rec, outcome, &mag, &opts)

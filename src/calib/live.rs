@@ -11,11 +11,17 @@
 //! The figures are the largest of each sensor's standard deviations: of the three scales
 //! relative to the scale (ppm) and of the misalignment entries (degrees, small-angle). They are
 //! what a stop rule compares with its targets.
+//!
+//! A magnetometer recorded with the session is calibrated on the live accelerometer and
+//! gyroscope calibration ([`assess_with_mag`]), its poor-coverage refusal lifted likewise: its
+//! figures ([`MagLive`]) say which way the field has pointed in the board's frame, for the
+//! guide's map, and how precise its rotation already is. They are not part of the stop rule.
 
 use super::determined::Undetermined;
+use super::mag::{self, MagError, MagOptions};
 use super::report::StdDevJson;
 use super::{run, CalibError, CalibOptions, Outcome};
-use crate::sample::Recording;
+use crate::sample::{MagRecording, Recording};
 use nalgebra::Vector3;
 
 /// How precisely one sensor's parameters are known.
@@ -71,14 +77,48 @@ pub struct LiveFigures {
     pub undetermined: Vec<Undetermined>,
 }
 
+/// The magnetometer's live figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MagLive {
+    /// Poses with magnetometer readings, and how many of them the fit left out (near iron,
+    /// clipped).
+    pub poses: usize,
+    pub left_out: usize,
+    /// The field's direction in each pose the fit used (unit, the accelerometer's frame).
+    pub field_dirs: Vec<Vector3<f64>>,
+    /// Smallest coverage eigenvalue of those directions (uniform 1/3; the final calibration
+    /// refuses below [`super::quality::MIN_COVERAGE_EIGENVALUE`]).
+    pub coverage: f64,
+    /// Largest standard deviation of the rotation to the accelerometer's frame, degrees
+    /// (`None` while undetermined).
+    pub rotation_deg: Option<f64>,
+}
+
+/// The magnetometer's live figures, or why the poses do not determine them yet.
+pub type MagFigures = Result<MagLive, String>;
+
 /// Calibrate `rec` (the session so far) with `opts` and say how precise each sensor already is.
 /// Never refuses: what cannot be determined yet is an `Err` with the reason in words.
 pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
+    assess_with_mag(rec, None, opts).0
+}
+
+/// [`assess`], and the magnetometer's figures when `mag` (its readings so far, on `rec`'s
+/// clock) holds any: `None` without readings.
+pub fn assess_with_mag(
+    rec: &Recording,
+    mag: Option<&MagRecording>,
+    opts: &CalibOptions,
+) -> (LiveFigures, Option<MagFigures>) {
+    let mag = mag.filter(|m| !m.is_empty());
     match run(rec, opts, true) {
-        Ok(o) => of_outcome(&o),
+        Ok(o) => {
+            let m = mag.map(|m| mag_figures(rec, &o, m, opts));
+            (of_outcome(&o), m)
+        }
         Err(h) => {
             let why = reason(&h.error);
-            LiveFigures {
+            let figures = LiveFigures {
                 acc: h
                     .acc
                     .as_deref()
@@ -86,8 +126,44 @@ pub fn assess(rec: &Recording, opts: &CalibOptions) -> LiveFigures {
                     .ok_or_else(|| why.clone()),
                 gyr: Err(why),
                 undetermined: Vec::new(),
-            }
+            };
+            let m = mag.map(|_| Err("after the accelerometer and gyroscope".to_string()));
+            (figures, m)
         }
+    }
+}
+
+fn mag_figures(rec: &Recording, o: &Outcome, m: &MagRecording, opts: &CalibOptions) -> MagFigures {
+    let mopts = MagOptions {
+        field_ut: None,
+        live: true,
+        cancel: opts.cancel.clone(),
+    };
+    match mag::calibrate(rec, o, m, &mopts) {
+        Ok(out) => {
+            let field_dirs = out
+                .used
+                .iter()
+                .map(|&k| out.params.apply(&out.poses[k].mean_raw))
+                .filter_map(|h| h.try_normalize(0.0))
+                .collect();
+            let rotation_deg = out
+                .std_dev
+                .rotation_deg
+                .iter()
+                .copied()
+                .collect::<Option<Vec<f64>>>()
+                .map(|v| v.into_iter().fold(0.0, f64::max));
+            Ok(MagLive {
+                poses: out.poses.len(),
+                left_out: out.poses.len() - out.used.len(),
+                field_dirs,
+                coverage: out.report.coverage_eigenvalues[0],
+                rotation_deg,
+            })
+        }
+        Err(MagError::TooFewPoses { found, need }) => Err(format!("{found} of {need} poses")),
+        Err(e) => Err(e.to_string()),
     }
 }
 
@@ -167,6 +243,72 @@ mod tests {
             "more poses, smaller sigma"
         );
         assert!(g.is_determined());
+    }
+
+    #[test]
+    fn the_magnetometer_follows_once_the_accelerometer_and_gyroscope_are_determined() {
+        let out = simulate(
+            &SessionConfig::calibration(100.0, 9),
+            &SensorSpec::mpu9250_like(),
+            SessionKind::Calibration,
+        )
+        .unwrap();
+        let (rec, smag) = (&out.recording, &out.mag.as_ref().unwrap().recording);
+        let opts = CalibOptions::default();
+        let holds: Vec<f64> = out
+            .trajectory
+            .segments()
+            .iter()
+            .filter(|s| s.kind == crate::sim::SegmentKind::Hold)
+            .map(|s| s.end_s)
+            .collect();
+        let mag_cut = |t: f64| {
+            let n = smag.t_s.partition_point(|x| *x <= t);
+            MagRecording {
+                t_s: smag.t_s[..n].to_vec(),
+                mag_raw: smag.mag_raw[..n].to_vec(),
+            }
+        };
+        // No readings, no figures; before the other sensors, the reason.
+        assert_eq!(assess_with_mag(rec, None, &opts).1, None);
+        let (_, early) = assess_with_mag(&cut(rec, 40.0), Some(&mag_cut(40.0)), &opts);
+        assert!(early.unwrap().unwrap_err().contains("accelerometer"));
+        // Past the gyroscope's fewest pose changes but short of the magnetometer's fewest poses.
+        let t = holds[9];
+        let (f, few) = assess_with_mag(&cut(rec, t), Some(&mag_cut(t)), &opts);
+        assert!(f.gyr.is_ok(), "{f:?}");
+        let need = crate::calib::mag::MIN_POSES;
+        assert!(few
+            .unwrap()
+            .unwrap_err()
+            .ends_with(&format!("of {need} poses")));
+        // The whole session: the final calibration's directions, in the accelerometer's frame.
+        let (f, all) = assess_with_mag(rec, Some(smag), &opts);
+        let live = all.expect("readings").expect("determined");
+        let o = crate::calib::calibrate(rec, &opts).unwrap();
+        assert_eq!(f, of_outcome(&o));
+        let fin = mag::calibrate(rec, &o, smag, &MagOptions::default()).unwrap();
+        assert_eq!(live.poses, fin.poses.len());
+        assert_eq!(live.field_dirs.len(), fin.used.len());
+        assert_eq!(live.left_out, 0);
+        assert!((live.coverage - fin.report.coverage_eigenvalues[0]).abs() < 1e-12);
+        // The true field in the body frame (µT) of each pose's middle agrees with the live
+        // direction to well within the readings' noise (0.5 µT of ~50 µT a reading, averaged).
+        let sm = out.mag.as_ref().unwrap();
+        for (&k, d) in fin.used.iter().zip(&live.field_dirs) {
+            let at = fin.poses[k].at_s() + rec.t_s[0];
+            let i = sm
+                .true_t_s
+                .partition_point(|x| *x < at)
+                .min(sm.true_t_s.len() - 1);
+            let truth = sm.true_field_body_ut[i].normalize();
+            let deg = d.angle(&truth).to_degrees();
+            assert!(deg < 0.5, "pose {k}: {deg} deg from the true field");
+        }
+        assert!(
+            live.rotation_deg.is_some_and(|r| r > 0.0 && r < 0.1),
+            "{live:?}"
+        );
     }
 
     #[test]

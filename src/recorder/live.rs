@@ -22,10 +22,10 @@ use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::calib::live::{self, LiveFigures};
+use crate::calib::live::{self, LiveFigures, MagFigures};
 use crate::calib::CalibOptions;
 use crate::io::dumper::written_timestamp;
-use crate::sample::{Recording, Sample};
+use crate::sample::{MagRecording, Recording, Sample};
 
 /// The figures of the recording up to a pose.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,6 +35,8 @@ pub struct LiveResult {
     /// Samples it used (the recording's first `samples`).
     pub samples: usize,
     pub figures: LiveFigures,
+    /// The magnetometer's, when readings arrived.
+    pub mag: Option<MagFigures>,
     /// How long the calibration took.
     pub took: Duration,
 }
@@ -54,6 +56,7 @@ struct Shared {
     slot: Mutex<Slot>,
     wake: Condvar,
     recording: Mutex<Recording>,
+    mag: Mutex<MagRecording>,
 }
 
 /// A worker that calibrates the recording so far on request.
@@ -72,6 +75,7 @@ impl LiveCalibrator {
             slot: Mutex::new(Slot::default()),
             wake: Condvar::new(),
             recording: Mutex::new(Recording::default()),
+            mag: Mutex::new(MagRecording::default()),
         });
         let cancel = Arc::new(AtomicBool::new(false));
         opts.cancel = Some(Arc::clone(&cancel));
@@ -100,6 +104,19 @@ impl LiveCalibrator {
                 continue;
             }
             rec.push(Sample { t_s, ..*s });
+        }
+    }
+
+    /// Append magnetometer readings (their samples' times, in order; before those samples).
+    pub fn extend_mag(&self, readings: &MagRecording) {
+        let mut mag = lock(&self.shared.mag);
+        for (&t, m) in readings.t_s.iter().zip(&readings.mag_raw) {
+            // As the magnetometer file will hold them (`io::durable`'s read-back).
+            let t_s = written_timestamp(t);
+            if mag.t_s.last().is_some_and(|&p| t_s <= p) {
+                continue;
+            }
+            mag.push(t_s, *m);
         }
     }
 
@@ -166,8 +183,18 @@ fn work(shared: &Shared, opts: &CalibOptions, tx: &mpsc::Sender<LiveResult>) {
             }
         };
         let rec = lock(&shared.recording).prefix(req.samples);
+        let mag = {
+            let all = lock(&shared.mag);
+            // The readings up to the prefix's last sample: those of later samples may be in.
+            let end = rec.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
+            let n = all.t_s.partition_point(|t| *t <= end);
+            MagRecording {
+                t_s: all.t_s[..n].to_vec(),
+                mag_raw: all.mag_raw[..n].to_vec(),
+            }
+        };
         let started = Instant::now();
-        let figures = live::assess(&rec, opts);
+        let (figures, mag) = live::assess_with_mag(&rec, Some(&mag), opts);
         if opts
             .cancel
             .as_ref()
@@ -179,6 +206,7 @@ fn work(shared: &Shared, opts: &CalibOptions, tx: &mpsc::Sender<LiveResult>) {
             poses: req.poses,
             samples: rec.len(),
             figures,
+            mag,
             took: started.elapsed(),
         };
         tracing::debug!(
@@ -233,6 +261,35 @@ mod tests {
             "the whole session gives the final calibration's figures"
         );
         assert!(live.try_take().is_none());
+    }
+
+    #[test]
+    fn the_magnetometer_is_calibrated_on_the_readings_up_to_the_prefix() {
+        let out = simulate(
+            &SessionConfig::calibration(100.0, 9),
+            &SensorSpec::mpu9250_like(),
+            SessionKind::Calibration,
+        )
+        .unwrap();
+        let (rec, mag) = (&out.recording, &out.mag.as_ref().unwrap().recording);
+        let live = LiveCalibrator::start(CalibOptions::default()).unwrap();
+        let samples: Vec<Sample> = (0..rec.len()).map(|i| rec.get(i)).collect();
+        live.extend(&samples);
+        live.request(0);
+        let r = live.wait(Duration::from_secs(60)).expect("a result");
+        assert_eq!(r.mag, None, "no readings, no magnetometer figures");
+        // All readings, and a repeat of the last one (left out as the file's read-back does).
+        live.extend_mag(mag);
+        let n = mag.len();
+        live.extend_mag(&MagRecording {
+            t_s: vec![mag.t_s[n - 1]],
+            mag_raw: vec![mag.mag_raw[n - 1] * 2.0],
+        });
+        live.request(40);
+        let r = live.wait(Duration::from_secs(60)).expect("a result");
+        let (_, expected) = live::assess_with_mag(rec, Some(mag), &CalibOptions::default());
+        assert_eq!(r.mag, expected);
+        assert!(matches!(r.mag, Some(Ok(_))), "{:?}", r.mag);
     }
 
     #[test]

@@ -196,6 +196,7 @@ impl Pipeline {
             return;
         }
         let mut batch = Vec::with_capacity(self.stamped.len());
+        let mut mag_batch = MagRecording::default();
         // Taken out (and handed back empty, keeping its room) so a failure can borrow `self`.
         let mut stamped = std::mem::take(&mut self.stamped);
         for st in stamped.drain(..) {
@@ -211,6 +212,7 @@ impl Pipeline {
             self.recorded.samples.push(s);
             if let Some(m) = mag {
                 self.recorded.mag.push(s.t_s, m);
+                mag_batch.push(s.t_s, m);
             }
             self.journal
                 .append(&s, mag.as_ref(), &self.recorded, &self.tx);
@@ -220,6 +222,9 @@ impl Pipeline {
         self.last_sample_at = Instant::now();
         self.synced_since_stall = false;
         // The progress side may be gone at shutdown; the samples are kept here regardless.
+        if !mag_batch.is_empty() {
+            let _ = self.tx.send(Progress::MagReadings(mag_batch));
+        }
         let _ = self.tx.send(Progress::Samples(batch));
     }
 
@@ -550,6 +555,7 @@ pub async fn record(
                     mag_res = mag.map(|m| {
                         let mopts = calib::mag::MagOptions {
                             field_ut: None,
+                            live: false,
                             cancel: copts.cancel.clone(),
                         };
                         calib::mag::calibrate(&rec, o, &m, &mopts)

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use crate::recorder::saving::WriteTrouble;
 use crate::recorder::wirecheck::WireNotice;
-use crate::sample::Sample;
+use crate::sample::{MagRecording, Sample};
 use crate::serial::reader::ReaderExit;
 
 /// What the progress side is told.
@@ -17,6 +17,9 @@ pub enum Progress {
     /// The first valid sample was decoded (sent once, before its `Samples`).
     FirstSample,
     Samples(Vec<Sample>),
+    /// The magnetometer readings that came with the next `Samples` (their samples' times),
+    /// sent before it; none when the batch has none.
+    MagReadings(MagRecording),
     Disconnected(String),
     Reconnected,
     Ended(ReaderExit),

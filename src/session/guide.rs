@@ -8,15 +8,20 @@
 //! (`recorder::live`, its own thread) and, as results come back, says how precise the
 //! calibration already is and whether the session is complete. Nothing here waits for the
 //! worker: results are polled with every batch of samples.
+//!
+//! With a magnetometer, its readings go to the worker too; its live figures add a line below
+//! the other sensors' and the field's directions a line to the map. The stop rule does not
+//! wait for them.
 
 use nalgebra::Vector3;
 
+use crate::calib::live::MagFigures;
 use crate::calib::CalibOptions;
-use crate::recorder::guide::{gravity_map, Planner, Wanted};
+use crate::recorder::guide::{field_line, gravity_map, Planner, Wanted};
 use crate::recorder::live::{LiveCalibrator, LiveResult};
 use crate::recorder::poses::{Pose, Status, ELLIPSOID_MIN_POSES};
 use crate::recorder::target::{self, Targets, Verdict};
-use crate::sample::Sample;
+use crate::sample::{MagRecording, Sample};
 
 /// What the guide has to say after a batch.
 #[derive(Debug, Default)]
@@ -136,18 +141,33 @@ impl Guide {
         }
     }
 
+    /// The progress side's copies of the magnetometer readings (before their samples).
+    pub fn mag_readings(&self, readings: &MagRecording) {
+        if let Some(l) = &self.live {
+            l.extend_mag(readings);
+        }
+    }
+
     /// The lines for the terminal: the accuracy (a line per sensor), the `next:` line and the
-    /// gravity map.
+    /// gravity map (with the field's line when the magnetometer is calibrated).
     pub fn lines(&self) -> Vec<String> {
         let mut lines = match &self.latest {
-            Some(r) => target::accuracy_lines(&r.figures, &self.targets).to_vec(),
+            Some(r) => {
+                let mut l = target::accuracy_lines(&r.figures, &self.targets).to_vec();
+                l.extend(r.mag.as_ref().map(mag_text));
+                l
+            }
             None if self.live.is_some() => {
                 vec!["accuracy: after the first poses (live calibration)".to_string()]
             }
             None => Vec::new(),
         };
         lines.extend(self.next.clone());
-        lines.extend(self.map.iter().cloned());
+        let mut map = self.map.clone();
+        if let Some(Some(Ok(m))) = self.latest.as_ref().map(|r| &r.mag) {
+            map.insert(map.len().min(1), field_line(&m.field_dirs));
+        }
+        lines.extend(map);
         lines
     }
 
@@ -162,10 +182,12 @@ impl Guide {
     pub fn poll(&mut self, status: &Status) -> Said {
         let mut said = Said::default();
         if let Some(r) = self.live.as_ref().and_then(LiveCalibrator::try_take) {
+            let mag = r.mag.as_ref().map(|m| format!(" | {}", mag_text(m)));
             said.figures = Some(format!(
-                "pose {}: {}",
+                "pose {}: {}{}",
                 r.poses,
-                target::accuracy_text(&r.figures, &self.targets)
+                target::accuracy_text(&r.figures, &self.targets),
+                mag.unwrap_or_default()
             ));
             self.latest = Some(r);
         }
@@ -206,5 +228,31 @@ impl Guide {
             Some(r) => target::unmet(&r.figures, &self.targets),
             None => vec!["no live calibration yet".to_string()],
         }
+    }
+}
+
+/// The magnetometer's live figures on one line: `mag rotation ±0.012 deg, field coverage
+/// 0.214 (uniform 0.333), 16 poses`, or why not yet.
+fn mag_text(m: &MagFigures) -> String {
+    match m {
+        Ok(m) => {
+            let rot = match m.rotation_deg {
+                Some(d) => format!("±{d:.3} deg"),
+                None => "undetermined".to_string(),
+            };
+            let poses = match m.left_out {
+                0 => format!("{} poses", m.poses),
+                n => format!(
+                    "{} of {} poses (near iron or clipped: {n})",
+                    m.poses - n,
+                    m.poses
+                ),
+            };
+            format!(
+                "mag rotation {rot}, field coverage {:.3} (uniform 0.333), {poses}",
+                m.coverage
+            )
+        }
+        Err(why) => format!("mag: not yet ({why})"),
     }
 }

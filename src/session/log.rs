@@ -102,6 +102,10 @@ pub fn log_progress() -> impl FnMut(&Progress) {
         | Progress::JournalRestored { .. }
         | Progress::WriteTrouble(_) => {}
         Progress::Wire(w) => log_wire(w),
-        Progress::FirstSample | Progress::Stopping | Progress::Calibrating | Progress::Tick => {}
+        Progress::FirstSample
+        | Progress::MagReadings(_)
+        | Progress::Stopping
+        | Progress::Calibrating
+        | Progress::Tick => {}
     }
 }

@@ -88,7 +88,7 @@ impl<'a> Tracker<'a> {
         v.accuracy = self
             .guide
             .latest()
-            .map(|r| Accuracy::of(r.poses, &r.figures, self.guide.targets()));
+            .map(|r| Accuracy::of(r.poses, &r.figures, r.mag.as_ref(), self.guide.targets()));
         v.next = self.guide.next().map(str::to_string);
         let accuracy = self.guide.status_text();
         let parts: Vec<&str> = accuracy
@@ -110,6 +110,7 @@ impl<'a> Tracker<'a> {
                 self.outlets.status(&summary);
             }
             Progress::Samples(batch) => self.samples(batch),
+            Progress::MagReadings(m) => self.guide.mag_readings(m),
             Progress::Disconnected(why) => {
                 self.outlets.note(Note::line(format!(
                     "device unplugged ({why}), waiting: everything recorded is kept"

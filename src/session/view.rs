@@ -17,7 +17,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::calib::live::{Figures, LiveFigures};
+use crate::calib::live::{Figures, LiveFigures, MagFigures};
 use crate::recorder::display;
 use crate::recorder::poses::{Phase, Status, Step};
 use crate::recorder::target::{self, Targets};
@@ -97,6 +97,41 @@ impl SensorAccuracy {
     }
 }
 
+/// The magnetometer's live figures (no target: the stop rule does not wait for them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MagAccuracy {
+    /// The largest standard deviation of its rotation to the accelerometer's frame, degrees.
+    pub rotation_deg: Option<f64>,
+    /// The smallest coverage eigenvalue of the field's directions (uniform 0.333).
+    pub coverage: Option<f64>,
+    /// Poses with readings, and how many of them the fit left out (near iron, clipped).
+    pub poses: usize,
+    pub left_out: usize,
+    /// Why there are no figures yet, in words (`9 of 12 poses`).
+    pub not_yet: Option<String>,
+}
+
+impl MagAccuracy {
+    fn of(m: &MagFigures) -> Self {
+        match m {
+            Ok(m) => Self {
+                rotation_deg: m.rotation_deg,
+                coverage: Some(m.coverage),
+                poses: m.poses,
+                left_out: m.left_out,
+                not_yet: None,
+            },
+            Err(why) => Self {
+                rotation_deg: None,
+                coverage: None,
+                poses: 0,
+                left_out: 0,
+                not_yet: Some(why.clone()),
+            },
+        }
+    }
+}
+
 /// The newest live calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Accuracy {
@@ -104,16 +139,21 @@ pub struct Accuracy {
     pub poses: usize,
     pub acc: SensorAccuracy,
     pub gyr: SensorAccuracy,
+    /// The magnetometer's, when the session has one (added within version 1: absent from
+    /// older sessions' messages).
+    #[serde(default)]
+    pub mag: Option<MagAccuracy>,
     /// The parameters the poses leave undetermined, a sentence each.
     pub undetermined: Vec<String>,
 }
 
 impl Accuracy {
-    pub fn of(poses: usize, f: &LiveFigures, t: &Targets) -> Self {
+    pub fn of(poses: usize, f: &LiveFigures, mag: Option<&MagFigures>, t: &Targets) -> Self {
         Self {
             poses,
             acc: SensorAccuracy::of(&f.acc, t.acc_scale_ppm),
             gyr: SensorAccuracy::of(&f.gyr, t.gyr_scale_ppm),
+            mag: mag.map(MagAccuracy::of),
             undetermined: f.undetermined.iter().map(|u| u.sentence()).collect(),
         }
     }
@@ -292,7 +332,7 @@ mod tests {
             gyr: Err("3 of 8 pose changes".into()),
             undetermined: Vec::new(),
         };
-        let a = Accuracy::of(12, &f, &t);
+        let a = Accuracy::of(12, &f, None, &t);
         // The JSON's figures give back the words the terminal shows.
         assert_eq!(accuracy_text(&a), target::accuracy_text(&f, &t));
         let json = serde_json::to_value(&a).expect("json");

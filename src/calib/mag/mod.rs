@@ -79,6 +79,9 @@ pub struct MagOptions {
     /// The field's strength at the site, µT (e.g. from a geomagnetic model); only for the
     /// report's figures in µT.
     pub field_ut: Option<f64>,
+    /// A session still being recorded (`calib::live`): poor coverage of field directions is
+    /// not refused (with few poses it only means "not enough poses yet"), the warning stays.
+    pub live: bool,
     pub cancel: Option<Arc<AtomicBool>>,
 }
 
@@ -222,7 +225,7 @@ pub fn calibrate_poses(poses: Vec<MagPose>, opts: &MagOptions) -> Result<MagOutc
         .map(|&k| fit::m_of(&fit.x) * (poses[k].mean_raw - fit::o_of(&fit.x)))
         .collect();
     let coverage = quality::coverage_eigenvalues(&dirs);
-    if coverage[0] < MIN_COVERAGE_EIGENVALUE {
+    if coverage[0] < MIN_COVERAGE_EIGENVALUE && !opts.live {
         return Err(MagError::PoorCoverage {
             min_eigenvalue: coverage[0],
             limit: MIN_COVERAGE_EIGENVALUE,

@@ -11,6 +11,9 @@
 //! more); `>` marks the face nearest the target. Lines 3 and 4: the upper (`z+`, up z >= 0) and
 //! lower hemisphere in eight sectors of longitude (45 degrees each, centred on +X, +X+Y, +Y,
 //! ... as line 2 names them), with the same marks. At most 4 lines, under 60 columns.
+//!
+//! With a magnetometer, [`field_line`] counts the field's directions the same way
+//! (`field: +X [3] -X [1] ...`, in the board's axes): the line goes below line 1.
 
 use nalgebra::Vector3;
 
@@ -44,6 +47,29 @@ fn usable(u: &Vector3<f64>) -> bool {
     n > 0.0 && n.is_finite()
 }
 
+/// `label` and the six faces' marks: ` +X [2] -X [ ] ...`.
+fn faces_line(label: &str, faces: &[usize; 6], target_face: Option<usize>) -> String {
+    let mut line = String::from(label);
+    for (i, name) in FACES.iter().enumerate() {
+        let m = match mark(faces[i], target_face == Some(i)) {
+            '.' => ' ',
+            c => c,
+        };
+        line.push_str(&format!(" {name} [{m}]"));
+    }
+    line
+}
+
+/// The line of the field directions (body frame; zero or non-finite ones left out), each
+/// counted for its nearest face.
+pub fn field_line(field: &[Vector3<f64>]) -> String {
+    let mut faces = [0usize; 6];
+    for u in field.iter().filter(|u| usable(u)) {
+        faces[face_of(u)] += 1;
+    }
+    faces_line("field:", &faces, None)
+}
+
 /// The map of the captured up directions and, when given, the target (body frame; need not
 /// be unit; zero or non-finite ones are left out).
 pub fn gravity_map(captured: &[Vector3<f64>], target: Option<&Vector3<f64>>) -> Vec<String> {
@@ -55,16 +81,8 @@ pub fn gravity_map(captured: &[Vector3<f64>], target: Option<&Vector3<f64>>) -> 
         let (h, s) = cell_of(u);
         cells[h][s] += 1;
     }
-    let target_face = target.map(face_of);
     let target_cell = target.map(cell_of);
-    let mut line1 = String::from("up:");
-    for (i, name) in FACES.iter().enumerate() {
-        let m = match mark(faces[i], target_face == Some(i)) {
-            '.' => ' ',
-            c => c,
-        };
-        line1.push_str(&format!(" {name} [{m}]"));
-    }
+    let line1 = faces_line("up:", &faces, target.map(face_of));
     let mut lines = vec![line1, "lon:  +X  .  +Y  .  -X  .  -Y  .".to_string()];
     for (h, name) in ["z+", "z-"].iter().enumerate() {
         let mut l = format!("{name}  ");
@@ -107,5 +125,21 @@ mod tests {
         assert_eq!(map[0], "up: +X [ ] -X [*] +Y [ ] -Y [ ] +Z [ ] -Z [ ]");
         assert_eq!(map[3], "z-    .  .  .  .  *  .  .  .");
         assert!(gravity_map(&[], None)[0].contains("+X [ ]"));
+    }
+
+    #[test]
+    fn the_field_line_counts_faces_as_the_up_line() {
+        let mut field = vec![Vector3::new(0.2, 0.3, -0.9); 11];
+        field.push(Vector3::new(-0.5, 0.4, 0.1));
+        field.push(Vector3::new(0.0, -0.7, 0.69));
+        field.push(Vector3::zeros());
+        assert_eq!(
+            field_line(&field),
+            "field: +X [ ] -X [1] +Y [ ] -Y [1] +Z [ ] -Z [*]"
+        );
+        assert_eq!(
+            field_line(&[]),
+            "field: +X [ ] -X [ ] +Y [ ] -Y [ ] +Z [ ] -Z [ ]"
+        );
     }
 }

@@ -24,7 +24,7 @@
 //!
 //! - [`planner`]: [`Planner`], the choice of the next pose ([`Suggestion`]).
 //! - [`words`]: the sentence of a suggestion and the names of directions ([`up_label`]).
-//! - [`map`]: [`gravity_map`], the text map.
+//! - [`map`]: [`gravity_map`], the text map, and [`field_line`], the magnetometer's line of it.
 //!
 //! [`planner`] uses [`words`] for the labels; [`map`] uses [`words`]; [`words`] uses neither.
 //! This file only declares and re-exports.
@@ -33,7 +33,7 @@ pub mod map;
 pub mod planner;
 pub mod words;
 
-pub use map::gravity_map;
+pub use map::{field_line, gravity_map};
 pub use planner::{
     AccTerm, GyroTerm, Planner, PlannerOptions, Suggestion, Wanted, GYRO_WEIGHT, MAX_TURN_DEG,
     MIN_TURN_DEG, REPEAT_AVOID_DEG, TURN_STEP_DEG, WANTED_STEP,

@@ -132,6 +132,40 @@ mod tests {
         jsonschema::validator_for(&v).expect("a valid schema")
     }
 
+    /// States with the live accuracy: with the magnetometer's figures, and before them.
+    fn with_accuracy() -> Vec<Message> {
+        use crate::calib::live::{LiveFigures, MagLive, SensorSigma};
+        use crate::session::view::Accuracy;
+        let f = LiveFigures {
+            acc: Ok(SensorSigma {
+                scale_ppm: Some(62.0),
+                misalignment_deg: Some(0.004),
+            }),
+            gyr: Err("3 of 8 pose changes".into()),
+            undetermined: Vec::new(),
+        };
+        let mag = MagLive {
+            poses: 16,
+            left_out: 2,
+            field_dirs: Vec::new(),
+            coverage: 0.21,
+            rotation_deg: Some(0.012),
+        };
+        [Some(Ok(mag)), Some(Err("9 of 12 poses".to_string())), None]
+            .into_iter()
+            .map(|m| {
+                let mut view = View::starting("");
+                let t = crate::recorder::target::Targets::default();
+                view.accuracy = Some(Accuracy::of(14, &f, m.as_ref(), &t));
+                Message::State {
+                    view,
+                    lines: Vec::new(),
+                    missed: 0,
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn each_message_is_one_line_with_its_type_and_fits_the_schema() {
         let msgs = [
@@ -164,7 +198,7 @@ mod tests {
             }),
         ];
         let validator = schema();
-        for m in msgs {
+        for m in msgs.into_iter().chain(with_accuracy()) {
             let line = m.to_line();
             let errors: Vec<String> = validator
                 .iter_errors(&serde_json::from_str(&line).expect("json"))
@@ -178,6 +212,19 @@ mod tests {
             let back: Message = serde_json::from_str(&line).expect("parse");
             assert_eq!(back, m);
         }
+        // A session from before the magnetometer's figures: read as without a magnetometer.
+        let Some(Message::State { view, .. }) = with_accuracy().into_iter().next() else {
+            unreachable!()
+        };
+        let mut v = serde_json::to_value(&view).expect("json");
+        v["accuracy"]
+            .as_object_mut()
+            .expect("accuracy")
+            .remove("mag");
+        assert!(validator
+            .is_valid(&serde_json::json!({"type": "state", "view": v, "lines": [], "missed": 0})));
+        let back: View = serde_json::from_value(v).expect("an older view");
+        assert_eq!(back.accuracy.and_then(|a| a.mag), None);
         let hello = Message::Hello(Hello::new("imu0", "/dev/imu0", 5)).to_line();
         let mut v: serde_json::Value = serde_json::from_str(&hello).expect("json");
         v["version"] = serde_json::json!(VERSION + 1);
