@@ -113,4 +113,13 @@ impl MagRecording {
         let b = self.t_s.partition_point(|t| *t < to_s);
         a..b.max(a)
     }
+
+    /// The readings up to and including `t_end_s`.
+    pub fn up_to(&self, t_end_s: f64) -> Self {
+        let n = self.t_s.partition_point(|t| *t <= t_end_s);
+        Self {
+            t_s: self.t_s[..n].to_vec(),
+            mag_raw: self.mag_raw[..n].to_vec(),
+        }
+    }
 }

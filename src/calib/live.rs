@@ -262,13 +262,7 @@ mod tests {
             .filter(|s| s.kind == crate::sim::SegmentKind::Hold)
             .map(|s| s.end_s)
             .collect();
-        let mag_cut = |t: f64| {
-            let n = smag.t_s.partition_point(|x| *x <= t);
-            MagRecording {
-                t_s: smag.t_s[..n].to_vec(),
-                mag_raw: smag.mag_raw[..n].to_vec(),
-            }
-        };
+        let mag_cut = |t: f64| smag.up_to(t);
         // No readings, no figures; before the other sensors, the reason.
         assert_eq!(assess_with_mag(rec, None, &opts).1, None);
         let (_, early) = assess_with_mag(&cut(rec, 40.0), Some(&mag_cut(40.0)), &opts);

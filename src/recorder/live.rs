@@ -183,16 +183,9 @@ fn work(shared: &Shared, opts: &CalibOptions, tx: &mpsc::Sender<LiveResult>) {
             }
         };
         let rec = lock(&shared.recording).prefix(req.samples);
-        let mag = {
-            let all = lock(&shared.mag);
-            // The readings up to the prefix's last sample: those of later samples may be in.
-            let end = rec.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
-            let n = all.t_s.partition_point(|t| *t <= end);
-            MagRecording {
-                t_s: all.t_s[..n].to_vec(),
-                mag_raw: all.mag_raw[..n].to_vec(),
-            }
-        };
+        // The readings up to the prefix's last sample: those of later samples may be in.
+        let end = rec.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
+        let mag = lock(&shared.mag).up_to(end);
         let started = Instant::now();
         let (figures, mag) = live::assess_with_mag(&rec, Some(&mag), opts);
         if opts
