@@ -12,7 +12,9 @@ use rayon::prelude::*;
 use super::detect::{self, Interval, RunningStats, Sliding};
 use super::lm::{self, NormalEquations, Problem, SolveReport};
 use super::model::TriadParams;
+use super::options::Derived;
 use super::quality;
+use super::{CalibError, CalibOptions};
 
 /// Residual sets above this size are accumulated in parallel chunks.
 const PARALLEL_MIN: usize = 20_000;
@@ -420,6 +422,47 @@ pub fn run(inp: &AccInputs<'_>) -> (Vec<MultiplierTrial>, Option<AccStage>) {
         }
     });
     (trials, stage)
+}
+
+/// Why no threshold multiplier gave an accelerometer solution: too few static intervals at the
+/// best one (with the hold that would give enough), or every solve's termination, with a hint
+/// on the initial guess.
+pub fn failure(
+    trials: &[MultiplierTrial],
+    opts: &CalibOptions,
+    derived: &Derived,
+    period: f64,
+) -> CalibError {
+    let found = trials.iter().map(|t| t.n_intervals).max().unwrap_or(0);
+    if found < opts.min_num_intervals {
+        return CalibError::TooFewIntervals {
+            found,
+            min_s: derived.interval_n_samples as f64 * period,
+            min_samples: derived.interval_n_samples,
+            need: opts.min_num_intervals,
+            hint_s: (derived.interval_n_samples as f64 * period
+                + derived.win_n_samples as f64 * period)
+                .max(3.0),
+        };
+    }
+    let detail = trials
+        .iter()
+        .map(|t| {
+            format!(
+                "k={}: {} intervals, {}",
+                t.multiplier,
+                t.n_intervals,
+                t.termination.as_deref().unwrap_or("no solve")
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    let hint = if opts.nominal_1g_norm.is_none() && opts.init_acc_bias.is_none() {
+        ": the data-derived initial guess did not converge; set --nominal_1g_norm (raw reading of 1 g) and --init_acc_bias (raw reading of 0 g)".to_string()
+    } else {
+        ": check --nominal_1g_norm and --init_acc_bias (raw reading of 0 g, e.g. 32768 for unsigned counts)".to_string()
+    };
+    CalibError::AccSolveFailed { detail, hint }
 }
 
 #[cfg(test)]

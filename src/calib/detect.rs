@@ -445,6 +445,23 @@ pub fn median_vec(v: &[Vector3<f64>]) -> Vector3<f64> {
     out
 }
 
+/// The longest quiet stretch of a recording (seconds, and where it starts from the first
+/// sample), by the static intervals at ten times the noise floor of `var_norms`; zero when
+/// there is none. For the error of a recording without its initial still period.
+pub fn longest_quiet(t_s: &[f64], var_norms: &[f64]) -> (f64, f64) {
+    let (mut longest_s, mut at_s) = (0.0, 0.0);
+    if let Some(floor) = noise_floor(var_norms) {
+        for iv in static_intervals(var_norms, 10.0 * floor) {
+            let d = t_s[iv.end] - t_s[iv.start];
+            if d > longest_s {
+                longest_s = d;
+                at_s = t_s[iv.start] - t_s[0];
+            }
+        }
+    }
+    (longest_s, at_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

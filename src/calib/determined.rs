@@ -19,6 +19,8 @@
 
 use serde::Serialize;
 
+use super::model::TriadParams;
+
 /// Largest relative scale standard deviation that counts as determined (0.3 %).
 pub const MAX_SCALE_SIGMA: f64 = 3e-3;
 /// Largest misalignment standard deviation that counts as determined, rad.
@@ -134,6 +136,27 @@ pub fn find(
         }
     }
     out
+}
+
+/// [`find`] for both triads, the accelerometer's first: each with its standard deviations
+/// and parameters.
+pub fn find_both(
+    acc: (&impl Sigmas, &TriadParams),
+    gyr: (&impl Sigmas, &TriadParams),
+) -> Vec<Undetermined> {
+    let mut found = find(
+        Triad::Accelerometer,
+        acc.0,
+        &acc.1.scale.into(),
+        &super::model::rows(&acc.1.t),
+    );
+    found.extend(find(
+        Triad::Gyroscope,
+        gyr.0,
+        &gyr.1.scale.into(),
+        &super::model::rows(&gyr.1.t),
+    ));
+    found
 }
 
 #[cfg(test)]

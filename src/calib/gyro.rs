@@ -125,17 +125,35 @@ fn integrate(
 /// A bias larger by `db` lowers the calibrated rate by `M db` all along the span, so
 /// `d phi / d b = -R^T (integral R(t) dt) M` (same right perturbation and trapezoid rule as the
 /// Jacobian by `M`, [`integrate_pair`]), and `d e / d b = [v]x d phi / d b` with `v = R^T u0`.
-pub fn pair_sensitivities(
-    m: &Matrix3<f64>,
-    pair: &PosePair,
-) -> (Vector3<f64>, Matrix3<f64>, [[f64; 9]; 3], Matrix3<f64>) {
+pub fn pair_sensitivities(m: &Matrix3<f64>, pair: &PosePair) -> PairSensitivity {
     let mut pint = Matrix3::<f64>::zeros();
     let (q, dphi) = integrate(m, pair, true, Some(&mut pint));
     let (e, r, rows) = residual_of(&q, dphi, pair);
     let rt = r.transpose();
     let s = rotation::skew(&(rt * pair.u0));
     let de_db = -(s * rt * pint * m);
-    (e, r, rows.unwrap_or([[0.0; 9]; 3]), de_db)
+    PairSensitivity {
+        q,
+        e,
+        r,
+        rows: rows.unwrap_or([[0.0; 9]; 3]),
+        de_db,
+    }
+}
+
+/// One pair's [`pair_sensitivities`]: computed once after the solve, for the quality report
+/// (the rotation) and the uncertainty (the rest), which would otherwise integrate it again.
+#[derive(Debug, Clone)]
+pub struct PairSensitivity {
+    /// The integrated rotation (as [`integrate_pair`] gives it) and its matrix `R`.
+    pub q: Quat,
+    pub r: Matrix3<f64>,
+    /// The residual `R^T u0 - u1`.
+    pub e: Vector3<f64>,
+    /// `d e_i / d vec(M)`.
+    pub rows: [[f64; 9]; 3],
+    /// `d e / d b`.
+    pub de_db: Matrix3<f64>,
 }
 
 #[inline]
@@ -229,6 +247,11 @@ impl Problem for GyroProblem<'_> {
                 .collect(),
         )?;
         ne.cost.is_finite().then_some(ne)
+    }
+
+    // The Jacobian by `M` is accumulated along the same integration (module docs).
+    fn jacobian_in_same_pass(&self) -> bool {
+        true
     }
 }
 
@@ -345,10 +368,14 @@ pub fn fit_scale(
     opts: &lm::Options,
 ) -> (Option<ScaleFit>, Vec<SolveReport>) {
     let problem = GyroProblem { pairs };
-    // Lowest initial cost first: fewer iterations, and usually the only solve needed.
+    // Lowest initial cost first: fewer iterations, and usually the only solve needed. (One
+    // start needs no ordering, nor the integration of every pair it costs.)
     let mut ordered: Vec<(f64, &(String, f64))> = starts
         .iter()
         .map(|st| {
+            if starts.len() == 1 {
+                return (0.0, st);
+            }
             let x0 = vec_from(&(Matrix3::identity() * st.1));
             let c = problem
                 .evaluate(&x0, false)

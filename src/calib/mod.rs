@@ -34,6 +34,7 @@ pub mod lm;
 pub mod mag;
 pub mod model;
 pub mod options;
+pub mod pose_changes;
 pub mod quality;
 pub mod report;
 pub mod rotation;
@@ -45,7 +46,7 @@ use rayon::prelude::*;
 
 use crate::sample::Recording;
 use detect::{Interval, RunningStats};
-pub use model::{Calibration, TriadParams};
+pub use model::{apply_recording, Calibration, TriadParams};
 pub use options::CalibOptions;
 pub use report::Report;
 use warning::{Warning, WarningKind};
@@ -117,29 +118,6 @@ pub struct Outcome {
     pub first_order_std_dev: [report::StdDevJson; 2],
 }
 
-/// Chi-square limit (3 degrees of freedom) for the gyroscope still test: p ~ 1.4e-6 per window,
-/// so noise alone splits a 50 s core at 1 kHz less than once in ten recordings.
-const STILL_CHI2: f64 = 30.0;
-/// A step longer than this many median periods is a gap: never integrate across it, and no still
-/// interval spans it ([`detect::mask_gaps`]).
-const GAP_FACTOR: f64 = 4.0;
-/// A pose change longer than this is not a hand rotation between poses.
-const MAX_SPAN_S: f64 = 20.0;
-
-/// What the clipped gyroscope samples of the pose changes (`clipped[i]`: samples of pose change
-/// `i`) mean for the gyroscope stage, when any: how many of the pose changes, the samples in
-/// them, and what to do.
-fn clipped_rotation_note(clipped: &[usize]) -> Option<String> {
-    let hit = clipped.iter().filter(|k| **k > 0).count();
-    (hit > 0).then(|| {
-        format!(
-            "{hit} of {} pose changes have clipped (saturated) gyroscope samples ({} in all), which spoil their integrated rotations: turn more slowly or use a larger gyroscope range",
-            clipped.len(),
-            clipped.iter().sum::<usize>()
-        )
-    })
-}
-
 fn cancelled(opts: &CalibOptions) -> bool {
     opts.cancel
         .as_ref()
@@ -206,7 +184,12 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
             let s = RunningStats::new(&rec.acc_raw);
             let mut v = detect::window_variance_norms(&s, n, derived.win_n_samples);
             // The gap rule of the pose changes holds for the still intervals too.
-            detect::mask_gaps(&mut v, &rec.t_s, derived.win_n_samples, GAP_FACTOR * period);
+            detect::mask_gaps(
+                &mut v,
+                &rec.t_s,
+                derived.win_n_samples,
+                pose_changes::GAP_FACTOR * period,
+            );
             (s, v)
         },
         || RunningStats::new(&rec.gyr_raw),
@@ -265,39 +248,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     phase("accelerometer");
     let mut acc_stage = match acc_stage {
         Some(s) => s,
-        None => {
-            let found = trials.iter().map(|t| t.n_intervals).max().unwrap_or(0);
-            if found < opts.min_num_intervals {
-                return Err(CalibError::TooFewIntervals {
-                    found,
-                    min_s: derived.interval_n_samples as f64 * period,
-                    min_samples: derived.interval_n_samples,
-                    need: opts.min_num_intervals,
-                    hint_s: (derived.interval_n_samples as f64 * period
-                        + derived.win_n_samples as f64 * period)
-                        .max(3.0),
-                }
-                .into());
-            }
-            let detail = trials
-                .iter()
-                .map(|t| {
-                    format!(
-                        "k={}: {} intervals, {}",
-                        t.multiplier,
-                        t.n_intervals,
-                        t.termination.as_deref().unwrap_or("no solve")
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join("; ");
-            let hint = if opts.nominal_1g_norm.is_none() && opts.init_acc_bias.is_none() {
-                ": the data-derived initial guess did not converge; set --nominal_1g_norm (raw reading of 1 g) and --init_acc_bias (raw reading of 0 g)".to_string()
-            } else {
-                ": check --nominal_1g_norm and --init_acc_bias (raw reading of 0 g, e.g. 32768 for unsigned counts)".to_string()
-            };
-            return Err(CalibError::AccSolveFailed { detail, hint }.into());
-        }
+        None => return Err(acc::failure(&trials, opts, &derived, period).into()),
     };
     // 3. Still cores: the part of each static interval in which the gyroscope is still. Each
     // interval is first widened by half a detector window (the window trims that much off every
@@ -305,43 +256,15 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     let sigma = gyr_stats.variance(init.interval).map(f64::sqrt);
     let sigma = sigma.map(|s| s.max(1e-9));
     let min_core = (derived.gyro_core_win_n_samples).max(derived.interval_n_samples / 4);
-    let half = derived.win_n_samples / 2;
-    let ivs = &acc_stage.intervals;
-    let cores: Vec<Option<Interval>> = if opts.legacy_spans {
-        ivs.iter().map(|iv| Some(*iv)).collect()
-    } else {
-        (0..ivs.len())
-            .into_par_iter()
-            .map(|j| {
-                let iv = ivs[j];
-                // Widened ranges stop at the middle of the gap to a neighbour, so cores never
-                // overlap and pose changes always run forward in time.
-                let lo = match j {
-                    0 => iv.start.saturating_sub(half),
-                    _ => {
-                        let mid = ivs[j - 1].end + (iv.start - ivs[j - 1].end) / 2;
-                        (mid + 1).max(iv.start.saturating_sub(half)).min(iv.start)
-                    }
-                };
-                let hi = match ivs.get(j + 1) {
-                    Some(next) => {
-                        let mid = iv.end + (next.start - iv.end) / 2;
-                        mid.min(iv.end + half).max(iv.end)
-                    }
-                    None => (iv.end + half).min(n - 1),
-                };
-                detect::still_core(
-                    &gyr_stats,
-                    &rec.gyr_raw,
-                    Interval { start: lo, end: hi },
-                    &sigma,
-                    derived.gyro_core_win_n_samples,
-                    STILL_CHI2,
-                    min_core,
-                )
-            })
-            .collect()
-    };
+    let cores = pose_changes::still_cores(
+        &gyr_stats,
+        &rec.gyr_raw,
+        &acc_stage.intervals,
+        &sigma,
+        &derived,
+        min_core,
+        opts.legacy_spans,
+    );
     let valid_cores: Vec<Interval> = cores.iter().flatten().copied().collect();
     // In the time-derived default mode the accelerometer is refitted on the still cores: whole
     // holds, nothing of the slow start or end of a rotation.
@@ -527,101 +450,32 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     } else {
         uncertainty::track_drift(&bias)
     };
-    let drift_at = |i: usize| -> Vector3<f64> {
-        let t = rec.t_s[i] - rec.t_s[0];
-        let k = tr.partition_point(|p| p.0 <= t);
-        if k == 0 {
-            return tr.first().map_or(Vector3::zeros(), |p| p.1);
-        }
-        if k >= tr.len() {
-            return tr.last().map_or(Vector3::zeros(), |p| p.1);
-        }
-        let (t0, x0) = tr[k - 1];
-        let (t1, x1) = tr[k];
-        let f = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-        x0 + (x1 - x0) * f
+    let t0 = rec.t_s[0];
+    let sel = pose_changes::PoseSelect {
+        acc_params: &acc_params,
+        acc_stats: &acc_stats,
+        first: (opts.legacy_spans && !derived.use_whole_intervals)
+            .then_some(derived.interval_n_samples),
     };
-    // Pose pairs.
-    let mut pairs = Vec::new();
-    let mut pair_times = Vec::new();
-    let mut dropped = Vec::new();
-    let pose_dir = |iv: &Interval| -> Vector3<f64> {
-        let sel = if opts.legacy_spans && !derived.use_whole_intervals {
-            iv.first(derived.interval_n_samples)
-        } else {
-            *iv
-        };
-        let m = acc_params.tk() * (acc_stats.mean(sel) - acc_params.bias);
-        m.normalize()
-    };
-    let pose_mean = |iv: &Interval| -> Vector3<f64> {
-        let sel = if opts.legacy_spans && !derived.use_whole_intervals {
-            iv.first(derived.interval_n_samples)
-        } else {
-            *iv
-        };
-        acc_stats.mean(sel)
-    };
-    let mut pose_dirs = Vec::new();
-    let mut pose_means = Vec::new();
-    for w in cores.windows(2) {
-        let (Some(c0), Some(c1)) = (w[0], w[1]) else {
-            continue;
-        };
-        let (s, e) = (c0.end, c1.start);
-        if e <= s {
-            continue;
-        }
-        let span_s = rec.t_s[e] - rec.t_s[s];
-        let max_step = rec.t_s[s..=e]
-            .windows(2)
-            .map(|p| p[1] - p[0])
-            .fold(0.0, f64::max);
-        let at_s = rec.t_s[s] - rec.t_s[0];
-        if max_step > GAP_FACTOR * period {
-            dropped.push(Warning::at(
-                WarningKind::DroppedForGap,
-                format!(
-                    "pose change at t = {at_s:.2} s dropped: a gap of {:.1} ms in the data (never integrated across)",
-                    max_step * 1e3
-                ),
-                at_s,
-                max_step * 1e3,
-            ));
-            continue;
-        }
-        if span_s > MAX_SPAN_S {
-            dropped.push(Warning::at(
-                WarningKind::DroppedTooLong,
-                format!("pose change at t = {at_s:.2} s dropped: it took {span_s:.1} s (keep rotations short)"),
-                at_s,
-                span_s,
-            ));
-            continue;
-        }
-        let rates: Vec<Vector3<f64>> = (s..=e)
-            .map(|i| rec.gyr_raw[i] - gyr_bias - gyr_g * acc_cal(i) - drift_at(i))
-            .collect();
-        let dts: Vec<f64> = match opts.gyr_dt_s {
-            Some(dt) => vec![dt; e - s],
-            None => rec.t_s[s..=e].windows(2).map(|p| p[1] - p[0]).collect(),
-        };
-        let (u0, u1) = (pose_dir(&c0), pose_dir(&c1));
-        pose_dirs.push(u0);
-        pose_means.push((pose_mean(&c0), pose_mean(&c1)));
-        pairs.push(gyro::PosePair {
-            u0,
-            u1,
-            start: s,
-            end: e,
-            rates,
-            dts,
-        });
-        pair_times.push((rec.t_s[s] - rec.t_s[0], rec.t_s[e] - rec.t_s[0]));
-    }
-    if let Some(last) = pairs.last() {
-        pose_dirs.push(last.u1);
-    }
+    let found = pose_changes::pose_pairs(
+        rec,
+        &cores,
+        &sel,
+        |i| {
+            rec.gyr_raw[i]
+                - gyr_bias
+                - gyr_g * acc_cal(i)
+                - pose_changes::drift_at(&tr, rec.t_s[i] - t0)
+        },
+        opts.gyr_dt_s,
+        period,
+    );
+    let pose_changes::Pairs {
+        pairs,
+        dropped,
+        means: pose_means,
+        ..
+    } = &found;
     warnings.extend(dropped.iter().cloned());
     let need_pairs = opts.min_num_intervals - 1;
     if pairs.len() < need_pairs {
@@ -648,17 +502,8 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     // Clipping, before the gyroscope fit: a saturated rate makes the integrated rotation of its
     // pose change short, and the fit then fails as "implausible" or is biased; the message
     // should name the cause. Samples outside the static intervals are the moving ones.
-    let moving = {
-        let mut m = vec![true; n];
-        for iv in &acc_stage.intervals {
-            for v in m.iter_mut().take(iv.end + 1).skip(iv.start) {
-                *v = false;
-            }
-        }
-        m
-    };
-    let clipped_acc = quality::clipped_samples(&rec.acc_raw, |i| moving[i]);
-    let gyr_clip_mask = quality::clipped_mask(&rec.gyr_raw, |i| moving[i]);
+    let (clipped_acc, gyr_clip_mask) =
+        quality::clipped_while_moving(&rec.acc_raw, &rec.gyr_raw, &acc_stage.intervals);
     let clipped_gyr = gyr_clip_mask.iter().filter(|c| **c).count();
     // Clipped gyroscope samples of each pose change (0 for most).
     let pair_clipped: Vec<usize> = pairs
@@ -670,7 +515,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
                 .count()
         })
         .collect();
-    let clip_note = clipped_rotation_note(&pair_clipped);
+    let clip_note = pose_changes::clipped_rotation_note(&pair_clipped);
     if let Some(note) = &clip_note {
         tracing::debug!("calibrate: {note}");
     }
@@ -683,7 +528,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
     if let Some(s) = opts.init_gyr_scale {
         starts.push(("user".to_string(), s));
     }
-    if let Some(s) = gyro::data_scale_start(&pairs) {
+    if let Some(s) = gyro::data_scale_start(pairs) {
         starts.push(("data".to_string(), s));
     }
     if starts.is_empty() {
@@ -693,7 +538,7 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         ));
     }
     phase("gyroscope start");
-    let (fit, reports) = gyro::fit_scale(&pairs, &starts, &lm_opts);
+    let (fit, reports) = gyro::fit_scale(pairs, &starts, &lm_opts);
     phase("gyroscope solve");
     if cancelled(opts) {
         return Err(CalibError::Cancelled.into());
@@ -722,40 +567,15 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
             return Err(CalibError::Implausible(with_clip_note(why)).into());
         }
     }
-    let integrated: Vec<rotation::Quat> = pairs
+    // Once, for the report's rotations here and the uncertainty below.
+    let sensitivities: Vec<gyro::PairSensitivity> = pairs
         .par_iter()
-        .map(|p| gyro::integrate_pair(&fit.m, p, false).0)
+        .map(|p| gyro::pair_sensitivities(&fit.m, p))
         .collect();
-    let mut pair_reports = Vec::with_capacity(pairs.len());
-    // No warning for the size of a rotation: on the simulator turns of up to 180 deg, slow or
-    // fast, cost no accuracy (the warning above 90 deg, imu_tk2's advice, went on the figures
-    // of `quality`'s module docs). Only a clipped rate does.
-    for (((p, (t0, t1)), q), &k) in pairs
-        .iter()
-        .zip(&pair_times)
-        .zip(&integrated)
-        .zip(&pair_clipped)
-    {
-        let res = rotation::to_matrix(q).transpose() * p.u0 - p.u1;
-        let angle_deg = rotation::angle(q).to_degrees();
-        if k > 0 {
-            warnings.push(Warning::at(
-                WarningKind::ClippedRotation,
-                format!(
-                    "pose change at t = {t0:.1} s: {k} gyroscope samples clipped (saturated), so its integrated rotation is wrong ({}): turn more slowly or use a larger gyroscope range",
-                    quality::CLIPPING_COST
-                ),
-                *t0,
-                k as f64,
-            ));
-        }
-        pair_reports.push(report::PairReport {
-            t_start_s: *t0,
-            t_end_s: *t1,
-            angle_deg,
-            residual: res.norm(),
-        });
-    }
+    let integrated: Vec<rotation::Quat> = sensitivities.iter().map(|s| s.q).collect();
+    let (pair_reports, clipped_warnings) =
+        pose_changes::pair_reports(&found, &integrated, &pair_clipped);
+    warnings.extend(clipped_warnings);
 
     let calibration = Calibration {
         acc: acc_params,
@@ -785,9 +605,10 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         };
         let gyr_cov = acc_cov.as_ref().and_then(|acc_cov| {
             uncertainty::gyro_covariance(&uncertainty::GyroInputs {
-                pairs: &pairs,
+                pairs,
                 m: &fit.m,
-                pose_means: &pose_means,
+                sensitivities: &sensitivities,
+                pose_means,
                 acc_x: &acc_stage.report.x,
                 acc_problem: &acc_problem,
                 acc_cov,
@@ -807,23 +628,13 @@ pub(crate) fn run(rec: &Recording, opts: &CalibOptions, live: bool) -> Result<Ou
         report::gyr_std(&fit.report.std_dev, &gyr_params.scale),
     ];
     // Parameters the poses leave loose: named, with the poses that would pin them.
-    let undetermined: Vec<determined::Undetermined> = {
-        let acc_sd = report::acc_std(&acc_std_dev);
-        let gyr_sd = report::gyr_std(&gyr_std_dev, &gyr_params.scale);
-        let mut found = determined::find(
-            determined::Triad::Accelerometer,
-            &acc_sd,
-            &acc_params.scale.into(),
-            &model::rows(&acc_params.t),
-        );
-        found.extend(determined::find(
-            determined::Triad::Gyroscope,
-            &gyr_sd,
-            &gyr_params.scale.into(),
-            &model::rows(&gyr_params.t),
-        ));
-        found
-    };
+    let undetermined = determined::find_both(
+        (&report::acc_std(&acc_std_dev), &acc_params),
+        (
+            &report::gyr_std(&gyr_std_dev, &gyr_params.scale),
+            &gyr_params,
+        ),
+    );
     for u in &undetermined {
         warnings.push(Warning::plain(WarningKind::Undetermined, u.sentence()));
     }
@@ -874,37 +685,12 @@ fn rms(cost: f64, n: usize) -> f64 {
 
 /// The error for a missing initial interval, with the longest quiet stretch found.
 fn longest_still(rec: &Recording, var_norms: &[f64], opts: &CalibOptions) -> CalibError {
-    let (mut longest_s, mut at_s) = (0.0, 0.0);
-    if let Some(floor) = detect::noise_floor(var_norms) {
-        for iv in detect::static_intervals(var_norms, 10.0 * floor) {
-            let d = rec.t_s[iv.end] - rec.t_s[iv.start];
-            if d > longest_s {
-                longest_s = d;
-                at_s = rec.t_s[iv.start] - rec.t_s[0];
-            }
-        }
-    }
+    let (longest_s, at_s) = detect::longest_quiet(&rec.t_s, var_norms);
     CalibError::NoInitialInterval {
         need_s: opts.init_interval_duration_s,
         longest_s,
         at_s,
     }
-}
-
-/// Calibrated samples of a whole recording (m/s^2, rad/s), `G` applied with the calibrated
-/// acceleration of the same sample.
-pub fn apply_recording(
-    cal: &Calibration,
-    rec: &Recording,
-) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
-    let acc: Vec<Vector3<f64>> = rec.acc_raw.iter().map(|a| cal.apply_acc(a)).collect();
-    let gyr = rec
-        .gyr_raw
-        .iter()
-        .zip(&acc)
-        .map(|(g, a)| cal.apply_gyr(g, a))
-        .collect();
-    (acc, gyr)
 }
 
 #[cfg(test)]

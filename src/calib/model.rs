@@ -11,6 +11,8 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::sample::Recording;
+
 /// Scale, misalignment and bias of one triad.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TriadParams {
@@ -136,6 +138,22 @@ pub fn from_rows(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::new(
         r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
     )
+}
+
+/// Calibrated samples of a whole recording (m/s^2, rad/s), `G` applied with the calibrated
+/// acceleration of the same sample.
+pub fn apply_recording(
+    cal: &Calibration,
+    rec: &Recording,
+) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+    let acc: Vec<Vector3<f64>> = rec.acc_raw.iter().map(|a| cal.apply_acc(a)).collect();
+    let gyr = rec
+        .gyr_raw
+        .iter()
+        .zip(&acc)
+        .map(|(g, a)| cal.apply_gyr(g, a))
+        .collect();
+    (acc, gyr)
 }
 
 #[cfg(test)]

@@ -36,6 +36,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::detect::Interval;
 use super::model::TriadParams;
 
 /// Below this smallest eigenvalue of the covariance of pose gravity directions the calibration is
@@ -173,6 +174,25 @@ pub fn clipped_mask(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> 
 /// The number of samples [`clipped_mask`] marks.
 pub fn clipped_samples(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> usize {
     clipped_mask(values, moving).iter().filter(|c| **c).count()
+}
+
+/// The clipped (saturated) samples of the moving parts of a recording, those outside the static
+/// `intervals`: how many of the accelerometer's, and which of the gyroscope's.
+pub fn clipped_while_moving(
+    acc: &[Vector3<f64>],
+    gyr: &[Vector3<f64>],
+    intervals: &[Interval],
+) -> (usize, Vec<bool>) {
+    let mut moving = vec![true; acc.len().max(gyr.len())];
+    for iv in intervals {
+        for v in moving.iter_mut().take(iv.end + 1).skip(iv.start) {
+            *v = false;
+        }
+    }
+    (
+        clipped_samples(acc, |i| moving[i]),
+        clipped_mask(gyr, |i| moving[i]),
+    )
 }
 
 #[cfg(test)]

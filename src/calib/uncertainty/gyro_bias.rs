@@ -164,6 +164,8 @@ pub struct GyroInputs<'a> {
     pub pairs: &'a [PosePair],
     /// The solution `M = T K`.
     pub m: &'a Matrix3<f64>,
+    /// [`gyro::pair_sensitivities`] of each pair at `m`, in the order of `pairs`.
+    pub sensitivities: &'a [gyro::PairSensitivity],
     /// Raw accelerometer means that gave each pair's `u0` and `u1`.
     pub pose_means: &'a [(Vector3<f64>, Vector3<f64>)],
     /// The accelerometer's solver vector, its problem's parametrisation and its covariance.
@@ -184,8 +186,14 @@ struct PairTerms {
 }
 
 fn pair_terms(g: &GyroInputs<'_>, k: usize, acc_steps: &[Option<f64>]) -> Option<PairTerms> {
-    let pair = &g.pairs[k];
-    let (e, rot, rows, de_db) = gyro::pair_sensitivities(g.m, pair);
+    let gyro::PairSensitivity {
+        e,
+        r: rot,
+        rows,
+        de_db,
+        ..
+    } = g.sensitivities.get(k)?;
+    let (e, rot, rows, de_db) = (*e, *rot, rows, *de_db);
     let j = DMatrix::from_fn(3, 9, |i, c| rows[i][c]);
     let ev = DVector::from_column_slice(e.as_slice());
     let score = j.transpose() * &ev;
