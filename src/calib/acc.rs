@@ -147,6 +147,11 @@ impl Problem for AccProblem<'_> {
         };
         ne.cost.is_finite().then_some(ne)
     }
+
+    // `linearise` gives each row with its residual; only adding it to `J^T J` is extra.
+    fn jacobian_in_same_pass(&self) -> bool {
+        true
+    }
 }
 
 /// Closed-form axis-aligned ellipsoid fit of raw static means: bias and scale (per axis) such that
