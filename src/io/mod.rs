@@ -23,6 +23,7 @@ pub mod input;
 pub mod journal;
 pub mod kalibr;
 pub mod mag_params;
+pub mod number;
 pub mod outputs;
 pub mod params;
 pub mod space;

@@ -220,7 +220,7 @@ fn parse_line(
 /// Parse a finite number at the start of `s`: (value, bytes used). `None` if `s` does not start
 /// with a number or the number is not finite (`nan`, `inf`, `1e999`).
 pub(crate) fn parse_number(s: &[u8]) -> Option<(f64, usize)> {
-    match fast_float2::parse_partial::<f64, _>(s) {
+    match crate::io::number::parse_partial(s) {
         Ok((value, used)) if value.is_finite() && used > 0 => Some((value, used)),
         _ => None,
     }

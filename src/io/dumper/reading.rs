@@ -411,7 +411,7 @@ fn parse_chunk(
                     expected: "4 numbers `timestamp x y z`",
                 });
             }
-            let parsed = fast_float2::parse_partial::<f64, _>(&chunk[pos..]);
+            let parsed = crate::io::number::parse_partial(&chunk[pos..]);
             match parsed {
                 Ok((x, used))
                     if used > 0
