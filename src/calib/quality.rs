@@ -143,28 +143,38 @@ pub fn clipped_mask(values: &[Vector3<f64>], moving: impl Fn(usize) -> bool) -> 
         hi = hi.sup(v);
         lo = lo.inf(v);
     }
-    for a in 0..3 {
-        if hi[a] == lo[a] {
-            // A constant axis (an unused channel, a test signal) is not clipping.
-            continue;
+    // One pass for all six (axis, extreme) pairs: each keeps the start of its current run and
+    // whether the IMU moved during it.
+    let extremes = [[hi.x, lo.x], [hi.y, lo.y], [hi.z, lo.z]];
+    // A constant axis (an unused channel, a test signal) is not clipping.
+    let active = [hi.x != lo.x, hi.y != lo.y, hi.z != lo.z];
+    let mut runs: [[Option<(usize, bool)>; 2]; 3] = [[None; 2]; 3];
+    let close = |clipped: &mut [bool], e: f64, s: usize, i: usize, moved: bool| {
+        if (i - s >= MIN_CLIP_RUN && moved) || at_full_scale(e) {
+            for c in clipped.iter_mut().take(i).skip(s) {
+                *c = true;
+            }
         }
-        for extreme in [hi[a], lo[a]] {
-            let mut i = 0;
-            while i < values.len() {
-                if values[i][a] == extreme {
-                    let s = i;
-                    while i < values.len() && values[i][a] == extreme {
-                        i += 1;
+    };
+    for (i, v) in values.iter().enumerate() {
+        for a in (0..3).filter(|&a| active[a]) {
+            for (k, &e) in extremes[a].iter().enumerate() {
+                let run = &mut runs[a][k];
+                if v[a] == e {
+                    match run {
+                        Some((_, moved)) => *moved = *moved || moving(i),
+                        None => *run = Some((i, moving(i))),
                     }
-                    let run_moving = (s..i).any(&moving);
-                    if (i - s >= MIN_CLIP_RUN && run_moving) || at_full_scale(extreme) {
-                        for c in clipped.iter_mut().take(i).skip(s) {
-                            *c = true;
-                        }
-                    }
-                } else {
-                    i += 1;
+                } else if let Some((s, moved)) = run.take() {
+                    close(&mut clipped, e, s, i, moved);
                 }
+            }
+        }
+    }
+    for a in 0..3 {
+        for (k, &e) in extremes[a].iter().enumerate() {
+            if let Some((s, moved)) = runs[a][k].take() {
+                close(&mut clipped, e, s, values.len(), moved);
             }
         }
     }
@@ -189,15 +199,73 @@ pub fn clipped_while_moving(
             *v = false;
         }
     }
-    (
-        clipped_samples(acc, |i| moving[i]),
-        clipped_mask(gyr, |i| moving[i]),
+    rayon::join(
+        || clipped_samples(acc, |i| moving[i]),
+        || clipped_mask(gyr, |i| moving[i]),
     )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The mask by its definition, an axis and an extreme at a time.
+    fn mask_by_definition(values: &[Vector3<f64>], moving: &[bool]) -> Vec<bool> {
+        let mut clipped = vec![false; values.len()];
+        for a in 0..3 {
+            let hi = values
+                .iter()
+                .map(|v| v[a])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let lo = values.iter().map(|v| v[a]).fold(f64::INFINITY, f64::min);
+            if hi == lo {
+                continue;
+            }
+            for e in [hi, lo] {
+                let mut i = 0;
+                while i < values.len() {
+                    if values[i][a] != e {
+                        i += 1;
+                        continue;
+                    }
+                    let s = i;
+                    while i < values.len() && values[i][a] == e {
+                        i += 1;
+                    }
+                    if (i - s >= MIN_CLIP_RUN && moving[s..i].iter().any(|m| *m))
+                        || at_full_scale(e)
+                    {
+                        clipped[s..i].iter_mut().for_each(|c| *c = true);
+                    }
+                }
+            }
+        }
+        clipped
+    }
+
+    proptest! {
+        #[test]
+        fn the_one_pass_mask_is_the_definitions(
+            // Few distinct values, so extremes repeat in runs of every length.
+            raw in prop::collection::vec((0u8..4, 0u8..3, 0u8..5, any::<bool>()), 0..200),
+            full_scale in any::<bool>(),
+        ) {
+            let top = if full_scale { 32767.0 } else { 3.0 };
+            let values: Vec<Vector3<f64>> = raw
+                .iter()
+                .map(|&(x, y, z, _)| {
+                    let x = if x == 3 { top } else { f64::from(x) };
+                    Vector3::new(x, f64::from(y), f64::from(z.min(2)))
+                })
+                .collect();
+            let moving: Vec<bool> = raw.iter().map(|r| r.3).collect();
+            prop_assert_eq!(
+                clipped_mask(&values, |i| moving[i]),
+                mask_by_definition(&values, &moving)
+            );
+        }
+    }
 
     #[test]
     fn coverage_of_axes_is_uniform_and_of_a_plane_is_zero() {
