@@ -47,38 +47,16 @@ fn fast_path(s: &[u8]) -> Option<(f64, usize)> {
     };
     let mut m: u64 = 0;
     let mut digits = 0usize;
+    let (after_int, int_digits) = take_digits(s, i, &mut m, &mut digits)?;
+    i = after_int;
     let mut frac_digits = 0i32;
-    let int_start = i;
-    while let Some(&b) = s.get(i) {
-        if !b.is_ascii_digit() {
-            break;
-        }
-        // 19 digits always fit a u64; a 20th could overflow it.
-        if digits == 19 {
-            return None;
-        }
-        m = m * 10 + u64::from(b - b'0');
-        digits += 1;
-        i += 1;
-    }
-    let int_digits = i - int_start;
     if s.get(i) == Some(&b'.') {
-        i += 1;
-        while let Some(&b) = s.get(i) {
-            if !b.is_ascii_digit() {
-                break;
-            }
-            if digits == 19 {
-                return None;
-            }
-            m = m * 10 + u64::from(b - b'0');
-            digits += 1;
-            frac_digits += 1;
-            i += 1;
-        }
-        if int_digits == 0 && frac_digits == 0 {
+        let (after_frac, n) = take_digits(s, i + 1, &mut m, &mut digits)?;
+        if int_digits == 0 && n == 0 {
             return None;
         }
+        i = after_frac;
+        frac_digits = n as i32;
     } else if int_digits == 0 {
         return None;
     }
@@ -132,6 +110,25 @@ fn fast_path(s: &[u8]) -> Option<(f64, usize)> {
         _ => return None,
     };
     Some((if negative { -v } else { v }, i))
+}
+
+/// Append the digits at `s[i..]` to `m` (`digits` counts them over the whole number): the index
+/// after them and how many there were, or `None` beyond 19 in all (a 20th could overflow `m`).
+#[inline]
+fn take_digits(s: &[u8], mut i: usize, m: &mut u64, digits: &mut usize) -> Option<(usize, usize)> {
+    let start = i;
+    while let Some(&b) = s.get(i) {
+        if !b.is_ascii_digit() {
+            break;
+        }
+        if *digits == 19 {
+            return None;
+        }
+        *m = *m * 10 + u64::from(b - b'0');
+        *digits += 1;
+        i += 1;
+    }
+    Some((i, i - start))
 }
 
 #[cfg(test)]
