@@ -144,7 +144,7 @@ pub fn covariance_std_dev(
 /// the same test for undetermined parameters as [`covariance_std_dev`]: the matrix
 /// `D^-1/2 V L^+ V^T D^-1/2` of the Jacobi-scaled decomposition `V L V^T`, where `L^+` inverts
 /// only the eigenvalues above `rel_eps * max`, and a flag per parameter that is `true` when it is
-/// undetermined. It is the "bread" of a sandwich covariance ([`super::uncertainty`]).
+/// undetermined. It is the "bread" of a sandwich covariance ([`crate::calib::uncertainty`]).
 ///
 /// Only the upper triangle of `jtj` is read. `None` when `jtj` is not square, not finite, has no
 /// positive eigenvalue or its decomposition fails; never NaN otherwise.

@@ -14,9 +14,9 @@
 //! Its [`SolveReport`] carries per-parameter standard deviations from the final Jacobian
 //! ([`covariance_std_dev`]), with parameters the data cannot determine reported as `None`.
 //!
-//! - [`normal`]: [`NormalEquations`], what a problem accumulates at one point;
+//! - `normal`: [`NormalEquations`], what a problem accumulates at one point;
 //! - this file: the [`Problem`] trait, the [`Options`], the solver and its [`SolveReport`];
-//! - [`covariance`]: the standard deviations and pseudo-inverse of `J^T J`, and
+//! - `covariance`: the standard deviations and pseudo-inverse of `J^T J`, and
 //!   [`numeric_jacobian`] for checking analytic Jacobians.
 
 mod covariance;

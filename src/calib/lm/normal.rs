@@ -11,8 +11,8 @@ use nalgebra::{DMatrix, DVector};
 /// * [`add_row`](Self::add_row), [`add_residual_only`](Self::add_residual_only) and
 ///   [`merge`](Self::merge) keep `jtj` **fully symmetric** at all times: no finishing step is
 ///   needed before reading it.
-/// * The **upper triangle** (diagonal included) is the authoritative half: [`solve`] and
-///   [`covariance_std_dev`] read only it, and [`finish`](Self::finish) mirrors it into the lower
+/// * The **upper triangle** (diagonal included) is the authoritative half: [`solve`](super::solve) and
+///   [`covariance_std_dev`](super::covariance_std_dev) read only it, and [`finish`](Self::finish) mirrors it into the lower
 ///   one. A problem that fills `jtj` itself may therefore write just the upper triangle; it must
 ///   then call `finish` before anyone else reads `jtj` directly (`solve` calls it on every
 ///   evaluation it receives, so the solver itself is safe either way).
