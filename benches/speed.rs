@@ -94,9 +94,11 @@ fn run_once(bin: &Path, args: &[String], out_dir: &Path) -> (f64, f64, u64) {
         "{} calibrate {args:?} failed: {err}",
         bin.display()
     );
+    // From the `--timing` line only: a warning above it may say "calibrate" too.
     let calibrate_ms = err
-        .split("calibrate ")
-        .nth(1)
+        .lines()
+        .find_map(|l| l.trim_start().strip_prefix("timing: "))
+        .and_then(|l| l.split(", calibrate ").nth(1))
         .and_then(|r| r.split_whitespace().next())
         .and_then(|v| v.parse::<f64>().ok())
         .unwrap_or(f64::NAN);
