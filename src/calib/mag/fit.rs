@@ -66,8 +66,8 @@ pub struct Fit {
 
 struct MagProblem<'a> {
     poses: &'a [MagPose],
-    used: Vec<usize>,
-    turns: Vec<(usize, usize, Matrix3<f64>)>,
+    used: &'a [usize],
+    turns: &'a [(usize, usize, Matrix3<f64>)],
     sigma_rel: &'a [f64],
     factors: [f64; 3],
 }
@@ -86,7 +86,7 @@ impl MagProblem<'_> {
     fn rows(&self, x: &DVector<f64>, mut visit: impl FnMut(&Row)) -> bool {
         let m = m_of(x);
         let o = o_of(x);
-        for &k in &self.used {
+        for &k in self.used {
             let p = &self.poses[k];
             let d = p.mean_raw - o;
             let h = m * d;
@@ -355,8 +355,8 @@ pub fn fit(poses: &[MagPose], used: &[usize], opts: &lm::Options) -> Option<Fit>
     for _ in 0..2 {
         let problem = MagProblem {
             poses,
-            used: used.to_vec(),
-            turns: turns.clone(),
+            used,
+            turns: &turns,
             sigma_rel: &sig,
             factors,
         };
@@ -388,8 +388,8 @@ pub fn fit(poses: &[MagPose], used: &[usize], opts: &lm::Options) -> Option<Fit>
     let solve = solve?;
     let problem = MagProblem {
         poses,
-        used: used.to_vec(),
-        turns: turns.clone(),
+        used,
+        turns: &turns,
         sigma_rel: &sig,
         factors,
     };
